@@ -1,0 +1,77 @@
+//! The error type of `tp-core`.
+
+use std::fmt;
+
+/// A boxed error raised by a user's model (for example an exception in a Python callback).
+pub type ModelError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Everything in `tp-core` that the caller must fix, or that could not be computed.
+///
+/// Outcomes that are not failures (a hull that is only close to normal, a rank that was
+/// truncated) are reported in the returned reports, not here.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+#[allow(missing_docs)] // the variant docs say what the fields are
+pub enum CoreError {
+    /// An interval of the domain Ω is empty, inverted, of zero width or not finite.
+    #[error("axis {axis}: interval [{lower}, {upper}] is not a finite interval with lower < upper")]
+    InvalidInterval { axis: usize, lower: f64, upper: f64 },
+    /// The domain has no axis.
+    #[error("the domain has no parameter axis (N = 0)")]
+    EmptyDomain,
+    /// An axis of the grid has fewer than two points.
+    #[error("axis {axis}: a grid axis needs at least 2 points, got {points}")]
+    TooFewPoints { axis: usize, points: usize },
+    /// Explicit grid points that are not finite or not strictly increasing.
+    #[error("axis {axis}: grid point {index} ({value}) is not finite or not strictly increasing")]
+    InvalidGridPoint { axis: usize, index: usize, value: f64 },
+    /// Explicit grid points outside the interval they are meant to discretise.
+    #[error("axis {axis}: grid points span [{first}, {last}] but the interval is [{lower}, {upper}]")]
+    GridOutsideDomain { axis: usize, first: f64, last: f64, lower: f64, upper: f64 },
+    /// Dimensions that do not agree (parameters, matrix sizes, buffers, ranks).
+    #[error("shape mismatch for {what}: expected {expected}, found {found}")]
+    Shape { what: String, expected: String, found: String },
+    /// The model returned NaN or ±Inf.
+    #[error("the model returned {value} at p = {point:?} in entry ({row}, {col})")]
+    NonFiniteSample { point: Vec<f64>, row: usize, col: usize, value: f64 },
+    /// The model itself reported an error (for example a Python exception).
+    #[error("the model failed at p = {point:?}: {source}")]
+    Model {
+        point: Vec<f64>,
+        #[source]
+        source: ModelError,
+    },
+    /// A requested rank exceeds what the grid can carry, or an exact rank saturates the grid.
+    #[error("mode {mode}: {reason} (grid points {points}, rank {rank}); refine the grid on that axis or cap the rank")]
+    GridTooCoarse { mode: usize, points: usize, rank: usize, reason: &'static str },
+    /// A parameter point outside Ω while out-of-domain evaluation is an error.
+    #[error("parameter {axis} = {value} is outside [{lower}, {upper}]")]
+    OutOfDomain { axis: usize, value: f64, lower: f64, upper: f64 },
+    /// Invalid settings (a negative tolerance, a zero slab budget, …).
+    #[error("invalid setting `{name}`: {reason}")]
+    InvalidSetting { name: &'static str, reason: String },
+    /// A dense decomposition from faer did not converge.
+    #[error("{what} did not converge")]
+    NoConvergence { what: &'static str },
+    /// The weights of a mode cannot be made convex by the requested hull.
+    #[error("mode {mode}: the weights cannot be made {kind}: {reason}")]
+    NotConvexifiable { mode: usize, kind: String, reason: String },
+    /// A hull method did not reach its target.
+    #[error("{kind} hull did not converge after {iterations} iterations (residual {residual:.3e})")]
+    HullNotConverged { kind: String, iterations: usize, residual: f64 },
+    /// The input data (for example a weighting matrix) contains NaN or Inf.
+    #[error("{what} contains a non-finite value at ({row}, {col})")]
+    NonFiniteInput { what: &'static str, row: usize, col: usize },
+    /// The weighting functions at a point could not be reconstructed (eq. 10 is ill-posed there).
+    #[error("mode {mode}: the continuous weighting functions cannot be reconstructed: {reason}")]
+    WeightReconstruction { mode: usize, reason: String },
+}
+
+impl CoreError {
+    pub(crate) fn shape(what: impl Into<String>, expected: impl fmt::Display, found: impl fmt::Display) -> Self {
+        CoreError::Shape { what: what.into(), expected: expected.to_string(), found: found.to_string() }
+    }
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = CoreError> = std::result::Result<T, E>;

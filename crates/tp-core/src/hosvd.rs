@@ -1,0 +1,596 @@
+//! Step 2 of the TP model transformation: the HOSVD of the sampled system tensor along the
+//! parameter modes (paper eq. 9), giving the HOSVD-based canonical form: per-mode singular
+//! values, orthonormal discretised weighting matrices Uₙ and the core tensor of vertex systems.
+//! The two system-matrix modes stay whole.
+//!
+//! [`hosvd`] never forms the full tensor. Entries are grouped by the parameters they depend on
+//! (the [`DependencyMask`]); each group is sampled only on the sub-grid of its own parameters,
+//! and a group that depends on many parameters is streamed slab by slab through a backward-stable
+//! [`ThinFactor`](crate::factor) per mode. [`hosvd_full`] is the plain dense HOSVD of a sampled
+//! tensor (TP Tool's `hosvd_lpv`), kept as the reference.
+
+use crate::error::{CoreError, Result};
+use crate::factor::ThinFactor;
+use crate::grid::Grid;
+use crate::linalg::{fix_signs, thin_svd};
+use crate::model::{DependencyMask, ProbeSettings, QlpvModel, detect_dependencies};
+use crate::sampling::{Samples, check_model_grid, eval_checked, sample_block};
+use crate::tensor::{mode_product, multi_index, unfold};
+use crate::tolerances::Tolerances;
+use faer::Mat;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// How many weighting functions (singular vectors) each mode keeps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub enum RankSelection {
+    /// The exact minimal form: drop only numerically zero singular values
+    /// (σᵢ ≤ [`Tolerances::rank`]·σ₁). This is what the paper uses (§5.2).
+    #[default]
+    Exact,
+    /// At most `caps[n]` per mode (and never more than the exact rank): the complexity/accuracy
+    /// trade-off of §1, with the discarded singular values as the error bound.
+    Cap(Vec<usize>),
+    /// Keep σᵢ > `tau`·σ₁ in every mode.
+    Relative(f64),
+}
+
+/// Where the dependency mask comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum MaskSource {
+    /// The model's own mask if it has one, else one detected by probing. (Default.)
+    Auto(ProbeSettings),
+    /// The model's own mask if it has one, else stream the full grid.
+    Model,
+    /// This mask.
+    Given(DependencyMask),
+    /// Ignore any mask: every entry is treated as depending on every parameter (streaming).
+    None,
+}
+
+impl Default for MaskSource {
+    fn default() -> Self {
+        MaskSource::Auto(ProbeSettings::default())
+    }
+}
+
+/// Settings of [`hosvd`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HosvdSettings {
+    /// Rank selection. Default [`RankSelection::Exact`].
+    pub ranks: RankSelection,
+    /// Dependency mask source. Default [`MaskSource::Auto`].
+    pub mask: MaskSource,
+    /// Largest slab, in doubles, sampled at once per thread (default 2²⁰ = 8 MiB). Peak memory
+    /// of the streaming path is about (threads + 1) × this.
+    pub slab_elements: usize,
+    /// Numerical tolerances.
+    pub tolerances: Tolerances,
+    /// Reject an exact rank equal to the number of grid points of its axis (the grid cannot show
+    /// the true rank). Default true.
+    pub reject_saturated_rank: bool,
+}
+
+impl Default for HosvdSettings {
+    fn default() -> Self {
+        HosvdSettings {
+            ranks: RankSelection::Exact,
+            mask: MaskSource::default(),
+            slab_elements: 1 << 20,
+            tolerances: Tolerances::default(),
+            reject_saturated_rank: true,
+        }
+    }
+}
+
+impl HosvdSettings {
+    /// Checks the settings.
+    pub fn validate(&self, nmodes: usize) -> Result<()> {
+        if self.slab_elements == 0 {
+            return Err(CoreError::InvalidSetting { name: "slab_elements", reason: "must be positive".into() });
+        }
+        let t = &self.tolerances;
+        for (name, v) in [("tolerances.rank", t.rank), ("tolerances.stream_drop", t.stream_drop)] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(CoreError::InvalidSetting { name, reason: format!("must be in [0, 1), got {v}") });
+            }
+        }
+        match &self.ranks {
+            RankSelection::Cap(c) if c.len() != nmodes => Err(CoreError::shape("rank caps (one per mode)", nmodes, c.len())),
+            RankSelection::Cap(c) if c.contains(&0) => {
+                Err(CoreError::InvalidSetting { name: "ranks", reason: "a rank cap must be at least 1".into() })
+            }
+            RankSelection::Relative(t) if !(t.is_finite() && *t >= 0.0 && *t < 1.0) => {
+                Err(CoreError::InvalidSetting { name: "ranks", reason: format!("relative tolerance must be in [0, 1), got {t}") })
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// How the mask was obtained (reported).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MaskUsed {
+    /// Supplied by the model or the caller.
+    Given,
+    /// Found by [`detect_dependencies`].
+    Detected,
+    /// None: the full grid was streamed.
+    None,
+}
+
+/// The HOSVD-based canonical form of a sampled qLPV model (paper eq. 9).
+#[derive(Clone, Debug)]
+pub struct Hosvd {
+    pub(crate) shape: (usize, usize),
+    pub(crate) singular_values: Vec<Vec<f64>>,
+    pub(crate) ranks: Vec<usize>,
+    pub(crate) u: Vec<Mat<f64>>,
+    pub(crate) core: Vec<f64>,
+    pub(crate) mask_used: MaskUsed,
+    pub(crate) groups: usize,
+    pub(crate) dropped_energy: f64,
+}
+
+impl Hosvd {
+    /// Every computed singular value of each mode, descending (kept and discarded). Values not
+    /// listed are below the numerical floor (zero in exact arithmetic).
+    pub fn singular_values(&self) -> &[Vec<f64>] {
+        &self.singular_values
+    }
+    /// Kept rank per mode.
+    pub fn ranks(&self) -> &[usize] {
+        &self.ranks
+    }
+    /// Orthonormal weighting matrix Uₙ (Mₙ × rₙ) of mode n.
+    pub fn u(&self, n: usize) -> &Mat<f64> {
+        &self.u[n]
+    }
+    /// Core tensor: shape (r₁, …, r_N, rows, cols), C order.
+    pub fn core(&self) -> &[f64] {
+        &self.core
+    }
+    /// `(rows, cols)` of S(p).
+    pub fn shape(&self) -> (usize, usize) {
+        self.shape
+    }
+    /// The discarded singular values of each mode.
+    pub fn discarded(&self) -> Vec<Vec<f64>> {
+        self.singular_values.iter().zip(&self.ranks).map(|(s, &r)| s[r.min(s.len())..].to_vec()).collect()
+    }
+    /// HOSVD truncation bound on the sampled data: ‖F − F̂‖_F ≤ sqrt(Σₙ Σ_{i>rₙ} σ²ₙ,ᵢ).
+    pub fn error_bound(&self) -> f64 {
+        self.discarded().iter().flatten().map(|s| s * s).sum::<f64>().sqrt()
+    }
+    /// Whether a mask was used, and how it was obtained.
+    pub fn mask_used(&self) -> MaskUsed {
+        self.mask_used
+    }
+    /// Number of dependency groups sampled separately.
+    pub fn groups(&self) -> usize {
+        self.groups
+    }
+    /// Squared Frobenius norm of the residuals the streaming factor dropped (round-off level).
+    pub fn dropped_energy(&self) -> f64 {
+        self.dropped_energy
+    }
+}
+
+fn select_ranks(sv: &[Vec<f64>], sizes: &[usize], sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<Vec<usize>> {
+    let mut out = Vec::with_capacity(sv.len());
+    for (n, s) in sv.iter().enumerate() {
+        let s1 = s.first().copied().unwrap_or(0.0);
+        let exact = s.iter().filter(|&&x| x > tol.rank * s1 && x > 0.0).count();
+        if exact == 0 {
+            // An identically zero model: keep one (zero) weighting function.
+            out.push(1.min(s.len()).max(1));
+            continue;
+        }
+        let r = match sel {
+            RankSelection::Exact => {
+                if reject && exact >= sizes[n] {
+                    return Err(CoreError::GridTooCoarse {
+                        mode: n,
+                        points: sizes[n],
+                        rank: exact,
+                        reason: "the exact rank equals the number of grid points",
+                    });
+                }
+                exact
+            }
+            RankSelection::Cap(c) => exact.min(c[n]),
+            RankSelection::Relative(t) => s.iter().filter(|&&x| x > t * s1).count().max(1).min(exact),
+        };
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// Dense reference HOSVD of a sampled tensor: SVD of each full unfolding (the TP Tool method,
+/// ∏M·rows·cols memory). Same conventions as [`hosvd`] (signs, ranks, core layout).
+///
+/// # Errors
+/// [`CoreError::GridTooCoarse`], [`CoreError::InvalidSetting`], [`CoreError::NoConvergence`].
+pub fn hosvd_full(samples: &Samples, settings: &HosvdSettings) -> Result<Hosvd> {
+    let n = samples.sizes().len();
+    settings.validate(n)?;
+    let shape = samples.full_shape();
+    let mut sv = Vec::with_capacity(n);
+    let mut us = Vec::with_capacity(n);
+    for mode in 0..n {
+        let f = unfold(samples.data(), &shape, mode);
+        let svd = thin_svd(f.as_ref(), "SVD of a mode unfolding")?;
+        let s = svd.S().column_vector();
+        sv.push((0..s.nrows()).map(|i| s[i]).collect::<Vec<_>>());
+        us.push(svd.U().to_owned());
+    }
+    let ranks = select_ranks(&sv, samples.sizes(), &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
+    let mut core = samples.data().to_vec();
+    let mut cshape = shape.clone();
+    for mode in 0..n {
+        let mut u = us[mode].as_ref().subcols(0, ranks[mode]).to_owned();
+        fix_signs(u.as_mut());
+        core = mode_product(&core, &cshape, mode, u.transpose());
+        cshape[mode] = ranks[mode];
+        us[mode] = u;
+    }
+    Ok(Hosvd {
+        shape: samples.shape(),
+        singular_values: sv,
+        ranks,
+        u: us,
+        core,
+        mask_used: MaskUsed::None,
+        groups: 1,
+        dropped_energy: 0.0,
+    })
+}
+
+/// Entries that share one dependency set.
+struct Group {
+    modes: Vec<usize>,
+    entries: Vec<usize>,
+}
+
+fn groups_of(mask: &DependencyMask, nmodes: usize) -> Vec<Group> {
+    let (r, c, _) = mask.dims();
+    let mut map: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for e in 0..r * c {
+        map.entry(mask.entry_bits(e)).or_default().push(e);
+    }
+    map.into_iter()
+        .map(|(bits, entries)| Group { modes: (0..nmodes).filter(|&k| bits >> k & 1 == 1).collect(), entries })
+        .collect()
+}
+
+/// Splits a group's modes into consecutive chunks whose slab (∏Mₖ · entries) fits the budget.
+fn chunks_of(modes: &[usize], sizes: &[usize], g: usize, budget: usize) -> Vec<Vec<usize>> {
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    let mut cur: Vec<usize> = Vec::new();
+    let mut prod = g;
+    for &k in modes {
+        if !cur.is_empty() && prod.saturating_mul(sizes[k]) > budget {
+            out.push(std::mem::take(&mut cur));
+            prod = g;
+        }
+        cur.push(k);
+        prod = prod.saturating_mul(sizes[k]);
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// Runs `f` over every slab of a group (local modes full, the others of the group fixed), in
+/// parallel, folding into per-thread accumulators that `merge` reduces.
+#[allow(clippy::too_many_arguments)]
+fn for_each_slab<M, A, I, F, R>(
+    model: &M,
+    grid: &Grid,
+    base: &[f64],
+    group: &Group,
+    local: &[usize],
+    init: I,
+    f: F,
+    merge: R,
+) -> Result<A>
+where
+    M: QlpvModel + ?Sized,
+    A: Send,
+    I: Fn() -> A + Sync + Send,
+    F: Fn(&mut A, &[usize], &[f64]) -> Result<()> + Sync + Send,
+    R: Fn(A, A) -> Result<A> + Sync + Send,
+{
+    let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
+    let outer_sizes: Vec<usize> = outer.iter().map(|&k| grid.axis(k).len()).collect();
+    let nslabs: usize = outer_sizes.iter().product();
+    let slab_len: usize = local.iter().map(|&k| grid.axis(k).len()).product::<usize>() * group.entries.len();
+    let inner_parallel = nslabs < 2 * rayon::current_num_threads();
+    let run = |acc: &mut A, buf: &mut Vec<f64>, s: usize| -> Result<()> {
+        let mut oidx = vec![0; outer.len()];
+        multi_index(s, &outer_sizes, &mut oidx);
+        buf.resize(slab_len, 0.0);
+        sample_block(model, grid, base, local, &outer, &oidx, &group.entries, buf, inner_parallel)?;
+        f(acc, &oidx, buf)
+    };
+    if inner_parallel {
+        let mut acc = init();
+        let mut buf = Vec::new();
+        for s in 0..nslabs {
+            run(&mut acc, &mut buf, s)?;
+        }
+        Ok(acc)
+    } else {
+        (0..nslabs)
+            .into_par_iter()
+            .try_fold(
+                || (init(), Vec::new()),
+                |(mut acc, mut buf), s| {
+                    run(&mut acc, &mut buf, s)?;
+                    Ok((acc, buf))
+                },
+            )
+            .map(|r: Result<(A, Vec<f64>)>| r.map(|(a, _)| a))
+            .try_reduce_with(|a, b| merge(a, b))
+            .unwrap_or_else(|| Ok(init()))
+    }
+}
+
+/// The HOSVD-based canonical form of `model` sampled on `grid`, without the full tensor
+/// (paper §3.1, Steps 1–2).
+///
+/// Memory: with a mask, the largest dependency group's sub-grid; without one, about
+/// (threads + 1) slabs of `slab_elements` doubles. The wing's 102⁴ grid with its mask samples
+/// five 102² sub-grids.
+///
+/// Numerics: singular values and vectors come from an SVD of backward-stable thin factors of the
+/// unfoldings (no Gram matrix), so small singular values keep their relative accuracy. Each Uₙ
+/// column has its largest-magnitude entry positive (deterministic signs).
+///
+/// # Errors
+/// [`CoreError::Shape`] (model and grid disagree), model failures, [`CoreError::NonFiniteSample`]
+/// naming the grid point, [`CoreError::GridTooCoarse`], [`CoreError::InvalidSetting`].
+///
+/// # Example
+/// ```
+/// use tp_core::{Domain, FnModel, Grid, HosvdSettings, hosvd};
+/// // f(x, y) = 1 + x·y has TP ranks (2, 2).
+/// let f = FnModel::scalar(2, |p| 1.0 + p[0] * p[1]);
+/// let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0), (-1.0, 2.0)]).unwrap(), &[11, 13]).unwrap();
+/// let h = hosvd(&f, &grid, &HosvdSettings::default()).unwrap();
+/// assert_eq!(h.ranks(), &[2, 2]);
+/// ```
+pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSettings) -> Result<Hosvd> {
+    check_model_grid(model, grid)?;
+    let nm = grid.dim();
+    settings.validate(nm)?;
+    let (rows, cols) = model.shape();
+    let sizes = grid.sizes();
+    let (mask, mask_used) = match &settings.mask {
+        MaskSource::Given(m) => (m.clone(), MaskUsed::Given),
+        MaskSource::None => (DependencyMask::full(rows, cols, nm)?, MaskUsed::None),
+        MaskSource::Model => match model.dependencies() {
+            Some(m) => (m, MaskUsed::Given),
+            None => (DependencyMask::full(rows, cols, nm)?, MaskUsed::None),
+        },
+        MaskSource::Auto(probe) => match model.dependencies() {
+            Some(m) => (m, MaskUsed::Given),
+            None => (detect_dependencies(model, grid.domain(), probe)?, MaskUsed::Detected),
+        },
+    };
+    if mask.dims() != (rows, cols, nm) {
+        return Err(CoreError::shape(
+            "dependency mask (rows, cols, N)",
+            format!("{:?}", (rows, cols, nm)),
+            format!("{:?}", mask.dims()),
+        ));
+    }
+    let groups = groups_of(&mask, nm);
+    let base: Vec<f64> = grid.axes().iter().map(|a| a.points()[0]).collect();
+    let drop = settings.tolerances.stream_drop;
+    let budget = settings.slab_elements;
+    let mut factors: Vec<ThinFactor> = sizes.iter().map(|&m| ThinFactor::new(m, drop)).collect();
+    // Per group: the sum of squares over its own sub-grid, and (for constant groups) the values.
+    let mut group_sq = Vec::with_capacity(groups.len());
+    let mut constants: Vec<Option<Vec<f64>>> = Vec::with_capacity(groups.len());
+    for group in &groups {
+        let out_weight: f64 = (0..nm).filter(|k| !group.modes.contains(k)).map(|k| sizes[k] as f64).product();
+        let sq;
+        if group.modes.is_empty() {
+            let mut vals = vec![0.0; rows * cols];
+            eval_checked(model, &base, &mut vals)?;
+            let v: Vec<f64> = group.entries.iter().map(|&e| vals[e]).collect();
+            sq = v.iter().map(|x| x * x).sum::<f64>();
+            constants.push(Some(v));
+        } else {
+            let g = group.entries.len();
+            let chunks = chunks_of(&group.modes, &sizes, g, budget);
+            let mut total_sq = 0.0;
+            for (ci, local) in chunks.iter().enumerate() {
+                let lsizes: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
+                let mut shape = lsizes.clone();
+                shape.push(g);
+                let scale = out_weight.sqrt();
+                let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64);
+                let (accs, ssq) = for_each_slab(
+                    model,
+                    grid,
+                    &base,
+                    group,
+                    local,
+                    init,
+                    |(accs, ssq): &mut (Vec<ThinFactor>, f64), _o, data| {
+                        if ci == 0 {
+                            *ssq += data.iter().map(|x| x * x).sum::<f64>();
+                        }
+                        for (pos, acc) in accs.iter_mut().enumerate() {
+                            let mut f = unfold(data, &shape, pos);
+                            f *= faer::Scale(scale);
+                            acc.push(f.as_ref())?;
+                        }
+                        Ok(())
+                    },
+                    |(mut a, sa), (b, sb)| {
+                        for (x, y) in a.iter_mut().zip(b) {
+                            x.merge(y)?;
+                        }
+                        Ok((a, sa + sb))
+                    },
+                )?;
+                if ci == 0 {
+                    total_sq = ssq;
+                }
+                for (&k, acc) in local.iter().zip(accs) {
+                    factors[k].merge(acc)?;
+                }
+            }
+            sq = total_sq;
+            constants.push(None);
+        }
+        // Modes the group does not depend on see a constant column.
+        for k in (0..nm).filter(|k| !group.modes.contains(k)) {
+            let c = (out_weight / sizes[k] as f64 * sq).sqrt();
+            if c > 0.0 {
+                factors[k].push(Mat::from_fn(sizes[k], 1, |_, _| c).as_ref())?;
+            }
+        }
+        group_sq.push(sq);
+    }
+    let mut sv = Vec::with_capacity(nm);
+    let mut us = Vec::with_capacity(nm);
+    let mut dropped = 0.0;
+    for f in factors {
+        dropped += f.dropped_sq;
+        let (s, u) = f.finish()?;
+        sv.push(s);
+        us.push(u);
+    }
+    let ranks = select_ranks(&sv, &sizes, &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
+    for (n, u) in us.iter_mut().enumerate() {
+        let r = ranks[n].min(u.ncols());
+        let mut t = if r == 0 { Mat::zeros(sizes[n], 1) } else { u.as_ref().subcols(0, r).to_owned() };
+        fix_signs(t.as_mut());
+        *u = t;
+    }
+    let ranks: Vec<usize> = us.iter().map(|u| u.ncols()).collect();
+    let core = core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?;
+    Ok(Hosvd {
+        shape: (rows, cols),
+        singular_values: sv,
+        ranks,
+        u: us,
+        core,
+        mask_used,
+        groups: groups.len(),
+        dropped_energy: dropped,
+    })
+}
+
+/// core = S ×ₙ Uₙᵀ, group by group: a group that depends on modes D contributes
+/// (S_D ×_{k∈D} U_kᵀ) ⊗_{k∉D} (column sums of U_k).
+#[allow(clippy::too_many_arguments)]
+fn core_from_groups<M: QlpvModel + ?Sized>(
+    model: &M,
+    grid: &Grid,
+    base: &[f64],
+    groups: &[Group],
+    constants: &[Option<Vec<f64>>],
+    us: &[Mat<f64>],
+    ranks: &[usize],
+    budget: usize,
+    e_all: usize,
+) -> Result<Vec<f64>> {
+    let nm = grid.dim();
+    let sizes = grid.sizes();
+    let colsum: Vec<Vec<f64>> = us.iter().map(|u| (0..u.ncols()).map(|j| (0..u.nrows()).map(|i| u[(i, j)]).sum()).collect()).collect();
+    let r_total: usize = ranks.iter().product();
+    let mut core = vec![0.0; r_total * e_all];
+    let mut idx = vec![0usize; nm];
+    for (group, cst) in groups.iter().zip(constants) {
+        let g = group.entries.len();
+        let dranks: Vec<usize> = group.modes.iter().map(|&k| ranks[k]).collect();
+        // proj has shape (ranks of D…, g) in C order.
+        let proj: Vec<f64> = if let Some(v) = cst {
+            v.clone()
+        } else {
+            let local = chunks_of(&group.modes, &sizes, g, budget).swap_remove(0);
+            let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
+            let plen: usize = dranks.iter().product::<usize>() * g;
+            let lshape: Vec<usize> = local.iter().map(|&k| sizes[k]).chain([g]).collect();
+            for_each_slab(
+                model,
+                grid,
+                base,
+                group,
+                &local,
+                || vec![0.0; plen],
+                |acc: &mut Vec<f64>, oidx, data| {
+                    // Project the local modes.
+                    let mut d = data.to_vec();
+                    let mut sh = lshape.clone();
+                    for (pos, &k) in local.iter().enumerate() {
+                        d = mode_product(&d, &sh, pos, us[k].transpose());
+                        sh[pos] = ranks[k];
+                    }
+                    // Spread over the outer modes with their weight rows.
+                    let lr: Vec<usize> = local.iter().map(|&k| ranks[k]).collect();
+                    let or: Vec<usize> = outer.iter().map(|&k| ranks[k]).collect();
+                    let nl: usize = lr.iter().product();
+                    let no: usize = or.iter().product();
+                    let mut li = vec![0; local.len()];
+                    let mut oi = vec![0; outer.len()];
+                    let mut di = vec![0; group.modes.len()];
+                    for o in 0..no {
+                        multi_index(o, &or, &mut oi);
+                        let w: f64 = outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| us[k][(gi, i)]).product();
+                        if w == 0.0 {
+                            continue;
+                        }
+                        for l in 0..nl {
+                            multi_index(l, &lr, &mut li);
+                            for (pos, &k) in group.modes.iter().enumerate() {
+                                di[pos] = if let Some(lp) = local.iter().position(|&m| m == k) {
+                                    li[lp]
+                                } else {
+                                    oi[outer.iter().position(|&m| m == k).unwrap()]
+                                };
+                            }
+                            let dst = crate::tensor::linear_index(&di, &dranks) * g;
+                            for gi in 0..g {
+                                acc[dst + gi] += w * d[l * g + gi];
+                            }
+                        }
+                    }
+                    Ok(())
+                },
+                |mut a, b| {
+                    a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                    Ok(a)
+                },
+            )?
+        };
+        // Broadcast into the full core.
+        let mut di = vec![0; group.modes.len()];
+        for lin in 0..r_total {
+            multi_index(lin, ranks, &mut idx);
+            let mut w = 1.0;
+            for k in 0..nm {
+                if let Some(pos) = group.modes.iter().position(|&m| m == k) {
+                    di[pos] = idx[k];
+                } else {
+                    w *= colsum[k][idx[k]];
+                }
+            }
+            if w == 0.0 {
+                continue;
+            }
+            let src = crate::tensor::linear_index(&di, &dranks) * g;
+            for (gi, &e) in group.entries.iter().enumerate() {
+                core[lin * e_all + e] = w * proj[src + gi];
+            }
+        }
+    }
+    Ok(core)
+}

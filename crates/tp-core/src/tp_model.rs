@@ -1,0 +1,372 @@
+//! The TP type polytopic model S(p) = 𝒮 ⊠ₙ wₙ(pₙ) (paper Definition 7, eq. 7): a core tensor of
+//! vertex systems and one discretised weighting matrix per parameter.
+
+use crate::error::{CoreError, Result};
+use crate::grid::Grid;
+use crate::hosvd::Hosvd;
+use crate::model::QlpvModel;
+use crate::sampling::eval_checked;
+use crate::tensor::multi_index;
+use crate::tolerances::Tolerances;
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// What to do with a parameter outside Ω.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum OutOfDomain {
+    /// Return [`CoreError::OutOfDomain`]. (Default.)
+    #[default]
+    Error,
+    /// Clamp each parameter to its interval (the weights saturate at the boundary).
+    Clamp,
+}
+
+/// A TP model: core 𝒮 of shape (I₁, …, I_N, rows, cols) and weighting matrices Wₙ (Mₙ × Iₙ)
+/// sampled on the grid.
+#[derive(Clone, Debug)]
+pub struct TpModel {
+    grid: Grid,
+    shape: (usize, usize),
+    core: Vec<f64>,
+    weights: Vec<Mat<f64>>,
+}
+
+impl TpModel {
+    /// Assembles a TP model from its parts.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the weights do not match the grid or the core size;
+    /// [`CoreError::NonFiniteInput`] for NaN/Inf.
+    pub fn from_parts(grid: Grid, shape: (usize, usize), core: Vec<f64>, weights: Vec<Mat<f64>>) -> Result<Self> {
+        if weights.len() != grid.dim() {
+            return Err(CoreError::shape("weighting matrices (one per parameter)", grid.dim(), weights.len()));
+        }
+        for (n, w) in weights.iter().enumerate() {
+            if w.nrows() != grid.axis(n).len() {
+                return Err(CoreError::shape(format!("rows of weighting matrix {n}"), grid.axis(n).len(), w.nrows()));
+            }
+            for j in 0..w.ncols() {
+                for i in 0..w.nrows() {
+                    if !w[(i, j)].is_finite() {
+                        return Err(CoreError::NonFiniteInput { what: "weighting matrix", row: i, col: j });
+                    }
+                }
+            }
+        }
+        let expect = weights.iter().map(|w| w.ncols()).product::<usize>() * shape.0 * shape.1;
+        if core.len() != expect {
+            return Err(CoreError::shape("core length", expect, core.len()));
+        }
+        if let Some(i) = core.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::NonFiniteInput { what: "core", row: i, col: 0 });
+        }
+        Ok(TpModel { grid, shape, core, weights })
+    }
+    /// The HOSVD-based canonical form as a TP model (weights = Uₙ).
+    pub fn from_hosvd(grid: &Grid, h: &Hosvd) -> Result<Self> {
+        Self::from_parts(grid.clone(), h.shape, h.core.clone(), h.u.clone())
+    }
+    /// The grid the weights are sampled on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    /// `(rows, cols)` of S(p).
+    pub fn shape(&self) -> (usize, usize) {
+        self.shape
+    }
+    /// Number of weighting functions per mode (I₁, …, I_N).
+    pub fn ranks(&self) -> Vec<usize> {
+        self.weights.iter().map(|w| w.ncols()).collect()
+    }
+    /// Number of vertex systems ∏ Iₙ.
+    pub fn vertex_count(&self) -> usize {
+        self.weights.iter().map(|w| w.ncols()).product()
+    }
+    /// The discretised weighting matrix of mode n (Mₙ × Iₙ).
+    pub fn weights(&self, n: usize) -> &Mat<f64> {
+        &self.weights[n]
+    }
+    /// All weighting matrices.
+    pub fn all_weights(&self) -> &[Mat<f64>] {
+        &self.weights
+    }
+    /// The core tensor (C order, shape (I₁, …, I_N, rows, cols)).
+    pub fn core(&self) -> &[f64] {
+        &self.core
+    }
+    /// Vertex system number `v` (C order over (i₁, …, i_N)) as a rows × cols matrix.
+    pub fn vertex(&self, v: usize) -> Mat<f64> {
+        let (r, c) = self.shape;
+        let e = r * c;
+        Mat::from_fn(r, c, |i, j| self.core[v * e + i * c + j])
+    }
+    /// All vertex systems in C order over (i₁, …, i_N).
+    pub fn vertices(&self) -> Vec<Mat<f64>> {
+        (0..self.vertex_count()).map(|v| self.vertex(v)).collect()
+    }
+    /// Multi-index (i₁, …, i_N) of vertex `v`.
+    pub fn vertex_index(&self, v: usize) -> Vec<usize> {
+        let mut idx = vec![0; self.grid.dim()];
+        multi_index(v, &self.ranks(), &mut idx);
+        idx
+    }
+
+    pub(crate) fn prepare_point(&self, p: &[f64], ood: OutOfDomain) -> Result<Vec<f64>> {
+        if p.len() != self.grid.dim() {
+            return Err(CoreError::shape("parameter vector", self.grid.dim(), p.len()));
+        }
+        p.iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                let iv = self.grid.axis(k).interval();
+                let ax = self.grid.axis(k).points();
+                let (lo, hi) = (ax[0], ax[ax.len() - 1]);
+                if !x.is_finite() {
+                    return Err(CoreError::OutOfDomain { axis: k, value: x, lower: iv.lower(), upper: iv.upper() });
+                }
+                if x < lo || x > hi {
+                    match ood {
+                        OutOfDomain::Clamp => Ok(x.clamp(lo, hi)),
+                        OutOfDomain::Error if iv.contains(x) => Ok(x.clamp(lo, hi)),
+                        OutOfDomain::Error => Err(CoreError::OutOfDomain { axis: k, value: x, lower: iv.lower(), upper: iv.upper() }),
+                    }
+                } else {
+                    Ok(x)
+                }
+            })
+            .collect()
+    }
+
+    /// The weights of every mode at p by linear interpolation of the discretised weights between
+    /// grid points (keeps SN and NN exactly). Writes mode n's weights into `out[n]`.
+    ///
+    /// Points of Ω beyond the first/last grid point (custom grids) take the end values.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`], [`CoreError::OutOfDomain`] (unless `ood` is `Clamp`).
+    pub fn weights_at(&self, p: &[f64], ood: OutOfDomain) -> Result<Vec<Vec<f64>>> {
+        let q = self.prepare_point(p, ood)?;
+        Ok((0..q.len()).map(|n| self.interp_mode(n, q[n])).collect())
+    }
+
+    pub(crate) fn interp_mode(&self, n: usize, x: f64) -> Vec<f64> {
+        let (i, t) = self.grid.axis(n).locate(x);
+        let w = &self.weights[n];
+        (0..w.ncols()).map(|j| (1.0 - t) * w[(i, j)] + t * w[(i + 1, j)]).collect()
+    }
+
+    /// S(p) = 𝒮 ⊠ₙ wₙ(pₙ) with interpolated weights (eq. 7), row-major into `out`.
+    pub fn eval_into(&self, p: &[f64], ood: OutOfDomain, out: &mut [f64]) -> Result<()> {
+        let w = self.weights_at(p, ood)?;
+        self.combine(&w, out)
+    }
+
+    /// S(p) with interpolated weights, as a matrix.
+    pub fn eval(&self, p: &[f64], ood: OutOfDomain) -> Result<Mat<f64>> {
+        let (r, c) = self.shape;
+        let mut out = vec![0.0; r * c];
+        self.eval_into(p, ood, &mut out)?;
+        Ok(Mat::from_fn(r, c, |i, j| out[i * c + j]))
+    }
+
+    /// Σ over vertices of ∏ₙ wₙ[iₙ] · 𝒮[i₁…i_N] for given per-mode weight vectors.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when a weight vector has the wrong length.
+    pub fn combine(&self, w: &[Vec<f64>], out: &mut [f64]) -> Result<()> {
+        let ranks = self.ranks();
+        let e = self.shape.0 * self.shape.1;
+        if w.len() != ranks.len() || w.iter().zip(&ranks).any(|(v, &r)| v.len() != r) {
+            return Err(CoreError::shape("weight vectors", format!("{ranks:?}"), format!("{:?}", w.iter().map(Vec::len).collect::<Vec<_>>())));
+        }
+        if out.len() != e {
+            return Err(CoreError::shape("output buffer", e, out.len()));
+        }
+        // Contract the first mode repeatedly: buffer shape (I_k, …, I_N, e).
+        let mut cur = self.core.clone();
+        for (k, wk) in w.iter().enumerate() {
+            let rest: usize = ranks[k + 1..].iter().product::<usize>() * e;
+            let mut next = vec![0.0; rest];
+            for (i, &wi) in wk.iter().enumerate() {
+                if wi != 0.0 {
+                    for (o, s) in next.iter_mut().zip(&cur[i * rest..(i + 1) * rest]) {
+                        *o += wi * s;
+                    }
+                }
+            }
+            cur = next;
+        }
+        out.copy_from_slice(&cur);
+        Ok(())
+    }
+
+    /// The per-vertex weights ∏ₙ wₙ[iₙ] (C order) for per-mode weight vectors: the convex
+    /// combination coefficients a polytopic controller uses.
+    pub fn vertex_weights(&self, w: &[Vec<f64>]) -> Vec<f64> {
+        let ranks = self.ranks();
+        let mut idx = vec![0; ranks.len()];
+        (0..self.vertex_count())
+            .map(|v| {
+                multi_index(v, &ranks, &mut idx);
+                idx.iter().zip(w).map(|(&i, wn)| wn[i]).product()
+            })
+            .collect()
+    }
+
+    /// Replaces the weighting matrix of mode `n` by `w_new` (Mₙ × k) and recomputes the core by
+    /// least squares along that mode: 𝒮' = 𝒮 ×ₙ (W_new⁺ Wₙ), the best fit of the current model's
+    /// sampled tensor (exact when span(W_new) ⊇ span(Wₙ), as for every convex hull).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] for wrong row count; [`CoreError::NoConvergence`].
+    pub fn with_mode_weights(&self, n: usize, w_new: Mat<f64>) -> Result<TpModel> {
+        let w_old = &self.weights[n];
+        if w_new.nrows() != w_old.nrows() {
+            return Err(CoreError::shape(format!("rows of new weighting matrix {n}"), w_old.nrows(), w_new.nrows()));
+        }
+        let (pinv, _) = crate::linalg::pinv(w_new.as_ref(), Tolerances::default().reconstruction)?;
+        let t = crate::linalg::mul(pinv.as_ref(), w_old.as_ref());
+        let mut shape = self.ranks();
+        shape.push(self.shape.0 * self.shape.1);
+        let core = crate::tensor::mode_product(&self.core, &shape, n, t.as_ref());
+        let mut weights = self.weights.clone();
+        weights[n] = w_new;
+        TpModel::from_parts(self.grid.clone(), self.shape, core, weights)
+    }
+
+    /// The exact continuous weighting functions of eq. (10), reconstructed from `model` itself.
+    ///
+    /// # Errors
+    /// [`CoreError::WeightReconstruction`] when the stacked basis of eq. (10) is rank deficient.
+    pub fn exact_weights<'m, M: QlpvModel + ?Sized>(&'m self, model: &'m M) -> Result<ExactWeights<'m, M>> {
+        ExactWeights::new(self, model)
+    }
+}
+
+/// Evaluator of the continuous weighting functions of eq. (10):
+/// wₙ(pₙ) = (S(x))₍₃₎ · ((𝒮 ⊠_{k≠n} w_{k}(g_{k,iₖ}))₍ₙ₎)⁺,
+/// where x has pₙ in place n and grid values elsewhere. One fixed grid line is often not enough
+/// (the slice can be rank deficient), so several grid lines are stacked; when the mode's weights
+/// are sum-normalised, the SN row Σwᵢ = 1 is appended, which fixes the weights even when the
+/// vertex systems of that mode are linearly dependent (r + 1 vertices of an r-dimensional set).
+pub struct ExactWeights<'m, M: QlpvModel + ?Sized> {
+    tp: &'m TpModel,
+    model: &'m M,
+    /// Per mode: the grid-line points (fixed parameters) and the pseudo-inverse (K·e + sn) × Iₙ.
+    lines: Vec<Vec<Vec<f64>>>,
+    pinvs: Vec<Mat<f64>>,
+    sn: Vec<bool>,
+}
+
+impl<'m, M: QlpvModel + ?Sized> ExactWeights<'m, M> {
+    fn new(tp: &'m TpModel, model: &'m M) -> Result<Self> {
+        let grid = &tp.grid;
+        let nm = grid.dim();
+        if model.nparams() != nm || model.shape() != tp.shape {
+            return Err(CoreError::shape(
+                "model vs TP model (N, rows, cols)",
+                format!("{:?}", (nm, tp.shape)),
+                format!("{:?}", (model.nparams(), model.shape())),
+            ));
+        }
+        let e = tp.shape.0 * tp.shape.1;
+        let tol = Tolerances::default();
+        let ranks = tp.ranks();
+        let mut lines = Vec::with_capacity(nm);
+        let mut pinvs = Vec::with_capacity(nm);
+        let mut sn = Vec::with_capacity(nm);
+        for n in 0..nm {
+            let w = &tp.weights[n];
+            let is_sn = (0..w.nrows()).all(|i| ((0..w.ncols()).map(|j| w[(i, j)]).sum::<f64>() - 1.0).abs() <= 1e-9);
+            sn.push(is_sn);
+            let fracs = [0.0, 1.0, 0.5, 1.0 / 3.0, 2.0 / 3.0, 0.25, 0.75, 1.0 / 6.0, 5.0 / 6.0];
+            let mut chosen: Vec<Vec<usize>> = Vec::new();
+            let mut ok = None;
+            for (step, f) in fracs.iter().enumerate() {
+                let li: Vec<usize> =
+                    (0..nm).map(|k| ((grid.axis(k).len() - 1) as f64 * f).round() as usize).collect();
+                chosen.push(li);
+                if step < 1 && nm > 1 {
+                    continue;
+                }
+                // B: Iₙ × (K·e [+1]).
+                let kk = chosen.len();
+                let extra = usize::from(is_sn);
+                let b = Mat::from_fn(ranks[n], kk * e + extra, |i, col| {
+                    if col == kk * e {
+                        return 1.0;
+                    }
+                    let (line, ent) = (col / e, col % e);
+                    let mut ws: Vec<Vec<f64>> = (0..nm)
+                        .map(|k| {
+                            let row = chosen[line][k];
+                            (0..ranks[k]).map(|j| tp.weights[k][(row, j)]).collect()
+                        })
+                        .collect();
+                    ws[n] = (0..ranks[n]).map(|j| if j == i { 1.0 } else { 0.0 }).collect();
+                    let mut out = vec![0.0; e];
+                    tp.combine(&ws, &mut out).expect("shapes checked");
+                    out[ent]
+                });
+                let (p, rank) = crate::linalg::pinv(b.as_ref(), tol.reconstruction)?;
+                if rank == ranks[n] {
+                    ok = Some(p);
+                    break;
+                }
+            }
+            let Some(p) = ok else {
+                return Err(CoreError::WeightReconstruction {
+                    mode: n,
+                    reason: "the vertex systems restricted to the chosen grid lines are rank deficient".into(),
+                });
+            };
+            lines.push(
+                chosen
+                    .iter()
+                    .map(|li| (0..nm).map(|k| grid.axis(k).points()[li[k]]).collect())
+                    .collect(),
+            );
+            pinvs.push(p);
+        }
+        Ok(ExactWeights { tp, model, lines, pinvs, sn })
+    }
+
+    /// The exact weights of every mode at p (eq. 10).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`], [`CoreError::OutOfDomain`], model failures.
+    pub fn at(&self, p: &[f64], ood: OutOfDomain) -> Result<Vec<Vec<f64>>> {
+        let q = if ood == OutOfDomain::Clamp {
+            self.tp.prepare_point(p, ood)?
+        } else {
+            self.tp.grid.domain().check_point(p)?;
+            p.to_vec()
+        };
+        let e = self.tp.shape.0 * self.tp.shape.1;
+        let mut buf = vec![0.0; e];
+        let mut out = Vec::with_capacity(q.len());
+        for n in 0..q.len() {
+            let kk = self.lines[n].len();
+            let extra = usize::from(self.sn[n]);
+            let mut y = vec![0.0; kk * e + extra];
+            for (l, line) in self.lines[n].iter().enumerate() {
+                let mut x = line.clone();
+                x[n] = q[n];
+                eval_checked(self.model, &x, &mut buf)?;
+                y[l * e..(l + 1) * e].copy_from_slice(&buf);
+            }
+            if extra == 1 {
+                y[kk * e] = 1.0;
+            }
+            let pinv = &self.pinvs[n];
+            out.push((0..pinv.ncols()).map(|j| (0..pinv.nrows()).map(|i| y[i] * pinv[(i, j)]).sum()).collect());
+        }
+        Ok(out)
+    }
+
+    /// S(p) with exact weights, row-major into `out`.
+    pub fn eval_into(&self, p: &[f64], ood: OutOfDomain, out: &mut [f64]) -> Result<()> {
+        let w = self.at(p, ood)?;
+        self.tp.combine(&w, out)
+    }
+}

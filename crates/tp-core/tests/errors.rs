@@ -1,0 +1,147 @@
+//! One test per typed error of tp-core's transformation.
+
+use tp_core::*;
+
+fn omega2() -> Domain {
+    Domain::new(&[(0.0, 1.0), (-1.0, 1.0)]).unwrap()
+}
+
+#[test]
+fn domain_errors() {
+    assert!(matches!(Domain::new(&[]), Err(CoreError::EmptyDomain)));
+    assert!(matches!(Domain::new(&[(0.0, 1.0), (2.0, 1.0)]), Err(CoreError::InvalidInterval { axis: 1, .. })));
+    assert!(matches!(Domain::new(&[(1.0, 1.0)]), Err(CoreError::InvalidInterval { axis: 0, .. })));
+    assert!(matches!(Domain::new(&[(f64::NAN, 1.0)]), Err(CoreError::InvalidInterval { .. })));
+    assert!(matches!(Domain::new(&[(0.0, f64::INFINITY)]), Err(CoreError::InvalidInterval { .. })));
+}
+
+#[test]
+fn grid_errors() {
+    let d = omega2();
+    assert!(matches!(Grid::equidistant(&d, &[5]), Err(CoreError::Shape { .. })));
+    assert!(matches!(Grid::equidistant(&d, &[5, 1]), Err(CoreError::TooFewPoints { axis: 1, points: 1 })));
+    assert!(matches!(Grid::new(&d, &[Spacing::Chebyshev(0), Spacing::Equidistant(3)]), Err(CoreError::TooFewPoints { axis: 0, .. })));
+    let bad = Grid::new(&d, &[Spacing::Custom(vec![0.0, 0.5, 0.5]), Spacing::Equidistant(3)]);
+    assert!(matches!(bad, Err(CoreError::InvalidGridPoint { axis: 0, index: 2, .. })));
+    let nan = Grid::new(&d, &[Spacing::Custom(vec![0.0, f64::NAN]), Spacing::Equidistant(3)]);
+    assert!(matches!(nan, Err(CoreError::InvalidGridPoint { index: 1, .. })));
+    let out = Grid::new(&d, &[Spacing::Equidistant(3), Spacing::Custom(vec![-2.0, 0.0, 1.0])]);
+    assert!(matches!(out, Err(CoreError::GridOutsideDomain { axis: 1, .. })));
+    assert!(matches!(Grid::new(&d, &[Spacing::Custom(vec![0.5]), Spacing::Equidistant(3)]), Err(CoreError::TooFewPoints { .. })));
+}
+
+#[test]
+fn nan_and_inf_from_the_model_name_the_grid_point() {
+    let d = omega2();
+    let grid = Grid::equidistant(&d, &[5, 5]).unwrap();
+    // 1/(x − 0.5) is infinite at the grid point x = 0.5.
+    let f = FnModel::scalar(2, |p| 1.0 / (p[0] - 0.5) + p[1]);
+    for mask in [MaskSource::None, MaskSource::default()] {
+        let err = hosvd(&f, &grid, &HosvdSettings { mask, ..Default::default() }).unwrap_err();
+        match err {
+            CoreError::NonFiniteSample { point, row: 0, col: 0, value } => {
+                assert_eq!(point[0], 0.5);
+                assert!(value.is_infinite());
+            }
+            e => panic!("unexpected {e}"),
+        }
+    }
+    let g = FnModel::new(2, 2, 1, |p, s| {
+        s[0] = 1.0;
+        s[1] = if p[1] > 0.4 { f64::NAN } else { p[1] };
+    });
+    let err = hosvd(&g, &grid, &HosvdSettings { mask: MaskSource::None, ..Default::default() }).unwrap_err();
+    assert!(matches!(err, CoreError::NonFiniteSample { row: 1, col: 0, .. }), "{err}");
+    assert!(err.to_string().contains("NaN"));
+}
+
+#[test]
+fn model_errors_carry_the_point_and_source() {
+    let grid = Grid::equidistant(&omega2(), &[4, 4]).unwrap();
+    let f = FnModel::fallible(2, 1, 1, |p, s| {
+        if p[0] > 0.9 {
+            return Err("callback exploded".into());
+        }
+        s[0] = p[0];
+        Ok(())
+    });
+    let err = hosvd(&f, &grid, &HosvdSettings { mask: MaskSource::None, ..Default::default() }).unwrap_err();
+    assert!(matches!(err, CoreError::Model { .. }));
+    assert!(err.to_string().contains("callback exploded"));
+}
+
+#[test]
+fn shape_errors() {
+    let grid = Grid::equidistant(&omega2(), &[4, 4]).unwrap();
+    let f3 = FnModel::scalar(3, |p| p[0]);
+    assert!(matches!(hosvd(&f3, &grid, &HosvdSettings::default()), Err(CoreError::Shape { .. })));
+    let f = FnModel::scalar(2, |p| p[0] * p[1]);
+    let caps = HosvdSettings { ranks: RankSelection::Cap(vec![1]), ..Default::default() };
+    assert!(matches!(hosvd(&f, &grid, &caps), Err(CoreError::Shape { .. })));
+    let bad_mask = DependencyMask::none(2, 2, 2).unwrap();
+    assert!(matches!(FnModel::scalar(2, |p| p[0]).with_mask(bad_mask.clone()), Err(CoreError::Shape { .. })));
+    assert!(matches!(
+        hosvd(&f, &grid, &HosvdSettings { mask: MaskSource::Given(bad_mask), ..Default::default() }),
+        Err(CoreError::Shape { .. })
+    ));
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    assert!(matches!(tp.eval(&[0.5], OutOfDomain::Error), Err(CoreError::Shape { .. })));
+    assert!(matches!(Samples::from_data(vec![2, 2], 1, 1, vec![0.0; 3]), Err(CoreError::Shape { .. })));
+    assert!(matches!(Samples::from_data(vec![2], 1, 1, vec![0.0, f64::NAN]), Err(CoreError::NonFiniteInput { .. })));
+}
+
+#[test]
+fn grid_too_coarse_for_the_rank() {
+    // e^{xy} has full numerical rank on a 4-point axis.
+    let f = FnModel::scalar(2, |p| (3.0 * p[0] * p[1]).exp());
+    let grid = Grid::equidistant(&omega2(), &[4, 30]).unwrap();
+    let err = hosvd(&f, &grid, &HosvdSettings::default()).unwrap_err();
+    assert!(matches!(err, CoreError::GridTooCoarse { mode: 0, points: 4, rank: 4, .. }), "{err}");
+    // A cap is an explicit choice and is accepted.
+    assert!(hosvd(&f, &grid, &HosvdSettings { ranks: RankSelection::Cap(vec![3, 3]), ..Default::default() }).is_ok());
+}
+
+#[test]
+fn invalid_settings() {
+    let grid = Grid::equidistant(&omega2(), &[4, 4]).unwrap();
+    let f = FnModel::scalar(2, |p| p[0]);
+    let s = HosvdSettings { slab_elements: 0, ..Default::default() };
+    assert!(matches!(hosvd(&f, &grid, &s), Err(CoreError::InvalidSetting { name: "slab_elements", .. })));
+    let s = HosvdSettings { ranks: RankSelection::Relative(-1.0), ..Default::default() };
+    assert!(matches!(hosvd(&f, &grid, &s), Err(CoreError::InvalidSetting { .. })));
+    let s = HosvdSettings { ranks: RankSelection::Cap(vec![0, 1]), ..Default::default() };
+    assert!(matches!(hosvd(&f, &grid, &s), Err(CoreError::InvalidSetting { .. })));
+    assert!(matches!(sample(&f, &grid, 10), Err(CoreError::InvalidSetting { name: "max_bytes", .. })));
+}
+
+#[test]
+fn out_of_domain_and_non_finite_points() {
+    let grid = Grid::equidistant(&omega2(), &[4, 4]).unwrap();
+    let f = FnModel::scalar(2, |p| p[0] + p[1]);
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    assert!(matches!(tp.eval(&[0.5, 2.0], OutOfDomain::Error), Err(CoreError::OutOfDomain { axis: 1, .. })));
+    assert!(matches!(tp.eval(&[f64::NAN, 0.0], OutOfDomain::Clamp), Err(CoreError::OutOfDomain { axis: 0, .. })));
+    let ex = tp.exact_weights(&f).unwrap();
+    assert!(matches!(ex.at(&[2.0, 0.0], OutOfDomain::Error), Err(CoreError::OutOfDomain { .. })));
+    assert!(ex.at(&[2.0, 0.0], OutOfDomain::Clamp).is_ok());
+}
+
+#[test]
+fn from_parts_validates() {
+    let grid = Grid::equidistant(&omega2(), &[3, 3]).unwrap();
+    let w = faer::Mat::<f64>::zeros(3, 1);
+    assert!(matches!(TpModel::from_parts(grid.clone(), (1, 1), vec![0.0], vec![w.clone()]), Err(CoreError::Shape { .. })));
+    assert!(matches!(TpModel::from_parts(grid.clone(), (1, 1), vec![0.0; 2], vec![w.clone(), w.clone()]), Err(CoreError::Shape { .. })));
+    let mut bad = w.clone();
+    bad[(1, 0)] = f64::INFINITY;
+    assert!(matches!(TpModel::from_parts(grid, (1, 1), vec![0.0], vec![bad, w]), Err(CoreError::NonFiniteInput { .. })));
+}
+
+#[test]
+fn reconstruction_fails_loudly_for_a_model_that_is_not_the_one_transformed() {
+    let grid = Grid::equidistant(&omega2(), &[5, 5]).unwrap();
+    let f = FnModel::scalar(2, |p| p[0] + p[1]);
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    let other = FnModel::scalar(3, |p| p[0]);
+    assert!(matches!(tp.exact_weights(&other), Err(CoreError::Shape { .. })));
+}

@@ -1,0 +1,2 @@
+//! Built-in models.
+pub mod wing;

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Runs every test of the project: the Rust workspace (unit, integration, doc tests) and the
+# Python package's pytest suite in a fresh virtual environment. Needs only cargo, python3 and
+# the package registries.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo test (workspace)"
+cargo test --workspace --release
+
+echo "== python: venv, build, pytest"
+VENV="${TPKIT_VENV:-target/py-venv}"
+if [ ! -x "$VENV/bin/python" ]; then
+  python3 -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install --quiet --upgrade pip
+"$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7"
+rm -rf target/wheels
+"$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
+"$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl
+"$VENV/bin/python" -m pytest -q py/tests

@@ -1,0 +1,12 @@
+//! # tpkit
+//!
+//! TP (tensor product) model transformation, convex hull manipulation and LMI-based control
+//! design for qLPV systems, after Takarics & Baranyi, *Friction Compensation in TP Model Form –
+//! Aeroelastic Wing as an Example System*.
+//!
+//! The workspace crates are re-exported: [`core`] (grids, sampling, HOSVD, TP models, hulls),
+//! [`lmi`] (LMI synthesis over Clarabel) and [`sim`] (models, simulation, metrics).
+
+pub use tp_core as core;
+pub use tp_lmi as lmi;
+pub use tp_sim as sim;

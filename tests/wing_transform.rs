@@ -1,0 +1,61 @@
+//! The wing-shaped 4-parameter 4 × 5 model: mask, detected mask and streaming all equal the dense
+//! full-array HOSVD; the paper's ranks and friction singular values.
+
+use tpkit::core::*;
+use tpkit::sim::{AeroelasticWing, WingQlpv};
+
+fn omega() -> Domain {
+    Domain::new(&[(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]).unwrap()
+}
+
+#[test]
+fn wing_hosvd_paths_agree_with_full_array_hosvd() {
+    let wing = AeroelasticWing::default().qlpv();
+    // Unequal, even sizes so that no index mix-up can hide and no node sits on v = 0.
+    let grid = Grid::equidistant(&omega(), &[9, 8, 10, 12]).unwrap();
+    let full = hosvd_full(&sample(&wing, &grid, 1 << 30).unwrap(), &HosvdSettings::default()).unwrap();
+    let given = hosvd(&wing, &grid, &HosvdSettings::default()).unwrap();
+    assert_eq!(given.mask_used(), MaskUsed::Given);
+    let detected = hosvd(&Masked { model: &wing, mask: None }, &grid, &HosvdSettings::default()).unwrap();
+    assert_eq!(detected.mask_used(), MaskUsed::Detected);
+    let streamed = hosvd(&wing, &grid, &HosvdSettings { mask: MaskSource::None, slab_elements: 500, ..Default::default() }).unwrap();
+    for h in [&given, &detected, &streamed] {
+        assert_eq!(h.ranks(), &[3, 2, 2, 2]);
+        assert_eq!(h.ranks(), full.ranks());
+        for n in 0..4 {
+            for i in 0..h.ranks()[n] {
+                let (a, b) = (h.singular_values()[n][i], full.singular_values()[n][i]);
+                assert!((a - b).abs() <= 1e-9 * b, "mode {n} σ{i}: {a} vs {b}");
+            }
+            // Same subspace and, with the sign convention, the same vectors.
+            let (u, v) = (h.u(n), full.u(n));
+            for j in 0..u.ncols() {
+                for i in 0..u.nrows() {
+                    assert!((u[(i, j)] - v[(i, j)]).abs() < 1e-8, "mode {n} U[{i},{j}]");
+                }
+            }
+        }
+        let scale = full.core().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (a, b) in h.core().iter().zip(full.core()) {
+            assert!((a - b).abs() <= 1e-9 * scale);
+        }
+    }
+    // The detector finds exactly the wing's structure.
+    let mask = detect_dependencies(&Masked { model: &wing, mask: None }, &omega(), &ProbeSettings::default()).unwrap();
+    assert_eq!(mask, WingQlpv::mask());
+}
+
+#[test]
+fn paper_grid_ranks_and_friction_singular_values() {
+    let wing = AeroelasticWing::default().qlpv();
+    let grid = Grid::equidistant(&omega(), &[102; 4]).unwrap();
+    let (tp, rep) = tp_transform(&wing, &grid, &TransformSettings::default()).unwrap();
+    assert_eq!(rep.ranks, vec![3, 2, 2, 2]);
+    assert_eq!(tp.vertex_count(), 24);
+    // The calibrated friction (wing-model.md) reproduces the paper's friction singular values.
+    assert!((rep.singular_values[2][1] - 1009.52).abs() < 0.01, "{}", rep.singular_values[2][1]);
+    assert!((rep.singular_values[3][1] - 51.7953).abs() < 1e-3, "{}", rep.singular_values[3][1]);
+    // Exact weights (eq. 10) reconstruct the model off the grid.
+    let acc = rep.accuracy.unwrap();
+    assert!(acc.max_abs_exact.unwrap() < 1e-10 * acc.max_abs_model);
+}

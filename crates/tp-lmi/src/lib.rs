@@ -1,1 +1,36 @@
-//! placeholder
+//! # tp-lmi: LMI synthesis on polytopic (TP) models over Clarabel
+//!
+//! Vertex systems in ([`PolytopicSystem`]), LMIs built as affine matrix expressions ([`Expr`],
+//! [`LmiProblem`]), compiled to Clarabel's conic standard form with one PSD cone per block
+//! (the svec convention is in [`svec`]), solved, and **verified**: every block's minimum
+//! eigenvalue is checked against its margin ([`Verification`]). Infeasibility is a status
+//! ([`LmiStatus`]), never a panic or a silent success.
+//!
+//! The theorems ([`theorems`]) are the decay-rate controller and observer of Tanaka & Wang and
+//! their combination, the paper's Theorem 1, with input/output constraints and a decay-rate
+//! bisection.
+//!
+//! Clarabel's dense kernels come from `tp-lapack` (pure Rust, on faer) by default, or from the
+//! system OpenBLAS with the `openblas` feature.
+#![warn(missing_docs)]
+
+#[cfg(feature = "faer-lapack")]
+use tp_lapack as _;
+
+pub mod error;
+pub mod expr;
+pub mod problem;
+pub mod solve;
+pub mod svec;
+pub mod system;
+pub mod theorems;
+
+pub use error::{LmiError, Result};
+pub use expr::{Expr, MatVar, ScalarVar, SymVar};
+pub use problem::{LmiBlock, LmiProblem};
+pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
+pub use system::PolytopicSystem;
+pub use theorems::{
+    ControllerDesign, ControllerObjective, ControllerSettings, DecayRateReport, ObserverDesign, ObserverSettings,
+    OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
+};

@@ -1,0 +1,114 @@
+//! An LMI problem: variables, semidefinite constraints F(x) ⪰ margin·I and a linear objective,
+//! compiled to Clarabel's standard form (one PSD cone per block).
+
+use crate::error::{LmiError, Result};
+use crate::expr::{Expr, MatVar, ScalarVar, SymVar};
+use crate::svec::{svec_index, svec_len};
+
+/// One constraint F(x) − margin·I ⪰ 0.
+#[derive(Clone, Debug)]
+pub struct LmiBlock {
+    /// F(x).
+    pub expr: Expr,
+    /// Required margin (> 0 for a strict inequality).
+    pub margin: f64,
+    /// A label for reports ("vertex 3", "pair (1, 4)", …).
+    pub label: String,
+}
+
+/// Variables, LMI constraints and a linear objective (minimised).
+#[derive(Clone, Debug, Default)]
+pub struct LmiProblem {
+    nvars: usize,
+    blocks: Vec<LmiBlock>,
+    objective: Vec<(usize, f64)>,
+}
+
+impl LmiProblem {
+    /// An empty problem.
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// A new symmetric n × n variable.
+    pub fn sym_var(&mut self, n: usize) -> SymVar {
+        let v = SymVar { offset: self.nvars, n };
+        self.nvars += svec_len(n);
+        v
+    }
+    /// A new rows × cols variable.
+    pub fn mat_var(&mut self, rows: usize, cols: usize) -> MatVar {
+        let v = MatVar { offset: self.nvars, rows, cols };
+        self.nvars += rows * cols;
+        v
+    }
+    /// A new scalar variable.
+    pub fn scalar_var(&mut self) -> ScalarVar {
+        let v = ScalarVar { index: self.nvars };
+        self.nvars += 1;
+        v
+    }
+    /// Number of scalar decision variables.
+    pub fn num_vars(&self) -> usize {
+        self.nvars
+    }
+    /// The constraints.
+    pub fn blocks(&self) -> &[LmiBlock] {
+        &self.blocks
+    }
+    /// Adds F(x) ⪰ margin·I (margin > 0 makes it strict with an explicit margin).
+    ///
+    /// # Errors
+    /// [`LmiError::Shape`] for a non-square F, [`LmiError::NotSymmetric`], [`LmiError::NonFinite`].
+    pub fn psd(&mut self, expr: Expr, margin: f64, label: impl Into<String>) -> Result<()> {
+        let (r, c) = expr.dims();
+        if r != c {
+            return Err(LmiError::shape("LMI block", "square", format!("{r} × {c}")));
+        }
+        if !margin.is_finite() {
+            return Err(LmiError::NonFinite { what: "LMI margin".into() });
+        }
+        let block = self.blocks.len();
+        let mut asym = 0.0f64;
+        let mut scale = 0.0f64;
+        for m in std::iter::once(&expr.c0).chain(expr.terms.iter().map(|t| &t.1)) {
+            for i in 0..r {
+                for j in 0..r {
+                    if !m[(i, j)].is_finite() {
+                        return Err(LmiError::NonFinite { what: format!("LMI block {block}") });
+                    }
+                    asym = asym.max((m[(i, j)] - m[(j, i)]).abs());
+                    scale = scale.max(m[(i, j)].abs());
+                }
+            }
+        }
+        if asym > 1e-10 * scale.max(1.0) {
+            return Err(LmiError::NotSymmetric { block, asymmetry: asym });
+        }
+        self.blocks.push(LmiBlock { expr, margin, label: label.into() });
+        Ok(())
+    }
+    /// Adds F(x) ⪯ −margin·I.
+    pub fn nsd(&mut self, expr: Expr, margin: f64, label: impl Into<String>) -> Result<()> {
+        self.psd(expr.scale(-1.0), margin, label)
+    }
+    /// Sets the objective to minimise c·s for a scalar variable s (replaces any previous one).
+    pub fn minimize_scalar(&mut self, s: ScalarVar, c: f64) {
+        self.objective = vec![(s.index, c)];
+    }
+    /// Sets the objective to minimise trace(X).
+    pub fn minimize_trace(&mut self, x: SymVar) {
+        self.objective = (0..x.n).map(|i| (x.offset + svec_index(i, i), 1.0)).collect();
+    }
+    /// The objective coefficients (dense).
+    pub(crate) fn q(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.nvars];
+        for &(i, c) in &self.objective {
+            q[i] += c;
+        }
+        q
+    }
+    /// Objective value at x.
+    pub fn objective_value(&self, x: &[f64]) -> f64 {
+        self.objective.iter().map(|&(i, c)| c * x[i]).sum()
+    }
+}

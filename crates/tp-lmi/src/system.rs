@@ -1,0 +1,129 @@
+//! Polytopic (TP) systems: vertex matrices (A_r, B_r, C_r), r = 1…R.
+
+use crate::error::{LmiError, Result};
+use faer::Mat;
+use tp_core::TpModel;
+
+/// The vertex systems of a polytopic model ẋ = Σ w_r(p)(A_r x + B_r u), y = Σ w_r(p) C_r x.
+#[derive(Clone, Debug)]
+pub struct PolytopicSystem {
+    a: Vec<Mat<f64>>,
+    b: Vec<Mat<f64>>,
+    c: Vec<Mat<f64>>,
+}
+
+fn check(what: &str, ms: &[Mat<f64>], r: usize, c: usize) -> Result<()> {
+    for (k, m) in ms.iter().enumerate() {
+        if m.nrows() != r || m.ncols() != c {
+            return Err(LmiError::shape(format!("{what}[{k}]"), format!("{r} × {c}"), format!("{} × {}", m.nrows(), m.ncols())));
+        }
+        for j in 0..c {
+            for i in 0..r {
+                if !m[(i, j)].is_finite() {
+                    return Err(LmiError::NonFinite { what: format!("{what}[{k}]") });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+impl PolytopicSystem {
+    /// Vertex systems from per-vertex A (n × n), B (n × m), C (q × n).
+    ///
+    /// # Errors
+    /// [`LmiError::NoVertices`], [`LmiError::Shape`], [`LmiError::NonFinite`].
+    pub fn new(a: Vec<Mat<f64>>, b: Vec<Mat<f64>>, c: Vec<Mat<f64>>) -> Result<Self> {
+        if a.is_empty() {
+            return Err(LmiError::NoVertices);
+        }
+        let r = a.len();
+        if b.len() != r || c.len() != r {
+            return Err(LmiError::shape("vertex counts (A, B, C)", r, format!("({}, {}, {})", a.len(), b.len(), c.len())));
+        }
+        let n = a[0].nrows();
+        let m = b[0].ncols();
+        let q = c[0].nrows();
+        check("A", &a, n, n)?;
+        check("B", &b, n, m)?;
+        check("C", &c, q, n)?;
+        Ok(PolytopicSystem { a, b, c })
+    }
+    /// From a TP model whose S(p) is [A B] (n × (n + m)) or [A B; C D] ((n + q) × (n + m));
+    /// `c` supplies a constant C when S(p) holds only [A B].
+    ///
+    /// # Errors
+    /// [`LmiError::Shape`] when the sizes do not fit.
+    pub fn from_tp(tp: &TpModel, n: usize, m: usize, c: Option<&Mat<f64>>) -> Result<Self> {
+        let (rows, cols) = tp.shape();
+        if cols != n + m || rows < n {
+            return Err(LmiError::shape("TP model S(p)", format!("{n}(+q) × {}", n + m), format!("{rows} × {cols}")));
+        }
+        let q = rows - n;
+        if q == 0 && c.is_none() {
+            return Err(LmiError::shape("output matrix", "C rows in S(p) or a constant C", "neither"));
+        }
+        let (mut aa, mut bb, mut cc) = (Vec::new(), Vec::new(), Vec::new());
+        for v in tp.vertices() {
+            aa.push(v.as_ref().submatrix(0, 0, n, n).to_owned());
+            bb.push(v.as_ref().submatrix(0, n, n, m).to_owned());
+            cc.push(match c {
+                Some(c) => c.clone(),
+                None => v.as_ref().submatrix(n, 0, q, n).to_owned(),
+            });
+        }
+        Self::new(aa, bb, cc)
+    }
+    /// Number of vertices R.
+    pub fn len(&self) -> usize {
+        self.a.len()
+    }
+    /// Never true (at least one vertex).
+    pub fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+    /// States n.
+    pub fn nstates(&self) -> usize {
+        self.a[0].nrows()
+    }
+    /// Inputs m.
+    pub fn ninputs(&self) -> usize {
+        self.b[0].ncols()
+    }
+    /// Outputs q.
+    pub fn noutputs(&self) -> usize {
+        self.c[0].nrows()
+    }
+    /// A_r.
+    pub fn a(&self, r: usize) -> &Mat<f64> {
+        &self.a[r]
+    }
+    /// B_r.
+    pub fn b(&self, r: usize) -> &Mat<f64> {
+        &self.b[r]
+    }
+    /// C_r.
+    pub fn c(&self, r: usize) -> &Mat<f64> {
+        &self.c[r]
+    }
+    /// The dual system (A_rᵀ, C_rᵀ, B_rᵀ): observer design is state feedback on it.
+    pub fn dual(&self) -> Self {
+        PolytopicSystem {
+            a: self.a.iter().map(|m| m.transpose().to_owned()).collect(),
+            b: self.c.iter().map(|m| m.transpose().to_owned()).collect(),
+            c: self.b.iter().map(|m| m.transpose().to_owned()).collect(),
+        }
+    }
+
+    /// Seeded random vertex systems for tests and benchmarks: A_r = A₀ + 0.1·N(0,1),
+    /// B_r = B₀ + 0.02·N(0,1) around a random nominal (A₀, B₀), and C = [I 0] (q × n).
+    pub fn random(seed: u64, vertices: usize, n: usize, m: usize, q: usize) -> Self {
+        let mut g = tp_core::rng::SplitMix64::new(seed);
+        let a0 = Mat::from_fn(n, n, |_, _| g.normal());
+        let b0 = Mat::from_fn(n, m, |_, _| g.normal());
+        let c0 = Mat::from_fn(q, n, |i, j| if i == j { 1.0 } else { 0.0 });
+        let a = (0..vertices).map(|_| &a0 + Mat::from_fn(n, n, |_, _| 0.1 * g.normal())).collect();
+        let b = (0..vertices).map(|_| &b0 + Mat::from_fn(n, m, |_, _| 0.02 * g.normal())).collect();
+        PolytopicSystem { a, b, c: vec![c0; vertices] }
+    }
+}

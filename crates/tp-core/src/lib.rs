@@ -29,6 +29,7 @@ pub mod domain;
 pub mod error;
 mod factor;
 pub mod grid;
+pub mod hull;
 pub mod hosvd;
 pub(crate) mod linalg;
 pub mod model;

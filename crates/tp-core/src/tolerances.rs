@@ -19,7 +19,8 @@ pub struct Tolerances {
     pub sn: f64,
     /// Non-negativity check of hull weights: wᵢ ≥ −`nn` at every grid point.
     pub nn: f64,
-    /// Affine pre-reduction of hulls: directions with σᵢ ≤ `affine` · σ₁ are dropped.
+    /// Affine pre-reduction of hulls: directions of the centred weights with σᵢ ≤ `affine`·‖U‖_F
+    /// are dropped.
     pub affine: f64,
     /// Reconstruction of the continuous weights (eq. 10): the stacked basis must have
     /// σ_min ≥ `reconstruction` · σ_max.

@@ -234,6 +234,28 @@ impl TpModel {
         TpModel::from_parts(self.grid.clone(), self.shape, core, weights)
     }
 
+    /// Replaces the weights of mode `n` by W (Mₙ × k) given U = W·T with T (k × Iₙ): the core
+    /// becomes 𝒮 ×ₙ T, so the model is unchanged wherever U = W·T holds.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when W or T do not fit.
+    pub fn with_mode_factor(&self, n: usize, w_new: Mat<f64>, t: &Mat<f64>) -> Result<TpModel> {
+        let r = self.weights[n].ncols();
+        if t.ncols() != r || t.nrows() != w_new.ncols() || w_new.nrows() != self.weights[n].nrows() {
+            return Err(CoreError::shape(
+                format!("hull factors of mode {n} (W, T)"),
+                format!("W {} × k, T k × {r}", self.weights[n].nrows()),
+                format!("W {} × {}, T {} × {}", w_new.nrows(), w_new.ncols(), t.nrows(), t.ncols()),
+            ));
+        }
+        let mut shape = self.ranks();
+        shape.push(self.shape.0 * self.shape.1);
+        let core = crate::tensor::mode_product(&self.core, &shape, n, t.as_ref());
+        let mut weights = self.weights.clone();
+        weights[n] = w_new;
+        TpModel::from_parts(self.grid.clone(), self.shape, core, weights)
+    }
+
     /// The exact continuous weighting functions of eq. (10), reconstructed from `model` itself.
     ///
     /// # Errors

@@ -1,0 +1,355 @@
+//! Convex hull manipulation of weighting matrices (paper Definitions 8–10).
+//!
+//! For one mode's weighting matrix U (M grid points × r), a hull is a factorisation U = W·T with
+//! W (M × k) the new weights and T (k × r) the vertex coordinates; the TP model's core follows by
+//! least squares along that mode ([`TpModel::with_mode_weights`]).
+//!
+//! Frame (TP Tool's affine pre-reduction, with a relative threshold): the rows of U are points in
+//! R^r; centred at their mean μ and reduced by an SVD U − 1μ = Q S Zᵀ to the d directions with
+//! σᵢ > `Tolerances::affine`·σ₁. Every convex hull here is a simplex with d + 1 vertices
+//! in those coordinates (d = r − 1 when the all-ones vector is in span U, else d = r), and W holds
+//! the barycentric coordinates of the samples — sum-normalised by construction. The simplices are
+//! parametrised by their facet normals aᵢ (Σ aᵢ = 0) with every facet moved onto the data
+//! ("tight", INO), so that wᵢ(q) = (bᵢ − aᵢᵀq) / Σⱼ bⱼ with bᵢ = maxₖ aᵢᵀqₖ:
+//!
+//! | kind | what | how |
+//! |---|---|---|
+//! | [`HullKind::Sn`] | SN only | TP Tool's SN step |
+//! | [`HullKind::Nn`] | NN only | shift by column minima, r + 1 columns |
+//! | [`HullKind::Snnn`] | convex | TP Tool's SN + uniform shrink (on the reduced frame) |
+//! | [`HullKind::Ino`] | SNNN, every column min 0 | SNNN's facets moved onto the data |
+//! | [`HullKind::Irno`], [`HullKind::Rno`] | INO + equal column maxima | Newton on the facet widths |
+//! | [`HullKind::Cno`] | close to normal | seeded multistart Nelder–Mead maximising ∏ maxᵢ |
+//! | [`HullKind::No`] | normal (every max = 1) | d = 1: the extreme samples; else a search among samples |
+//! | [`HullKind::Mvs`] | minimal-volume simplex | local optimum of d·ln Σb − ln|det A| from SNNN/IRNO/CNO |
+//! | [`HullKind::Box`] | 2^d vertices, multilinear weights | bounding box in the principal frame |
+//! | [`HullKind::Prescribed`] | chosen samples as vertices | barycentric coordinates |
+
+mod frame;
+mod simplex;
+
+use crate::error::{CoreError, Result};
+use crate::tolerances::Tolerances;
+use crate::tp_model::TpModel;
+use faer::{Mat, MatRef};
+use serde::{Deserialize, Serialize};
+
+pub use frame::Frame;
+
+/// The hull types.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HullKind {
+    /// Sum-normalised only (weights may be negative).
+    Sn,
+    /// Non-negative only (rows need not sum to 1).
+    Nn,
+    /// Sum-normalised and non-negative (convex), TP Tool's construction.
+    Snnn,
+    /// Inverted normal: convex and every weight reaches 0.
+    Ino,
+    /// Relaxed normal: convex and all maxima equal (built as IRNO, which is also RNO).
+    Rno,
+    /// Inverted and relaxed normal (paper Definition 10).
+    Irno,
+    /// Close to normal (paper Definition 9).
+    Cno,
+    /// Normal: every weight reaches 1 (exists only for some sample sets).
+    No,
+    /// Minimal-volume simplex (a local optimum).
+    Mvs,
+    /// Bounding box: 2^d vertices, multilinear weights.
+    Box,
+    /// The simplex whose vertices are the given samples (row indices of U).
+    Prescribed(Vec<usize>),
+}
+
+impl std::fmt::Display for HullKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            HullKind::Sn => "SN",
+            HullKind::Nn => "NN",
+            HullKind::Snnn => "SNNN",
+            HullKind::Ino => "INO",
+            HullKind::Rno => "RNO",
+            HullKind::Irno => "IRNO",
+            HullKind::Cno => "CNO",
+            HullKind::No => "NO",
+            HullKind::Mvs => "MVS",
+            HullKind::Box => "box",
+            HullKind::Prescribed(_) => "prescribed-vertex",
+        };
+        f.write_str(s)
+    }
+}
+
+impl std::str::FromStr for HullKind {
+    type Err = CoreError;
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s.to_ascii_lowercase().as_str() {
+            "sn" => HullKind::Sn,
+            "nn" => HullKind::Nn,
+            "snnn" => HullKind::Snnn,
+            "ino" => HullKind::Ino,
+            "rno" => HullKind::Rno,
+            "irno" => HullKind::Irno,
+            "cno" => HullKind::Cno,
+            "no" => HullKind::No,
+            "mvs" => HullKind::Mvs,
+            "box" => HullKind::Box,
+            _ => {
+                return Err(CoreError::InvalidSetting {
+                    name: "hull",
+                    reason: format!("unknown hull type `{s}` (sn, nn, snnn, ino, rno, irno, cno, no, mvs, box)"),
+                });
+            }
+        })
+    }
+}
+
+/// Settings of [`hull`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HullSettings {
+    /// The hull type.
+    pub kind: HullKind,
+    /// Seed of the CNO/MVS multistart (same seed → same vertices). Default 0.
+    pub seed: u64,
+    /// Number of random starts of CNO/MVS besides the three deterministic ones (SNNN, IRNO and a
+    /// regular simplex). Default 4.
+    pub random_starts: usize,
+    /// Nelder–Mead evaluations per run. Default 2000.
+    pub max_evals: usize,
+    /// Nelder–Mead restarts from the best point of a start (stops early when one no longer
+    /// improves). Default 2.
+    pub restarts: usize,
+    /// The norm h of the CNO objective ‖(−ln maxᵢ)ᵢ‖_h: small h lets a few maxima reach 1, large
+    /// h spreads the deficits evenly (maximising the smallest maximum as h → ∞). Default 4.
+    pub cno_norm: f64,
+    /// Tolerances (SN/NN checks, affine reduction).
+    pub tolerances: Tolerances,
+}
+
+impl Default for HullSettings {
+    fn default() -> Self {
+        HullSettings { kind: HullKind::Cno, seed: 0, random_starts: 4, max_evals: 2000, restarts: 2, cno_norm: 4.0, tolerances: Tolerances::default() }
+    }
+}
+
+impl HullSettings {
+    /// Default settings for `kind`.
+    pub fn of(kind: HullKind) -> Self {
+        HullSettings { kind, ..Default::default() }
+    }
+}
+
+/// Diagnostics of a hull (every result carries them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HullDiagnostics {
+    /// The hull type.
+    pub kind: String,
+    /// Number of vertices k (columns of W).
+    pub vertices: usize,
+    /// Affine dimension d of the sample set.
+    pub affine_dim: usize,
+    /// max over rows of |Σⱼ Wₖⱼ − 1|.
+    pub sn_error: f64,
+    /// Smallest entry of W.
+    pub min_entry: f64,
+    /// Per column max (1 = normal).
+    pub column_max: Vec<f64>,
+    /// Per column min (0 = inverted normal).
+    pub column_min: Vec<f64>,
+    /// Distance from NO: 1 − min over columns of the column max.
+    pub no_distance: f64,
+    /// Distance from INO: max over columns of the column min.
+    pub ino_distance: f64,
+    /// d-volume of the simplex in U's coordinates (`None` for SN, NN and box).
+    pub volume: Option<f64>,
+    /// ‖W·T − U‖_max.
+    pub reconstruction_error: f64,
+    /// Optimiser evaluations (CNO, MVS) or Newton iterations (IRNO); 0 for closed forms.
+    pub iterations: usize,
+}
+
+/// A hull of one weighting matrix: U = W·T.
+#[derive(Clone, Debug)]
+pub struct Hull {
+    /// New weights (M × k).
+    pub w: Mat<f64>,
+    /// Vertex coordinates (k × r).
+    pub t: Mat<f64>,
+    /// Diagnostics.
+    pub diagnostics: HullDiagnostics,
+}
+
+fn check_input(u: MatRef<'_, f64>) -> Result<()> {
+    let (m, r) = (u.nrows(), u.ncols());
+    if r == 0 {
+        return Err(CoreError::shape("weighting matrix columns", "≥ 1", 0));
+    }
+    for j in 0..r {
+        for i in 0..m {
+            if !u[(i, j)].is_finite() {
+                return Err(CoreError::NonFiniteInput { what: "weighting matrix", row: i, col: j });
+            }
+        }
+    }
+    if m < r + 1 {
+        return Err(CoreError::shape("weighting matrix rows (grid points)", format!("≥ r + 1 = {}", r + 1), m));
+    }
+    let sv = u.singular_values().map_err(|_| CoreError::NoConvergence { what: "SVD of the weighting matrix" })?;
+    if sv[r - 1] <= 1e-12 * sv[0] || sv[0] == 0.0 {
+        return Err(CoreError::NotConvexifiable {
+            mode: 0,
+            kind: "any hull".into(),
+            reason: format!("the weighting matrix is rank deficient (σ_min/σ_max = {:.2e})", sv[r - 1] / sv[0].max(f64::MIN_POSITIVE)),
+        });
+    }
+    Ok(())
+}
+
+/// Computes the hull `settings.kind` of the weighting matrix `u` (M × r).
+///
+/// # Errors
+/// [`CoreError::NonFiniteInput`], [`CoreError::Shape`] (M < r + 1), [`CoreError::NotConvexifiable`]
+/// (rank-deficient U, NO that does not exist, prescribed samples that do not enclose the data),
+/// [`CoreError::HullNotConverged`].
+///
+/// # Example
+/// ```
+/// use tp_core::hull::{hull, HullKind, HullSettings};
+/// // Two weighting functions on 50 points: 1 and t.
+/// let u = faer::Mat::from_fn(50, 2, |i, j| if j == 0 { 1.0 } else { i as f64 / 49.0 });
+/// let h = hull(u.as_ref(), &HullSettings::of(HullKind::Cno)).unwrap();
+/// assert_eq!(h.diagnostics.vertices, 2);
+/// assert!(h.diagnostics.no_distance < 1e-12); // both weights reach 1: normal
+/// ```
+pub fn hull(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
+    check_input(u)?;
+    let tol = &settings.tolerances;
+    let frame = Frame::new(u, tol.affine)?;
+    if settings.kind == HullKind::Box {
+        // Closed-form vertices: W may be rank deficient (2^d multilinear columns), T is exact.
+        let t = frame.to_u(&frame.box_corners());
+        return finish(u, frame.boxed(), Some(t), &settings.kind, frame.dim(), 0, false, tol);
+    }
+    let (w, iterations, simplex) = match &settings.kind {
+        HullKind::Sn => (frame::sn(u), 0, false),
+        HullKind::Nn => (frame::nn(u), 0, false),
+        HullKind::Box => unreachable!(),
+        HullKind::Snnn => (frame.snnn(), 0, true),
+        HullKind::Prescribed(rows) => (frame.prescribed(rows, tol.nn)?, 0, true),
+        kind => {
+            let (w, it) = simplex::solve(&frame, kind, settings)?;
+            (w, it, true)
+        }
+    };
+    finish(u, w, None, &settings.kind, frame.dim(), iterations, simplex, tol)
+}
+
+/// T by least squares over all rows (W⁺U) unless given; then the diagnostics.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    u: MatRef<'_, f64>,
+    w: Mat<f64>,
+    t: Option<Mat<f64>>,
+    kind: &HullKind,
+    d: usize,
+    iterations: usize,
+    simplex: bool,
+    tol: &Tolerances,
+) -> Result<Hull> {
+    let (m, k) = (w.nrows(), w.ncols());
+    let t = match t {
+        Some(t) => t,
+        None => {
+            let (p, _) = crate::linalg::pinv(w.as_ref(), tol.reconstruction)?;
+            crate::linalg::mul(p.as_ref(), u)
+        }
+    };
+    let rec = crate::linalg::mul(w.as_ref(), t.as_ref());
+    let mut recon = 0.0f64;
+    for j in 0..u.ncols() {
+        for i in 0..m {
+            recon = recon.max((rec[(i, j)] - u[(i, j)]).abs());
+        }
+    }
+    let sn_error = (0..m).map(|i| ((0..k).map(|j| w[(i, j)]).sum::<f64>() - 1.0).abs()).fold(0.0, f64::max);
+    let column_max: Vec<f64> = (0..k).map(|j| (0..m).map(|i| w[(i, j)]).fold(f64::NEG_INFINITY, f64::max)).collect();
+    let column_min: Vec<f64> = (0..k).map(|j| (0..m).map(|i| w[(i, j)]).fold(f64::INFINITY, f64::min)).collect();
+    let min_entry = column_min.iter().copied().fold(f64::INFINITY, f64::min);
+    let volume = if simplex && k == d + 1 {
+        // Vertices in U coordinates; volume of the d-simplex via the Gram determinant.
+        let e = Mat::from_fn(d, u.ncols(), |i, j| t[(i + 1, j)] - t[(0, j)]);
+        let g = crate::linalg::mul(e.as_ref(), e.transpose());
+        let det = if d == 0 { 1.0 } else { g.determinant() };
+        let fact: f64 = (1..=d).map(|x| x as f64).product();
+        Some(det.max(0.0).sqrt() / fact)
+    } else {
+        None
+    };
+    let diagnostics = HullDiagnostics {
+        kind: kind.to_string(),
+        vertices: k,
+        affine_dim: d,
+        sn_error,
+        min_entry,
+        no_distance: 1.0 - column_max.iter().copied().fold(f64::INFINITY, f64::min),
+        ino_distance: column_min.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        column_max,
+        column_min,
+        volume,
+        reconstruction_error: recon,
+        iterations,
+    };
+    Ok(Hull { w, t, diagnostics })
+}
+
+/// The hull of one mode of a TP model, with the diagnostics; the mode index is filled into the
+/// errors.
+///
+/// # Errors
+/// Those of [`hull`].
+pub fn hull_mode(tp: &TpModel, mode: usize, settings: &HullSettings) -> Result<(TpModel, HullDiagnostics)> {
+    if mode >= tp.grid().dim() {
+        return Err(CoreError::shape("mode index", format!("< {}", tp.grid().dim()), mode));
+    }
+    let h = hull(tp.weights(mode).as_ref(), settings).map_err(|e| match e {
+        CoreError::NotConvexifiable { kind, reason, .. } => CoreError::NotConvexifiable { mode, kind, reason },
+        e => e,
+    })?;
+    let model = tp.with_mode_factor(mode, h.w, &h.t)?;
+    Ok((model, h.diagnostics))
+}
+
+/// Applies one hull per mode (`settings.len()` = N, or 1 for the same hull on every mode).
+///
+/// # Errors
+/// [`CoreError::Shape`] for a wrong number of settings; those of [`hull`].
+///
+/// # Example
+/// ```
+/// use tp_core::{Domain, FnModel, Grid, TransformSettings, tp_transform};
+/// use tp_core::hull::{convex_hull, HullKind, HullSettings};
+/// let f = FnModel::scalar(2, |p| p[0] * p[1] + p[0].sin());
+/// let grid = Grid::equidistant(&Domain::new(&[(0.0, 2.0), (-1.0, 1.0)]).unwrap(), &[30, 30]).unwrap();
+/// let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+/// let (cno, diags) = convex_hull(&tp, &[HullSettings::of(HullKind::Cno)]).unwrap();
+/// assert!(diags.iter().all(|d| d.min_entry >= -1e-12 && d.sn_error < 1e-12));
+/// assert_eq!(cno.eval(&[1.3, 0.2], tp_core::OutOfDomain::Error).unwrap()[(0, 0)],
+///            cno.eval(&[1.3, 0.2], tp_core::OutOfDomain::Error).unwrap()[(0, 0)]);
+/// ```
+pub fn convex_hull(tp: &TpModel, settings: &[HullSettings]) -> Result<(TpModel, Vec<HullDiagnostics>)> {
+    let n = tp.grid().dim();
+    if settings.len() != n && settings.len() != 1 {
+        return Err(CoreError::shape("hull settings (one, or one per mode)", n, settings.len()));
+    }
+    let mut cur = tp.clone();
+    let mut diags = Vec::with_capacity(n);
+    for mode in 0..n {
+        let s = if settings.len() == 1 { &settings[0] } else { &settings[mode] };
+        let (next, d) = hull_mode(&cur, mode, s)?;
+        cur = next;
+        diags.push(d);
+    }
+    Ok((cur, diags))
+}

@@ -10,3 +10,10 @@
 pub use tp_core as core;
 pub use tp_lmi as lmi;
 pub use tp_sim as sim;
+
+pub mod error;
+pub mod study;
+
+pub use error::{Error, Result};
+pub use study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
+pub mod figures;

@@ -1,60 +1,208 @@
 //! The `tpkit` command line.
 //!
-//! `tpkit wing` runs the paper's aeroelastic-wing study on its built-in defaults.
+//! `tpkit wing` runs the paper's aeroelastic-wing study on its built-in defaults and writes
+//! `report.json` and the figures; `tpkit wing --help` lists the flags.
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use tpkit::core::{Domain, Grid, HosvdSettings, MaskSource, TransformSettings, tp_transform};
-use tpkit::sim::AeroelasticWing;
+use std::time::Instant;
+use tpkit::core::hull::HullKind;
+use tpkit::figures::{Panel, Series, weighting_functions, write_figure};
+use tpkit::lmi::ControllerObjective;
+use tpkit::sim::SignModel;
+use tpkit::study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
 
 #[derive(Parser)]
-#[command(name = "tpkit", version, about = "TP model transformation and LMI control design for qLPV systems")]
+#[command(name = "tpkit", version, about = "TP model transformation, convex hulls and LMI control design for qLPV systems")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+fn parse_decay(s: &str) -> Result<DecayChoice, String> {
+    if s == "max" {
+        return Ok(DecayChoice::Largest { tol: 0.05, max: 20.0 });
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(DecayChoice::Fixed(v)),
+        _ => Err(format!("expected `max` or a non-negative number, got `{s}`")),
+    }
+}
+
+fn parse_hull(s: &str) -> Result<HullKind, String> {
+    s.parse::<HullKind>().map_err(|e| e.to_string())
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a positive number, got `{s}`")),
+    }
+}
+
+fn finite(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number, got `{s}`")),
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// The aeroelastic wing with Coulomb friction (paper §5): TP model transformation.
+    /// The aeroelastic wing with Coulomb friction (paper §5), end to end.
     Wing {
+        /// Free-stream speed U of the simulation, m/s (inside Ω's [14, 25]).
+        #[arg(long, default_value_t = 20.0, value_parser = positive, allow_hyphen_values = true)]
+        speed: f64,
+        /// Elastic-axis position a.
+        #[arg(long = "elastic-axis", default_value_t = -0.4, value_parser = finite, allow_hyphen_values = true)]
+        a: f64,
+        /// Initial plunge h(0), m.
+        #[arg(long, default_value_t = 0.01, value_parser = finite, allow_hyphen_values = true)]
+        h0: f64,
+        /// Initial pitch α(0), rad.
+        #[arg(long, default_value_t = 0.1, value_parser = finite, allow_hyphen_values = true)]
+        alpha0: f64,
+        /// Hull type: cno, snnn, irno, ino, mvs, box, …
+        #[arg(long, default_value = "cno", value_parser = parse_hull)]
+        hull: HullKind,
+        /// Controller decay rate: `max` (largest feasible, bisection) or a value in 1/s.
+        #[arg(long, default_value = "max", value_parser = parse_decay)]
+        decay: DecayChoice,
+        /// Observer decay rate as a multiple of the controller's.
+        #[arg(long, default_value_t = 3.0, value_parser = positive, allow_hyphen_values = true)]
+        observer_factor: f64,
+        /// Controller gains by feasibility only (X ⪰ I) instead of the minimal input bound.
+        #[arg(long)]
+        feasibility_gains: bool,
         /// Grid points per axis (the paper uses 102).
-        #[arg(long, default_value_t = 102, value_parser = clap::value_parser!(u32).range(2..=4096))]
+        #[arg(long, default_value_t = 102, value_parser = clap::value_parser!(u32).range(3..=4096))]
         grid: u32,
-        /// Ignore the model's dependency mask and stream the full grid (black-box path).
+        /// Simulation horizon, s.
+        #[arg(long, default_value_t = 5.0, value_parser = positive, allow_hyphen_values = true)]
+        t_final: f64,
+        /// RK4 step, s.
+        #[arg(long, default_value_t = 1e-4, value_parser = positive, allow_hyphen_values = true)]
+        dt: f64,
+        /// Use the discontinuous sign in the plant's friction (the qLPV model keeps the smooth one).
+        #[arg(long)]
+        true_sign: bool,
+        /// Ignore the dependency mask and stream the full grid (black-box path, ~30 s at 102⁴).
         #[arg(long)]
         no_mask: bool,
+        /// Output directory for the report and figures.
+        #[arg(long, default_value = "out/wing")]
+        out: PathBuf,
+        /// Path of the JSON report (default OUT/report.json).
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Wing { grid, no_mask } => match wing(grid as usize, no_mask) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+    let result = match cli.command {
+        Command::Wing { speed, a, h0, alpha0, hull, decay, observer_factor, feasibility_gains, grid, t_final, dt, true_sign, no_mask, out, report } => {
+            let s = WingStudySettings {
+                elastic_axis: a,
+                grid_points: grid as usize,
+                hull,
+                decay,
+                observer_factor,
+                controller_objective: if feasibility_gains { ControllerObjective::Feasibility } else { ControllerObjective::MinInputBound },
+                speed,
+                initial_state: [h0, alpha0, 0.0, 0.0],
+                t_final,
+                dt,
+                plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth },
+                no_mask,
+                ..Default::default()
+            };
+            wing(&s, &out, report)
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 
-fn wing(points: usize, no_mask: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let model = AeroelasticWing::default().qlpv();
-    let omega = Domain::new(&[(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)])?;
-    let grid = Grid::equidistant(&omega, &[points; 4])?;
-    let settings = TransformSettings {
-        hosvd: HosvdSettings { mask: if no_mask { MaskSource::None } else { MaskSource::Model }, ..Default::default() },
-        ..Default::default()
-    };
-    println!("TP model transformation of the aeroelastic wing, Ω = [14,25]×[-0.1,0.1]×[-2.5,2.5]×[-2.5,2.5], {points}^4 grid");
-    let (tp, rep) = tp_transform(&model, &grid, &settings)?;
-    let names = ["U", "alpha", "hdot", "alphadot"];
-    for (n, s) in rep.singular_values.iter().enumerate() {
-        let kept: Vec<String> = s[..rep.ranks[n]].iter().map(|v| format!("{v:.6}")).collect();
-        println!("  mode {n} ({:>8}): rank {}  σ = [{}]", names[n], rep.ranks[n], kept.join(", "));
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("not settled".into(), |x| format!("{x:.3} {unit}"))
+}
+
+fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBuf>) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let t0 = Instant::now();
+    let mut progress = |stage: &str, msg: &str| eprintln!("[{:>7.3} s] {stage}: {msg}", t0.elapsed().as_secs_f64());
+    let (rep, art) = run_wing_study(s, &mut progress)?;
+    print_summary(&rep);
+    std::fs::create_dir_all(out)?;
+    let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
+    std::fs::write(&report_path, serde_json::to_string_pretty(&rep)?)?;
+    let names = ["U [m/s]", "alpha [rad]", "hdot [m/s]", "alphadot [rad/s]"];
+    let mut files = weighting_functions(&art.model, &names, &format!("{} weighting functions of the wing (paper Fig. 3)", s.hull), &out.join("weights"))?;
+    for (r, m) in art.responses.iter().zip(&rep.metrics) {
+        let tag = match m.scheduling {
+            tpkit::sim::Scheduling::TrueState => "true_state",
+            tpkit::sim::Scheduling::Estimated => "estimated",
+        };
+        let panels = vec![
+            Panel { title: "pitch".into(), x_label: "t [s]".into(), y_label: "alpha [rad]".into(), series: vec![Series { label: "alpha".into(), x: &r.time, y: r.state(1) }] },
+            Panel { title: "plunge".into(), x_label: "t [s]".into(), y_label: "h [m]".into(), series: vec![Series { label: "h".into(), x: &r.time, y: r.state(0) }] },
+            Panel { title: "control".into(), x_label: "t [s]".into(), y_label: "beta".into(), series: vec![Series { label: "u".into(), x: &r.time, y: r.input(0) }] },
+        ];
+        let title = format!("Closed loop at U = {} m/s, a = {}, scheduling on the {} (paper Fig. 4)", s.speed, s.elastic_axis, tag.replace('_', " "));
+        files.extend(write_figure(&out.join(format!("response_{tag}")), &title, &panels, 1, (900, 900))?);
     }
-    println!("  vertex systems: {} (paper: 24)", tp.vertex_count());
-    println!("  HOSVD time: {:.4} s", rep.hosvd_seconds);
-    Ok(())
+    println!("\nwrote {}", report_path.display());
+    for f in &files {
+        println!("wrote {}", f.display());
+    }
+    let diverged = rep.metrics.iter().any(|m| !m.completed);
+    if diverged {
+        eprintln!("error: a closed-loop simulation diverged (see report.json: metrics[].status)");
+        return Ok(ExitCode::from(2));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_summary(rep: &StudyReport) {
+    println!("\nTP model transformation ({}^4 grid, {:.1} ms)", rep.grid[0], 1e3 * rep.timings.transform);
+    let names = ["U", "alpha", "hdot", "alphadot"];
+    for (n, sv) in rep.singular_values.iter().enumerate() {
+        let kept: Vec<String> = sv.kept.iter().map(|v| format!("{v:.6}")).collect();
+        println!("  mode {n} ({:>8}): rank {}  σ = [{}]  first discarded {:.2e}", names[n], rep.ranks[n], kept.join(", "), sv.first_discarded);
+    }
+    println!("  ranks {:?} → {} vertex systems (paper: 3, 2, 2, 2 → 24)", rep.ranks, rep.vertices);
+    println!("  paper's friction singular values: hdot 1009.52, alphadot 51.7953 (its other printed values are not reproducible, see README)");
+    println!("\n{} hull ({:.1} ms): per-mode smallest column max (1 = normal):", rep.hull[0].kind, 1e3 * rep.timings.hull);
+    for (n, d) in rep.hull.iter().enumerate() {
+        println!("  mode {n}: {} vertices, max weights {:?}", d.vertices, d.column_max.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>());
+    }
+    let l = &rep.lmi;
+    println!("\nTheorem 1 ({:.2} s): {:?}", rep.timings.lmi, l.status);
+    if let Some(b) = &l.bisection {
+        println!("  largest feasible controller decay rate {:.4} 1/s ({} solves, bracket {:.3})", b.decay_rate, b.solves, b.bracket);
+    }
+    println!("  controller α = {:.4}, observer α = {:.4}; input bound μ = {:?}, observer gain bound κ = {:?}", l.controller_decay_rate, l.observer_decay_rate, l.input_bound, l.observer_gain_bound);
+    println!("  verified {} + {} LMI blocks, worst slack (λ_min − margin) {:.2e} / {:.2e} ({} / {})", l.blocks[0], l.blocks[1], l.worst_slack[0], l.worst_slack[1], l.worst_block[0], l.worst_block[1]);
+    println!("\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)", rep.settings.speed, rep.settings.elastic_axis, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate);
+    println!("  {:<26} {:>12} {:>16} {:>16}", "metric (2 % band)", "paper", "ours: true p", "ours: estimated p");
+    let m = &rep.metrics;
+    let row = |name: &str, paper: &str, f: &dyn Fn(&tpkit::study::RunMetrics) -> String| {
+        println!("  {:<26} {:>12} {:>16} {:>16}", name, paper, f(&m[0]), f(&m[1]));
+    };
+    row("pitch settling time", "0.2 s", &|r| opt(r.pitch.settling_time, "s"));
+    row("pitch oscillations", "none", &|r| r.pitch.oscillations.to_string());
+    row("pitch overshoot", "none", &|r| format!("{:.1} %", r.pitch.overshoot_percent));
+    row("plunge settling time", "0.75 s", &|r| opt(r.plunge.settling_time, "s"));
+    row("plunge oscillations", "4", &|r| r.plunge.oscillations.to_string());
+    row("plunge max overshoot", "110 %", &|r| format!("{:.1} %", r.plunge.overshoot_percent));
+    row("max |u| (\"torque\")", "52", &|r| format!("{:.3}", r.peak_control));
+    row("time outside Ω", "-", &|r| format!("{:.4} s", r.time_outside_domain));
+    row("run", "-", &|r| if r.completed { "completed".into() } else { "DIVERGED".into() });
+    println!("\ntotal {:.3} s", rep.timings.total);
 }

@@ -32,5 +32,5 @@ pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, s
 pub use system::PolytopicSystem;
 pub use theorems::{
     ControllerDesign, ControllerObjective, ControllerSettings, DecayRateReport, ObserverDesign, ObserverSettings,
-    OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
+    ObserverObjective, OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
 };

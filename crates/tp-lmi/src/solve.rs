@@ -19,8 +19,8 @@ pub struct LmiSettings {
     pub time_limit: f64,
     /// Clarabel's own output. Default false (quiet).
     pub verbose: bool,
-    /// Verification slack: block k passes when λ_min(F_k(x)) ≥ margin_k − `verify_tol`·max(1, ‖F_k(x)‖_max).
-    /// Default 1e-7.
+    /// Verification slack: block k passes when λ_min(F_k(x)) ≥ margin_k − `verify_tol`·max(1, ‖F_k(x)‖_max)
+    /// and, for a strict block (margin > 0), λ_min > 0. Default 1e-7.
     pub verify_tol: f64,
     /// Clarabel's feasibility and gap tolerances (`tol_feas`, `tol_gap_abs`, `tol_gap_rel`).
     /// Default 1e-8 each.
@@ -130,7 +130,8 @@ pub fn verify(problem: &LmiProblem, x: &[f64], verify_tol: f64) -> Verification 
         let scale = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).fold(1.0f64, |m, (i, j)| m.max(fs[(i, j)].abs()));
         let lmin = fs.self_adjoint_eigenvalues(Side::Lower).map(|v| v[0]).unwrap_or(f64::NAN);
         let slack = lmin - b.margin;
-        let passed = slack >= -verify_tol * scale && lmin.is_finite();
+        // A strict block (margin > 0) must also be strictly positive definite.
+        let passed = slack >= -verify_tol * scale && lmin.is_finite() && (b.margin <= 0.0 || lmin > 0.0);
         if !(slack >= worst) {
             worst = slack;
             worst_block = b.label.clone();

@@ -106,11 +106,24 @@ impl ControllerSettings {
     }
 }
 
+/// What the observer LMIs optimise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum ObserverObjective {
+    /// Feasibility only, normalised by P ⪰ I. Gains can be large.
+    Feasibility,
+    /// Minimise κ with P ⪰ I and [I N_rᵀ; N_r κ² I]-type bounds, so ‖K_r‖ ≤ κ: moderate gains.
+    /// (Default.)
+    #[default]
+    MinGain,
+}
+
 /// Settings of the decay-rate observer LMIs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObserverSettings {
     /// Decay rate α ≥ 0 of the estimation error.
     pub decay_rate: f64,
+    /// Objective. Default [`ObserverObjective::MinGain`].
+    pub objective: ObserverObjective,
     /// Margin of the strict inequalities. Default 1e-6.
     pub strict_margin: f64,
     /// Include the pair conditions (default true).
@@ -121,7 +134,7 @@ pub struct ObserverSettings {
 
 impl Default for ObserverSettings {
     fn default() -> Self {
-        ObserverSettings { decay_rate: 0.0, strict_margin: 1e-6, pairs: true, lmi: LmiSettings::default() }
+        ObserverSettings { decay_rate: 0.0, objective: ObserverObjective::MinGain, strict_margin: 1e-6, pairs: true, lmi: LmiSettings::default() }
     }
 }
 
@@ -159,6 +172,8 @@ pub struct ObserverDesign {
     pub p: Option<Vec<Vec<f64>>>,
     /// max over vertices of the spectral abscissa of A_r − K_r C_r.
     pub vertex_abscissa: Option<f64>,
+    /// The gain bound κ ≥ maxᵣ ‖K_r‖ (for [`ObserverObjective::MinGain`]).
+    pub gain_bound: Option<f64>,
     /// The LMI solution.
     pub solution: LmiSolution,
 }
@@ -296,10 +311,18 @@ pub fn decay_state_feedback(sys: &PolytopicSystem, s: &ControllerSettings) -> Re
 /// Invalid settings and solver set-up failures.
 pub fn decay_observer(sys: &PolytopicSystem, s: &ObserverSettings) -> Result<ObserverDesign> {
     let dual = sys.dual();
+    // On the dual, the input bound with φ = 1 (P ⪰ I) bounds M̃_r P⁻¹ M̃_rᵀ ⪯ κ², hence
+    // ‖K_r‖ = ‖P⁻¹ M̃_rᵀ‖ ≤ ‖P^{-1/2}‖·κ ≤ κ.
+    let (objective, phi) = match s.objective {
+        ObserverObjective::Feasibility => (ControllerObjective::Feasibility, None),
+        ObserverObjective::MinGain => (ControllerObjective::MinInputBound, Some(1.0)),
+    };
     let cs = ControllerSettings {
         decay_rate: s.decay_rate,
         strict_margin: s.strict_margin,
         pairs: s.pairs,
+        objective,
+        initial_state_bound: phi,
         lmi: s.lmi.clone(),
         ..Default::default()
     };
@@ -314,7 +337,8 @@ pub fn decay_observer(sys: &PolytopicSystem, s: &ObserverSettings) -> Result<Obs
     } else {
         (None, None, None)
     };
-    Ok(ObserverDesign { status, decay_rate: s.decay_rate, gains, p, vertex_abscissa: abscissa, solution: core.solution })
+    let gain_bound = core.mu2.filter(|_| status.is_feasible()).map(|t| t.max(0.0).sqrt());
+    Ok(ObserverDesign { status, decay_rate: s.decay_rate, gains, p, vertex_abscissa: abscissa, gain_bound, solution: core.solution })
 }
 
 /// The paper's Theorem 1: observer-based output feedback with decay rates, solved as the two

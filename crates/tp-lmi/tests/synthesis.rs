@@ -145,3 +145,17 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(p.psd(Expr::zeros(2, 3), 0.0, "rect"), Err(LmiError::Shape { .. })));
     assert!(matches!(solve(&LmiProblem::new(), &LmiSettings::default()), Err(LmiError::InvalidSetting { .. })));
 }
+
+#[test]
+fn observer_gain_bound_holds() {
+    let sys = PolytopicSystem::random(0, 6, 4, 1, 2);
+    let o = decay_observer(&sys, &ObserverSettings { decay_rate: 1.0, ..Default::default() }).unwrap();
+    assert!(o.status.is_feasible());
+    let kappa = o.gain_bound.unwrap();
+    for k in o.gains.as_ref().unwrap() {
+        let km = from_rows(k);
+        let s = km.singular_values().unwrap()[0];
+        assert!(s <= kappa * (1.0 + 1e-6), "‖K‖ = {s} > κ = {kappa}");
+    }
+    assert!(o.vertex_abscissa.unwrap() <= -1.0 + 1e-6);
+}

@@ -1,9 +1,25 @@
 //! # tp-sim: models, simulation and response metrics
 //!
-//! Built-in plant models (the aeroelastic wing of the paper's §5), usable both as nonlinear plants
-//! and, through [`tp_core::QlpvModel`], as inputs of the TP model transformation.
+//! Plant models (the aeroelastic wing of the paper's §5 and the friction models of §2), usable
+//! both as nonlinear plants and, through [`tp_core::QlpvModel`], as inputs of the TP model
+//! transformation; a fixed-step RK4 integrator ([`rk4`]); the observer-based TP output-feedback
+//! loop of §5.3 ([`closed_loop`]); response metrics ([`metrics`]).
+//!
+//! tp-sim does not depend on the LMI crate: a TP controller is a TP function (vertex gains plus the
+//! plant's weights), so the loop needs only the [`tp_core::TpModel`] and the gain matrices.
 #![warn(missing_docs)]
 
+pub mod closed_loop;
+pub mod control;
+pub mod error;
+pub mod metrics;
 pub mod models;
+pub mod response;
+pub mod rk4;
 
-pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingQlpv};
+pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
+pub use control::{Scheduling, TpScheduler};
+pub use error::SimError;
+pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
+pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
+pub use response::{Response, SimStatus};

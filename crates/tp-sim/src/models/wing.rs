@@ -359,3 +359,96 @@ mod tests {
         assert!((sign_over_v(0.02475, k) - 40.4).abs() < 0.05);
     }
 }
+
+/// The wing at a fixed free-stream speed as a closed-loop plant: x = [h, α, ḣ, α̇], u = β,
+/// y = [h, α], scheduling p = (U, α, ḣ, α̇).
+#[derive(Clone, Debug)]
+pub struct WingPlant {
+    /// The wing.
+    pub wing: AeroelasticWing,
+    /// Free-stream speed U, m/s.
+    pub speed: f64,
+}
+
+impl crate::closed_loop::Plant<4, 1, 2> for WingPlant {
+    fn rhs(&self, _t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>) -> nalgebra::Vector4<f64> {
+        let d = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
+        nalgebra::Vector4::new(d[0], d[1], d[2], d[3])
+    }
+    fn output(&self, x: &nalgebra::Vector4<f64>) -> nalgebra::Vector2<f64> {
+        nalgebra::Vector2::new(x[0], x[1])
+    }
+    fn scheduling(&self, x: &nalgebra::Vector4<f64>, p: &mut [f64]) {
+        p[0] = self.speed;
+        p[1] = x[1];
+        p[2] = x[2];
+        p[3] = x[3];
+    }
+}
+
+/// The linearisation of the wing at the origin without friction: A(U) at α = 0 (friction is a
+/// nonsmooth damping that vanishes from the eigen-analysis of the linear flutter problem).
+pub fn linear_a(params: &WingParams, speed: f64) -> [[f64; 4]; 4] {
+    let mut p = *params;
+    p.friction_h = 0.0;
+    p.friction_alpha = 0.0;
+    let q = AeroelasticWing::new(p).qlpv();
+    let mut s = [0.0; 20];
+    q.fill(&[speed, 0.0, 0.0, 0.0], &mut s);
+    let mut a = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            a[i][j] = s[i * 5 + j];
+        }
+    }
+    a
+}
+
+/// The lowest speed in [lo, hi] at which the linearised wing (no friction) has an eigenvalue with
+/// non-negative real part, by bisection to `tol` m/s (flutter or static divergence, whichever
+/// comes first). `None` when stable on the whole interval or unstable already at `lo`.
+pub fn instability_speed(params: &WingParams, lo: f64, hi: f64, tol: f64) -> Option<f64> {
+    let abscissa = |u: f64| {
+        let a = linear_a(params, u);
+        let m = nalgebra::Matrix4::from_fn(|i, j| a[i][j]);
+        m.complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+    };
+    if abscissa(lo) >= 0.0 || abscissa(hi) < 0.0 {
+        return None;
+    }
+    let (mut a, mut b) = (lo, hi);
+    while b - a > tol {
+        let m = 0.5 * (a + b);
+        if abscissa(m) < 0.0 { a = m } else { b = m }
+    }
+    Some(0.5 * (a + b))
+}
+
+#[cfg(test)]
+mod linear_tests {
+    use super::*;
+
+    #[test]
+    fn open_loop_eigenvalues_at_20_mps() {
+        // wing-model.md: −1.517 ± 13.948i, −7.458, +6.760 at U = 20, α = 0, no friction.
+        let a = linear_a(&WingParams::set_a(), 20.0);
+        let m = nalgebra::Matrix4::from_fn(|i, j| a[i][j]);
+        let mut ev: Vec<(f64, f64)> = m.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+        ev.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+        let expect = [(-7.458, 0.0), (-1.517, -13.948), (-1.517, 13.948), (6.760, 0.0)];
+        for ((re, im), (er, ei)) in ev.iter().zip(expect) {
+            assert!((re - er).abs() < 1e-3 && (im - ei).abs() < 1e-3, "{ev:?}");
+        }
+    }
+
+    #[test]
+    fn instability_speed_is_static_divergence_at_14_19() {
+        let p = WingParams::set_a();
+        let u = instability_speed(&p, 5.0, 25.0, 1e-6).unwrap();
+        // The reference quotes "14.19 m/s"; the analytic divergence speed below is 14.1822.
+        assert!((u - 14.19).abs() < 0.01, "{u}");
+        // It is the static divergence speed sqrt(k_α(0) / (ρ b² c_mα)).
+        let ud = (p.k_alpha[0] / (p.rho * p.b * p.b * p.c_m_alpha)).sqrt();
+        assert!((u - ud).abs() < 1e-4, "{u} vs {ud}");
+    }
+}

@@ -1,0 +1,225 @@
+//! The observer-based TP output-feedback loop of the paper's §5.3 (eqs. 25–26):
+//!
+//! ```text
+//! plant      ẋ = f(x, u),                y = C x
+//! observer   x̂' = A(p) x̂ + B(p) u + K(p)(y − C x̂)
+//! control    u = −F(p) x̂
+//! ```
+//! with A(p), B(p), F(p), K(p) blended from the vertex matrices by the TP weights at p, p taken
+//! from the true state or from the estimate ([`Scheduling`]). Integrated by RK4 with a fixed step.
+
+use crate::control::{Scheduling, TpScheduler, blend};
+use crate::error::{SimError, shape};
+use crate::response::{Response, SimStatus};
+use crate::rk4::rk4_step;
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+use std::ops::{Add, Mul};
+use tp_core::TpModel;
+
+/// A nonlinear plant ẋ = f(t, x, u), y = h(x), with the scheduling parameters p(x).
+pub trait Plant<const N: usize, const M: usize, const Q: usize> {
+    /// ẋ.
+    fn rhs(&self, t: f64, x: &SVector<f64, N>, u: &SVector<f64, M>) -> SVector<f64, N>;
+    /// The measured output y.
+    fn output(&self, x: &SVector<f64, N>) -> SVector<f64, Q>;
+    /// Writes the scheduling parameters p for state x.
+    fn scheduling(&self, x: &SVector<f64, N>, p: &mut [f64]);
+}
+
+/// Vertex matrices of the polytopic plant model, controller and observer, with the TP weights.
+#[derive(Clone, Debug)]
+pub struct ObserverController<const N: usize, const M: usize, const Q: usize> {
+    scheduler: TpScheduler,
+    a: Vec<SMatrix<f64, N, N>>,
+    b: Vec<SMatrix<f64, N, M>>,
+    c: Vec<SMatrix<f64, Q, N>>,
+    f: Vec<SMatrix<f64, M, N>>,
+    k: Vec<SMatrix<f64, N, Q>>,
+}
+
+fn mat_from_rows<const R: usize, const C: usize>(what: &str, rows: &[Vec<f64>]) -> Result<SMatrix<f64, R, C>, SimError> {
+    if rows.len() != R || rows.iter().any(|r| r.len() != C) {
+        return Err(shape(what, format!("{R} × {C}"), format!("{} × {}", rows.len(), rows.first().map_or(0, Vec::len))));
+    }
+    Ok(SMatrix::from_fn(|i, j| rows[i][j]))
+}
+
+impl<const N: usize, const M: usize, const Q: usize> ObserverController<N, M, Q> {
+    /// From a TP model whose S(p) is [A B] (with `c` the constant output matrix) or [A B; C D],
+    /// and the vertex gains F_r (M × N) and K_r (N × Q) in the model's vertex order.
+    ///
+    /// # Errors
+    /// [`SimError::Shape`] when the model or the gains do not have the sizes N, M, Q.
+    pub fn new(tp: &TpModel, c: Option<&[Vec<f64>]>, f: &[Vec<Vec<f64>>], k: &[Vec<Vec<f64>>]) -> Result<Self, SimError> {
+        let (rows, cols) = tp.shape();
+        if cols != N + M || !(rows == N || rows == N + Q) {
+            return Err(shape("TP model S(p)", format!("{N} × {} or {} × {}", N + M, N + Q, N + M), format!("{rows} × {cols}")));
+        }
+        let rv = tp.vertex_count();
+        if f.len() != rv || k.len() != rv {
+            return Err(shape("number of vertex gains (F, K)", rv, format!("({}, {})", f.len(), k.len())));
+        }
+        let c_const = match c {
+            Some(c) => Some(mat_from_rows::<Q, N>("C", c)?),
+            None if rows == N => return Err(shape("output matrix", "C in S(p) or given", "neither")),
+            None => None,
+        };
+        let (mut a, mut b, mut cc) = (Vec::with_capacity(rv), Vec::with_capacity(rv), Vec::with_capacity(rv));
+        for v in tp.vertices() {
+            a.push(SMatrix::<f64, N, N>::from_fn(|i, j| v[(i, j)]));
+            b.push(SMatrix::<f64, N, M>::from_fn(|i, j| v[(i, N + j)]));
+            cc.push(c_const.unwrap_or_else(|| SMatrix::<f64, Q, N>::from_fn(|i, j| v[(N + i, j)])));
+        }
+        let f = f.iter().enumerate().map(|(r, m)| mat_from_rows::<M, N>(&format!("F[{r}]"), m)).collect::<Result<_, _>>()?;
+        let k = k.iter().enumerate().map(|(r, m)| mat_from_rows::<N, Q>(&format!("K[{r}]"), m)).collect::<Result<_, _>>()?;
+        Ok(ObserverController { scheduler: TpScheduler::new(tp), a, b, c: cc, f, k })
+    }
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.a.len()
+    }
+}
+
+/// Settings of [`simulate`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimSettings {
+    /// Fixed RK4 step, s. Default 1e-4.
+    pub dt: f64,
+    /// Horizon, s. Default 5.
+    pub t_final: f64,
+    /// Scheduling source. Default [`Scheduling::TrueState`] (the paper's simulation).
+    pub scheduling: Scheduling,
+    /// Store every n-th step (1 = all). Default 10.
+    pub record_every: usize,
+    /// The run is stopped as diverged when any |xᵢ| or |x̂ᵢ| exceeds this. Default 1e3.
+    pub divergence_bound: f64,
+    /// Stop (as diverged) when the scheduling parameters leave the grid's box, instead of
+    /// saturating the weights. Default false (saturate and report the time outside).
+    pub stop_outside_domain: bool,
+    /// Observer initial state x̂(0); `None` = 0.
+    pub initial_estimate: Option<Vec<f64>>,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        SimSettings {
+            dt: 1e-4,
+            t_final: 5.0,
+            scheduling: Scheduling::TrueState,
+            record_every: 10,
+            divergence_bound: 1e3,
+            stop_outside_domain: false,
+            initial_estimate: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Pair<const N: usize>(SVector<f64, N>, SVector<f64, N>);
+impl<const N: usize> Add for Pair<N> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Pair(self.0 + o.0, self.1 + o.1)
+    }
+}
+impl<const N: usize> Mul<f64> for Pair<N> {
+    type Output = Self;
+    fn mul(self, s: f64) -> Self {
+        Pair(self.0 * s, self.1 * s)
+    }
+}
+
+/// Simulates the closed loop from plant state `x0` (observer from `settings.initial_estimate`).
+///
+/// # Errors
+/// [`SimError`] for invalid settings or shapes. Divergence is **not** an error: the returned
+/// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
+pub fn simulate<const N: usize, const M: usize, const Q: usize>(
+    plant: &impl Plant<N, M, Q>,
+    ctrl: &mut ObserverController<N, M, Q>,
+    x0: &[f64],
+    settings: &SimSettings,
+) -> Result<Response, SimError> {
+    let s = settings;
+    if !(s.dt.is_finite() && s.dt > 0.0) {
+        return Err(SimError::InvalidStep { dt: s.dt });
+    }
+    if !(s.t_final.is_finite() && s.t_final >= s.dt) {
+        return Err(SimError::InvalidHorizon { t_final: s.t_final });
+    }
+    if x0.len() != N {
+        return Err(shape("initial state", N, x0.len()));
+    }
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        return Err(SimError::NonFiniteInitialState { index: i });
+    }
+    let xh0 = match &s.initial_estimate {
+        Some(e) if e.len() != N => return Err(shape("initial estimate", N, e.len())),
+        Some(e) => SVector::<f64, N>::from_fn(|i, _| e[i]),
+        None => SVector::<f64, N>::zeros(),
+    };
+    let np = ctrl.scheduler.nparams();
+    let rv = ctrl.vertex_count();
+    let mut p = vec![0.0; np];
+    let mut w = vec![0.0; rv];
+    let steps = (s.t_final / s.dt).round() as usize;
+    let every = s.record_every.max(1);
+    let mut resp = Response::with_capacity(steps / every + 2, N, M, Q);
+    let mut outside_time = 0.0;
+    let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
+
+    // Control law and weights at a state; returns (u, inside Ω).
+    let law = |ctrl: &mut ObserverController<N, M, Q>, p: &mut [f64], w: &mut [f64], z: &Pair<N>| {
+        match s.scheduling {
+            Scheduling::TrueState => plant.scheduling(&z.0, p),
+            Scheduling::Estimated => plant.scheduling(&z.1, p),
+        }
+        let inside = ctrl.scheduler.vertex_weights(p, w);
+        let u = -(blend(w, &ctrl.f) * z.1);
+        (u, inside)
+    };
+    let mut status = SimStatus::Completed;
+    for step in 0..=steps {
+        let t = step as f64 * s.dt;
+        let (u, inside) = law(ctrl, &mut p, &mut w, &z);
+        if step % every == 0 || step == steps {
+            resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
+        }
+        let bad = (0..N).find(|&i| !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound);
+        if let Some(i) = bad {
+            status = SimStatus::Diverged { time: t, reason: format!("|state {i}| = {:.3e} / estimate {:.3e} beyond the divergence bound {:.1e}", z.0[i], z.1[i], s.divergence_bound) };
+            if step % every != 0 {
+                resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
+            }
+            break;
+        }
+        if !inside {
+            if s.stop_outside_domain {
+                status = SimStatus::Diverged { time: t, reason: format!("scheduling parameters {p:?} left the TP model's domain") };
+                break;
+            }
+            if step < steps {
+                outside_time += s.dt;
+            }
+        }
+        if step == steps {
+            break;
+        }
+        let mut rhs = |tt: f64, zz: &Pair<N>| -> Pair<N> {
+            let (u, _) = law(ctrl, &mut p, &mut w, zz);
+            let y = plant.output(&zz.0);
+            let a = blend(&w, &ctrl.a);
+            let b = blend(&w, &ctrl.b);
+            let c = blend(&w, &ctrl.c);
+            let k = blend(&w, &ctrl.k);
+            let dx = plant.rhs(tt, &zz.0, &u);
+            let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
+            Pair(dx, dxh)
+        };
+        z = rk4_step(&mut rhs, t, &z, s.dt);
+    }
+    resp.status = status;
+    resp.time_outside_domain = outside_time;
+    Ok(resp)
+}

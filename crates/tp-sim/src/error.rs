@@ -1,0 +1,55 @@
+//! The error type of `tp-sim`. Divergence is not an error: it is a [`crate::SimStatus`].
+
+/// Input the caller must fix.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A non-positive or non-finite step.
+    #[error("invalid step dt = {dt} (must be finite and > 0)")]
+    InvalidStep {
+        /// The step.
+        dt: f64,
+    },
+    /// A non-positive or non-finite horizon.
+    #[error("invalid horizon t_final = {t_final} (must be finite and ≥ dt)")]
+    InvalidHorizon {
+        /// The horizon.
+        t_final: f64,
+    },
+    /// Dimensions that do not agree.
+    #[error("shape mismatch for {what}: expected {expected}, found {found}")]
+    Shape {
+        /// What.
+        what: String,
+        /// Expected.
+        expected: String,
+        /// Found.
+        found: String,
+    },
+    /// NaN/Inf in the initial state.
+    #[error("initial state component {index} is not finite")]
+    NonFiniteInitialState {
+        /// Component.
+        index: usize,
+    },
+    /// Invalid model parameters or settings.
+    #[error("invalid parameter `{name}`: {reason}")]
+    InvalidParameter {
+        /// Which.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// A diverged run turned into an error by [`crate::Response::ensure_completed`].
+    #[error("simulation diverged at t = {time:.6} s: {reason}")]
+    Diverged {
+        /// When.
+        time: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+pub(crate) fn shape(what: impl Into<String>, expected: impl std::fmt::Display, found: impl std::fmt::Display) -> SimError {
+    SimError::Shape { what: what.into(), expected: expected.to_string(), found: found.to_string() }
+}

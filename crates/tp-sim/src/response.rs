@@ -1,0 +1,80 @@
+//! Simulation results (python-control's names: time, states, inputs, outputs) and their status.
+
+use crate::error::SimError;
+use serde::{Deserialize, Serialize};
+
+/// How a simulation ended. A diverged run keeps its trajectory up to `time`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[must_use]
+pub enum SimStatus {
+    /// Reached the horizon.
+    Completed,
+    /// Stopped early.
+    Diverged {
+        /// When.
+        time: f64,
+        /// Why (non-finite state, blow-up, leaving Ω).
+        reason: String,
+    },
+}
+
+/// A closed-loop time response.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[must_use = "a simulation may have diverged: check `status`"]
+pub struct Response {
+    /// Time points, s.
+    pub time: Vec<f64>,
+    /// Plant states per time point.
+    pub states: Vec<Vec<f64>>,
+    /// Observer estimates per time point.
+    pub estimates: Vec<Vec<f64>>,
+    /// Inputs per time point.
+    pub inputs: Vec<Vec<f64>>,
+    /// Outputs per time point.
+    pub outputs: Vec<Vec<f64>>,
+    /// How the run ended.
+    pub status: SimStatus,
+    /// Time during which the scheduling parameters were outside the TP model's domain (weights
+    /// saturated), s.
+    pub time_outside_domain: f64,
+}
+
+impl Response {
+    pub(crate) fn with_capacity(n: usize, _nx: usize, _nu: usize, _ny: usize) -> Self {
+        Response {
+            time: Vec::with_capacity(n),
+            states: Vec::with_capacity(n),
+            estimates: Vec::with_capacity(n),
+            inputs: Vec::with_capacity(n),
+            outputs: Vec::with_capacity(n),
+            status: SimStatus::Completed,
+            time_outside_domain: 0.0,
+        }
+    }
+    pub(crate) fn push(&mut self, t: f64, x: &[f64], xh: &[f64], u: &[f64], y: &[f64]) {
+        self.time.push(t);
+        self.states.push(x.to_vec());
+        self.estimates.push(xh.to_vec());
+        self.inputs.push(u.to_vec());
+        self.outputs.push(y.to_vec());
+    }
+    /// Whether the run reached its horizon.
+    pub fn success(&self) -> bool {
+        self.status == SimStatus::Completed
+    }
+    /// The response, or [`SimError::Diverged`] for callers who want an error.
+    pub fn ensure_completed(self) -> Result<Self, SimError> {
+        match &self.status {
+            SimStatus::Completed => Ok(self),
+            SimStatus::Diverged { time, reason } => Err(SimError::Diverged { time: *time, reason: reason.clone() }),
+        }
+    }
+    /// One state component over time.
+    pub fn state(&self, i: usize) -> Vec<f64> {
+        self.states.iter().map(|x| x[i]).collect()
+    }
+    /// One input component over time.
+    pub fn input(&self, i: usize) -> Vec<f64> {
+        self.inputs.iter().map(|x| x[i]).collect()
+    }
+}

@@ -1,0 +1,28 @@
+//! The root error type: wraps the crates' errors for the study and the CLI.
+
+/// Any failure of the end-to-end study.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// From tp-core.
+    #[error(transparent)]
+    Core(#[from] tp_core::CoreError),
+    /// From tp-lmi.
+    #[error(transparent)]
+    Lmi(#[from] tp_lmi::LmiError),
+    /// From tp-sim.
+    #[error(transparent)]
+    Sim(#[from] tp_sim::SimError),
+    /// The LMIs have no solution.
+    #[error("infeasible: {0}")]
+    Infeasible(String),
+    /// Invalid study settings.
+    #[error("invalid settings: {0}")]
+    Settings(String),
+    /// Writing the report or figures failed.
+    #[error("output: {0}")]
+    Output(String),
+}
+
+/// Shorthand.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

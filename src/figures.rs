@@ -1,0 +1,147 @@
+//! PNG and SVG figures of TP models and time responses (plotters).
+//!
+//! Text is laid out with a TrueType font found at `TPKIT_FONT` or in the usual system locations
+//! (DejaVu Sans, Liberation Sans; Debian's `fonts-dejavu-core`); without one the figures cannot be
+//! drawn and [`write_figure`] says so.
+
+use crate::error::{Error, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use tp_core::TpModel;
+
+const FONT_CANDIDATES: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+/// Registers a font for the labels once; true when one is available.
+fn font() -> bool {
+    static OK: OnceLock<bool> = OnceLock::new();
+    *OK.get_or_init(|| {
+        let env = std::env::var("TPKIT_FONT").ok();
+        for path in env.iter().map(String::as_str).chain(FONT_CANDIDATES) {
+            if let Ok(bytes) = std::fs::read(path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    })
+}
+
+fn err<E: std::fmt::Display>(e: E) -> Error {
+    Error::Output(e.to_string())
+}
+
+/// A named series y(x).
+pub struct Series<'a> {
+    /// Legend label.
+    pub label: String,
+    /// x values.
+    pub x: &'a [f64],
+    /// y values.
+    pub y: Vec<f64>,
+}
+
+/// One panel: title, axis labels, series.
+pub struct Panel<'a> {
+    /// Title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Series.
+    pub series: Vec<Series<'a>>,
+}
+
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-12);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, panels: &[Panel<'_>], cols: usize) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    let palette = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44), RGBColor(214, 39, 40), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
+    for (panel, area) in panels.iter().zip(areas) {
+        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()));
+        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.y.iter().copied()));
+        let mut chart = ChartBuilder::on(&area)
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart.configure_mesh().x_desc(&panel.x_label).y_desc(&panel.y_label).label_style(("sans-serif", 12)).draw().map_err(err)?;
+        for (i, s) in panel.series.iter().enumerate() {
+            let color = palette[i % palette.len()];
+            chart
+                .draw_series(LineSeries::new(s.x.iter().copied().zip(s.y.iter().copied()), color.stroke_width(2)))
+                .map_err(err)?
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Writes `stem.png` and `stem.svg`; returns the files written.
+pub fn write_figure(stem: &Path, title: &str, panels: &[Panel<'_>], cols: usize, size: (u32, u32)) -> Result<Vec<PathBuf>> {
+    if let Some(dir) = stem.parent() {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    if !font() {
+        return Err(Error::Output(format!(
+            "no TrueType font for the figure labels: set TPKIT_FONT to a .ttf file or install fonts-dejavu-core (looked in {FONT_CANDIDATES:?})"
+        )));
+    }
+    let svg = stem.with_extension("svg");
+    draw(SVGBackend::new(&svg, size).into_drawing_area(), title, panels, cols)?;
+    let png = stem.with_extension("png");
+    draw(BitMapBackend::new(&png, size).into_drawing_area(), title, panels, cols)?;
+    Ok(vec![png, svg])
+}
+
+/// The weighting functions of every mode of a TP model (paper Figures 1–3).
+pub fn weighting_functions(tp: &TpModel, names: &[&str], title: &str, stem: &Path) -> Result<Vec<PathBuf>> {
+    let panels: Vec<Panel<'_>> = (0..tp.grid().dim())
+        .map(|n| {
+            let w = tp.weights(n);
+            let x = tp.grid().axis(n).points();
+            Panel {
+                title: format!("{} ({} weighting functions)", names.get(n).copied().unwrap_or("p"), w.ncols()),
+                x_label: names.get(n).copied().unwrap_or("p").to_string(),
+                y_label: "w".into(),
+                series: (0..w.ncols()).map(|j| Series { label: format!("w{}", j + 1), x, y: (0..w.nrows()).map(|i| w[(i, j)]).collect() }).collect(),
+            }
+        })
+        .collect();
+    let cols = if panels.len() > 1 { 2 } else { 1 };
+    let rows = panels.len().div_ceil(cols) as u32;
+    write_figure(stem, title, &panels, cols, (520 * cols as u32, 360 * rows + 40))
+}

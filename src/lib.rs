@@ -17,3 +17,4 @@ pub mod study;
 pub use error::{Error, Result};
 pub use study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
 pub mod figures;
+pub mod friction;

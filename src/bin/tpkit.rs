@@ -49,6 +49,12 @@ fn finite(s: &str) -> Result<f64, String> {
 
 #[derive(Subcommand)]
 enum Command {
+    /// TP forms of the friction models (paper §4) and Figures 1 and 2.
+    Friction {
+        /// Output directory for `friction.json` and the figures.
+        #[arg(long, default_value = "out/friction")]
+        out: PathBuf,
+    },
     /// The aeroelastic wing with Coulomb friction (paper §5), end to end.
     Wing {
         /// Free-stream speed U of the simulation, m/s (inside Ω's [14, 25]).
@@ -102,6 +108,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Friction { out } => friction(&out),
         Command::Wing { speed, a, h0, alpha0, hull, decay, observer_factor, feasibility_gains, grid, t_final, dt, true_sign, no_mask, out, report } => {
             let s = WingStudySettings {
                 elastic_axis: a,
@@ -128,6 +135,24 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn friction(out: &std::path::Path) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let (forms, files) = tpkit::friction::friction_figures(out)?;
+    println!("{:<48} {:>8} {:>22} {:>16} {:>12}", "model", "ranks", "σ (first)", "vertices S/C/I", "exact err");
+    for f in &forms {
+        let v: Vec<String> = f.hulls.iter().map(|h| h.vertices.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("×")).collect();
+        let err = f.hulls.iter().map(|h| h.relative_error_exact).fold(0.0f64, f64::max);
+        println!("{:<48} {:>8} {:>22} {:>16} {:>12.2e}", f.model, format!("{:?}", f.ranks), format!("{:.6}", f.singular_values[0][0]), v.join(" / "), err);
+    }
+    std::fs::create_dir_all(out)?;
+    let json = out.join("friction.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&forms)?)?;
+    println!("\nwrote {}", json.display());
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {

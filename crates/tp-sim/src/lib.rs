@@ -21,5 +21,6 @@ pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
 pub use control::{Scheduling, TpScheduler};
 pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
+pub use models::friction::{Friction, LuGre, LuGreStatic};
 pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
 pub use response::{Response, SimStatus};

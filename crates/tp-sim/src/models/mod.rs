@@ -1,2 +1,3 @@
 //! Built-in models.
+pub mod friction;
 pub mod wing;

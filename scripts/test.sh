@@ -14,7 +14,8 @@ if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
-"$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7"
+"$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7" \
+  scipy cvxpy clarabel control   # the cross-check peers of the Python tests
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl

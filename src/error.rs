@@ -22,6 +22,9 @@ pub enum Error {
     /// Writing the report or figures failed.
     #[error("output: {0}")]
     Output(String),
+    /// A bug in tpkit (a caught panic): please report it.
+    #[error("internal error (a bug in tpkit, please report it): {0}")]
+    Internal(String),
 }
 
 /// Shorthand.

@@ -1,0 +1,135 @@
+"""TP model transformation (paper Sec. 3): sampling, HOSVD canonical form, weighting functions."""
+from __future__ import annotations
+
+from typing import Callable, Sequence, Union
+
+import numpy as np
+
+from . import _tpkit
+from .exceptions import DomainError, ShapeError
+
+TPModel = _tpkit.TPModel
+Model = _tpkit.Model
+
+GridSpec = Union[int, Sequence[int], Sequence[Sequence[float]]]
+
+
+def _grid_points(domain, grid: GridSpec) -> list[list[float]]:
+    n = len(domain)
+    if isinstance(grid, (int, np.integer)):
+        grid = [int(grid)] * n
+    grid = list(grid)
+    if len(grid) != n:
+        raise ShapeError(f"grid: expected one entry per parameter ({n}), got {len(grid)}")
+    out = []
+    for k, (g, (lo, hi)) in enumerate(zip(grid, domain)):
+        if isinstance(g, (int, np.integer)):
+            if g < 2:
+                raise DomainError(f"axis {k}: a grid axis needs at least 2 points, got {g}")
+            pts = np.linspace(lo, hi, int(g))
+        else:
+            pts = np.asarray(g, dtype=float)
+            if pts.ndim != 1:
+                raise ShapeError(f"axis {k}: grid points must be 1-D, got shape {pts.shape}")
+        out.append([float(x) for x in pts])
+    return out
+
+
+def _domain(domain) -> list[tuple[float, float]]:
+    try:
+        d = np.asarray(domain, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise DomainError(f"domain must be a sequence of (lower, upper) pairs: {e}") from None
+    if d.ndim != 2 or d.shape[1] != 2:
+        raise ShapeError(f"domain must have shape (N, 2), got {d.shape}")
+    for k, (a, b) in enumerate(d):
+        if not (np.isfinite(a) and np.isfinite(b) and a < b):
+            raise DomainError(f"axis {k}: interval [{a}, {b}] is not a finite interval with lower < upper")
+    return [(float(a), float(b)) for a, b in d]
+
+
+def transform(
+    model: Union[Callable, Model],
+    domain,
+    grid: GridSpec = 51,
+    *,
+    shape: tuple[int, int] | None = None,
+    vectorized: bool = False,
+    ranks: Sequence[int] | None = None,
+    tol: float | None = None,
+    mask: str = "auto",
+    accuracy_points: int = 200,
+    seed: int = 1,
+) -> TPModel:
+    """TP model transformation of ``model`` over ``domain`` (paper Sec. 3.1, Steps 1-3).
+
+    Parameters
+    ----------
+    model : callable or tpkit.Model
+        Either a built-in model (``tpkit.models.*``) or a Python callable. Point-wise:
+        ``f(p) -> (rows, cols)`` for ``p`` of shape ``(N,)``. Vectorised (``vectorized=True``, the
+        fast path): ``f(P) -> (n, rows, cols)`` for ``P`` of shape ``(n, N)``. A scalar function
+        may return a scalar / ``(n,)``.
+    domain : sequence of (lower, upper)
+        The hyper-rectangle Omega.
+    grid : int, sequence of int, or sequence of point arrays
+        Points per axis (equidistant with endpoints), or explicit increasing points per axis.
+    shape : (rows, cols), optional
+        Output shape of a callable; inferred by one call at the centre of Omega when omitted.
+    ranks : sequence of int, optional
+        Rank cap per mode (truncation; the discarded singular values bound the error).
+    tol : float, optional
+        Keep singular values above ``tol * sigma_1`` of each mode.
+    mask : {'auto', 'model', 'none'}
+        Dependency mask: detect by probing (default), only the model's own, or stream the grid.
+
+    Returns
+    -------
+    TPModel
+        HOSVD-based canonical form with ``singular_values``, ``weights(n)``, ``core``,
+        ``vertices`` and ``report``.
+    """
+    dom = _domain(domain)
+    points = _grid_points(dom, grid)
+    if isinstance(model, Model):
+        nparams, shp = model.nparams, model.shape
+        if nparams != len(dom):
+            raise ShapeError(f"the model has {nparams} parameters but the domain has {len(dom)} axes")
+    else:
+        if not callable(model):
+            raise TypeError(f"model must be callable or a tpkit.Model, got {type(model).__name__}")
+        nparams = len(dom)
+        if shape is None:
+            centre = np.array([(a + b) / 2 for a, b in dom])
+            probe = model(centre[None, :]) if vectorized else model(centre)
+            arr = np.asarray(probe, dtype=float)
+            if vectorized:
+                arr = arr[0] if arr.ndim >= 1 else arr
+            shp = (1, 1) if arr.ndim == 0 else (arr.shape + (1,))[:2] if arr.ndim == 1 else arr.shape
+            if len(shp) != 2:
+                raise ShapeError(f"the model must return a matrix, got shape {arr.shape}")
+        else:
+            shp = tuple(int(x) for x in shape)
+    return _tpkit.transform(
+        model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
+        ranks=None if ranks is None else [int(r) for r in ranks], tol=tol, mask=mask,
+        accuracy_points=accuracy_points, seed=seed,
+    )
+
+
+def hull(model: TPModel, kind: Union[str, Sequence[str]] = "cno", *, seed: int = 0) -> TPModel:
+    """Convex hull of every mode of a TP model (``kind`` for all, or one per mode).
+
+    Kinds: ``sn``, ``nn``, ``snnn``, ``ino``, ``rno``, ``irno``, ``cno``, ``no``, ``mvs``, ``box``.
+    The result's ``hull_report`` holds the diagnostics per mode.
+    """
+    kinds = [kind] if isinstance(kind, str) else list(kind)
+    return model.hull(kinds, seed)
+
+
+def hull_weights(u, kind: str = "cno", *, seed: int = 0):
+    """Hull of a bare weighting matrix ``u`` (M x r): returns ``(W, T, diagnostics)`` with U = W T."""
+    a = np.ascontiguousarray(u, dtype=float)
+    if a.ndim != 2:
+        raise ShapeError(f"u must be a 2-D (M, r) array, got shape {a.shape}")
+    return _tpkit.hull_weights(a, kind, seed)

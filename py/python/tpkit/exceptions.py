@@ -1,0 +1,50 @@
+"""Exceptions raised by tpkit.
+
+Every error is a :class:`TpkitError`; input errors are also :class:`ValueError`, so code written
+against numpy conventions keeps working. An exception raised inside a user's model callable
+propagates as itself, unchanged.
+"""
+
+
+class TpkitError(Exception):
+    """Base class of every tpkit error."""
+
+
+class InvalidInputError(TpkitError, ValueError):
+    """Input the caller must fix (settings, tolerances, ranks, options)."""
+
+
+class ShapeError(InvalidInputError):
+    """An array or a model result has the wrong shape."""
+
+
+class DomainError(InvalidInputError):
+    """An empty, inverted or non-finite interval, a bad grid, or a point outside Omega."""
+
+
+class ModelEvaluationError(TpkitError, ArithmeticError):
+    """The model returned NaN or Inf (the message names the grid point)."""
+
+
+class HullError(TpkitError):
+    """The weights cannot be made convex as requested (or a hull method did not converge)."""
+
+
+class SolverError(TpkitError):
+    """Clarabel could not be set up or failed numerically (not infeasibility: that is a status)."""
+
+
+class SimulationError(TpkitError):
+    """A simulation error turned into an exception by ``ensure_completed``."""
+
+
+__all__ = [
+    "TpkitError",
+    "InvalidInputError",
+    "ShapeError",
+    "DomainError",
+    "ModelEvaluationError",
+    "HullError",
+    "SolverError",
+    "SimulationError",
+]

@@ -1,0 +1,21 @@
+"""Optional interoperability with python-control (``pip install control``)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def to_control(model, n_states: int, n_inputs: int, C=None, D=None):
+    """The vertex systems of a TP model as a list of ``control.StateSpace`` objects (vertex order).
+
+    Raises ImportError with an install hint when python-control is not installed.
+    """
+    try:
+        import control
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError("to_control needs python-control: pip install control") from e
+    from .lmi import vertex_systems
+
+    A, B, Cs = vertex_systems(model, n_states, n_inputs, C)
+    q = Cs.shape[1]
+    Dm = np.zeros((q, n_inputs)) if D is None else np.asarray(D, dtype=float)
+    return [control.ss(A[r], B[r], Cs[r], Dm) for r in range(A.shape[0])]

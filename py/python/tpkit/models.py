@@ -1,0 +1,51 @@
+"""Built-in models: the aeroelastic wing's qLPV form and the friction laws (paper Secs. 2, 4, 5)."""
+from __future__ import annotations
+
+import json
+
+from . import _tpkit
+
+Model = _tpkit.Model
+
+
+def wing_params(set: str = "a") -> dict:
+    """The wing's parameters: set 'a' (TP Tool's, the default) or 'b' (rig masses)."""
+    return _tpkit.wing_params(set)
+
+
+def aeroelastic_wing(set: str = "a", **params) -> Model:
+    """The 2-DoF wing's [A(p) B(p)] (4 x 5) with p = (U, alpha, hdot, alphadot); keyword arguments
+    override parameters by name (``m_w``, ``friction_h``, ``sign_slope``, ... see ``wing_params()``)."""
+    return _tpkit.builtin_model("wing", json.dumps(params), set)
+
+
+def coulomb(**params) -> Model:
+    """Coulomb friction, eq. (12): ``fc`` (1.0), ``slope`` (1000)."""
+    return _tpkit.builtin_model("coulomb", json.dumps(params))
+
+
+def viscous(**params) -> Model:
+    """Viscous friction, eq. (2): ``fv`` (0.4)."""
+    return _tpkit.builtin_model("viscous", json.dumps(params))
+
+
+def coulomb_viscous(**params) -> Model:
+    """Coulomb + viscous, eq. (17): ``fc``, ``fv``, ``slope``."""
+    return _tpkit.builtin_model("coulomb_viscous", json.dumps(params))
+
+
+def stribeck(form: str = "rational", **params) -> Model:
+    """Stribeck friction: ``form='rational'`` (eq. 19) or ``'exp'`` (eq. 3, with ``delta``)."""
+    name = {"rational": "stribeck_rational", "exp": "stribeck_exp"}.get(form)
+    if name is None:
+        raise ValueError(f"form must be 'rational' or 'exp', got {form!r}")
+    return _tpkit.builtin_model(name, json.dumps(params))
+
+
+def lugre(**params) -> Model:
+    """LuGre static map F(v, z) of eq. (21), with g(v) from the LuGre definition:
+    ``delta0``, ``delta1``, ``delta2``, ``fc``, ``fs``, ``vs``."""
+    return _tpkit.builtin_model("lugre", json.dumps(params))
+
+
+__all__ = ["Model", "wing_params", "aeroelastic_wing", "coulomb", "viscous", "coulomb_viscous", "stribeck", "lugre"]

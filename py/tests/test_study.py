@@ -1,0 +1,33 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tpkit
+
+
+def test_wing_study_report_matches_the_cli_fields():
+    rep = tpkit.wing_study(grid_points=22, t_final=2.0, decay={"Fixed": 1.5})
+    for key in ("grid", "ranks", "singular_values", "vertices", "hull", "lmi", "metrics", "timings"):
+        assert key in rep
+    assert rep["ranks"] == [3, 2, 2, 2] and rep["vertices"] == 24
+    assert [m["scheduling"] for m in rep["metrics"]] == ["TrueState", "Estimated"]
+    with pytest.raises(tpkit.InvalidInputError):
+        tpkit.wing_study(no_such_setting=1)
+
+
+def test_to_control(wing_cno):
+    control = pytest.importorskip("control")
+    systems = tpkit.to_control(wing_cno, 4, 1, C=np.eye(2, 4))
+    assert len(systems) == 24 and isinstance(systems[0], control.StateSpace)
+    np.testing.assert_allclose(systems[3].A, wing_cno.vertices[3][:, :4])
+
+
+def test_friction_example_runs(tmp_path):
+    script = Path(__file__).resolve().parents[1] / "examples" / "friction_figures.py"
+    out = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "vertices [2]" in out.stdout and "vertices [3, 2]" in out.stdout
+    assert any(tmp_path.iterdir())

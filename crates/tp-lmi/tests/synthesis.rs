@@ -51,7 +51,6 @@ fn two_vertex_scalar_system_has_the_hand_computed_input_bound() {
     let (alpha, phi) = (0.5, 2.0);
     let s = ControllerSettings {
         decay_rate: alpha,
-        strict_margin: 1e-9,
         objective: ControllerObjective::MinInputBound,
         initial_state_bound: Some(phi),
         ..Default::default()

@@ -1,0 +1,27 @@
+//! The closed-loop wing simulation (5 s, dt = 1e-4, both scheduling modes) and the whole main job.
+//! `cargo bench --bench pipeline`
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use tpkit::sim::{AeroelasticWing, ObserverController, Scheduling, SimSettings, WingPlant, simulate};
+use tpkit::study::{DecayChoice, WingStudySettings, run_wing_study};
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("pipeline");
+    g.sample_size(10);
+    let s = WingStudySettings { decay: DecayChoice::Fixed(2.0), t_final: 0.1, ..Default::default() };
+    let (_, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
+    let f = art.design.controller.gains.clone().unwrap();
+    let k = art.design.observer.gains.clone().unwrap();
+    let cr = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
+    let plant = WingPlant { wing: AeroelasticWing::default(), speed: 20.0 };
+    for (name, sched) in [("true_state", Scheduling::TrueState), ("estimated", Scheduling::Estimated)] {
+        let mut ctrl = ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), &f, &k).unwrap();
+        let ss = SimSettings { scheduling: sched, record_every: 100, ..Default::default() };
+        g.bench_function(format!("simulate_5s_dt1e-4_{name}"), |b| b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap())));
+    }
+    g.bench_function("main_job_default", |b| b.iter(|| black_box(run_wing_study(&WingStudySettings::default(), &mut |_, _| {}).unwrap())));
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -19,7 +19,7 @@ fi
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl
-"$VENV/bin/python" -m pytest -q py/tests
-
 echo "== benches/compare.py --smoke (the peer comparison must not rot)"
 "$VENV/bin/python" benches/compare.py --smoke
+echo "== pytest"
+"$VENV/bin/python" -m pytest -q py/tests

@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use tp_core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull};
+use tp_core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull_checked};
 use tp_core::{Domain, Grid, HosvdSettings, MaskSource, TpModel, TransformReport, TransformSettings, tp_transform};
 use tp_lmi::{
     ControllerObjective, ControllerSettings, DecayRateReport, LmiStatus, ObserverSettings, OutputFeedbackDesign, PolytopicSystem,
@@ -229,7 +229,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
 
     progress("hull", &format!("{} hull of every mode", s.hull));
     let t = Instant::now();
-    let (cvx, hull) = convex_hull(&tp, &[HullSettings::of(s.hull.clone())])?;
+    let (cvx, hull, _) = convex_hull_checked(&tp, &[HullSettings::of(s.hull.clone())], &qlpv, 200, 7)?;
     let t_hull = t.elapsed().as_secs_f64();
 
     progress("lmi", "Theorem 1: controller and observer LMIs");

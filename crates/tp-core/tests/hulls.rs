@@ -194,6 +194,9 @@ fn hulls_of_a_tp_model_keep_the_model_and_allow_a_type_per_mode() {
     assert_eq!(diags[1].kind, "IRNO");
     let acc = accuracy(&f, &cvx, 100, 3).unwrap();
     assert!(acc.max_abs_exact.unwrap() < 1e-10, "{acc:?}");
+    let (_, checked, acc2) = convex_hull_checked(&tp, &[HullSettings::of(HullKind::Cno), HullSettings::of(HullKind::Irno)], &f, 100, 3).unwrap();
+    assert_eq!(checked[0].off_grid_error, Some(acc2.max_abs_interpolated));
+    assert!(acc2.max_abs_interpolated < 1e-2 && acc2.max_abs_interpolated > 0.0);
     for p in random_points(&grid, 50, 9) {
         let a = tp.eval(&p, OutOfDomain::Error).unwrap()[(0, 0)];
         let b = cvx.eval(&p, OutOfDomain::Error).unwrap()[(0, 0)];

@@ -168,6 +168,9 @@ pub struct HullDiagnostics {
     pub reconstruction_error: f64,
     /// Optimiser evaluations (CNO, MVS) or Newton iterations (IRNO); 0 for closed forms.
     pub iterations: usize,
+    /// Off-grid error of the TP model after the core is recomputed: max |S_TP(p) − S(p)| on seeded
+    /// random points with interpolated weights (filled by [`convex_hull_checked`]).
+    pub off_grid_error: Option<f64>,
 }
 
 /// A hull of one weighting matrix: U = W·T.
@@ -300,6 +303,7 @@ fn finish(
         volume,
         reconstruction_error: recon,
         iterations,
+        off_grid_error: None,
     };
     Ok(Hull { w, t, diagnostics })
 }
@@ -352,4 +356,25 @@ pub fn convex_hull(tp: &TpModel, settings: &[HullSettings]) -> Result<(TpModel, 
         diags.push(d);
     }
     Ok((cur, diags))
+}
+
+/// [`convex_hull`], then the off-grid error of the convex TP model against the original `model`
+/// on `points` seeded random points (interpolated weights), stored in every mode's
+/// [`HullDiagnostics::off_grid_error`]; also returns the full accuracy report.
+///
+/// # Errors
+/// Those of [`convex_hull`] and [`crate::accuracy`].
+pub fn convex_hull_checked<M: crate::QlpvModel + ?Sized>(
+    tp: &TpModel,
+    settings: &[HullSettings],
+    model: &M,
+    points: usize,
+    seed: u64,
+) -> Result<(TpModel, Vec<HullDiagnostics>, crate::AccuracyReport)> {
+    let (cvx, mut diags) = convex_hull(tp, settings)?;
+    let acc = crate::accuracy(model, &cvx, points, seed)?;
+    for d in &mut diags {
+        d.off_grid_error = Some(acc.max_abs_interpolated);
+    }
+    Ok((cvx, diags, acc))
 }

@@ -36,6 +36,8 @@ pub struct ObserverController<const N: usize, const M: usize, const Q: usize> {
     c: Vec<SMatrix<f64, Q, N>>,
     f: Vec<SMatrix<f64, M, N>>,
     k: Vec<SMatrix<f64, N, Q>>,
+    /// The common C when every vertex has the same one (no blending needed).
+    c_common: Option<SMatrix<f64, Q, N>>,
 }
 
 fn mat_from_rows<const R: usize, const C: usize>(what: &str, rows: &[Vec<f64>]) -> Result<SMatrix<f64, R, C>, SimError> {
@@ -73,7 +75,8 @@ impl<const N: usize, const M: usize, const Q: usize> ObserverController<N, M, Q>
         }
         let f = f.iter().enumerate().map(|(r, m)| mat_from_rows::<M, N>(&format!("F[{r}]"), m)).collect::<Result<_, _>>()?;
         let k = k.iter().enumerate().map(|(r, m)| mat_from_rows::<N, Q>(&format!("K[{r}]"), m)).collect::<Result<_, _>>()?;
-        Ok(ObserverController { scheduler: TpScheduler::new(tp), a, b, c: cc, f, k })
+        let c_common = cc.iter().all(|m| *m == cc[0]).then(|| cc[0]);
+        Ok(ObserverController { scheduler: TpScheduler::new(tp), a, b, c: cc, f, k, c_common })
     }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
@@ -211,7 +214,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             let y = plant.output(&zz.0);
             let a = blend(&w, &ctrl.a);
             let b = blend(&w, &ctrl.b);
-            let c = blend(&w, &ctrl.c);
+            let c = ctrl.c_common.unwrap_or_else(|| blend(&w, &ctrl.c));
             let k = blend(&w, &ctrl.k);
             let dx = plant.rhs(tt, &zz.0, &u);
             let dxh = a * zz.1 + b * u + k * (y - c * zz.1);

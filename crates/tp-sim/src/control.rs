@@ -75,15 +75,20 @@ impl TpScheduler {
                 self.scratch[self.offsets[k] + j] = (1.0 - t) * w[i * r + j] + t * w[(i + 1) * r + j];
             }
         }
-        // Tensor product in C order (last mode fastest).
-        out[..self.vertices].iter_mut().for_each(|v| *v = 1.0);
-        let mut stride = self.vertices;
+        // Tensor product in C order (last mode fastest), expanded mode by mode in place:
+        // after mode k the first ∏_{j≤k} I_j entries hold the partial products.
+        out[0] = 1.0;
+        let mut len = 1;
         for k in 0..self.axes.len() {
             let r = self.ranks[k];
-            stride /= r;
-            for (v, o) in out[..self.vertices].iter_mut().enumerate() {
-                *o *= self.scratch[self.offsets[k] + (v / stride) % r];
+            let w = &self.scratch[self.offsets[k]..self.offsets[k] + r];
+            for v in (0..len).rev() {
+                let base = out[v];
+                for j in (0..r).rev() {
+                    out[v * r + j] = base * w[j];
+                }
             }
+            len *= r;
         }
         inside
     }

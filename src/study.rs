@@ -63,6 +63,9 @@ pub struct WingStudySettings {
     pub settling_band: f64,
     /// Sample without the dependency mask (the black-box streaming path).
     pub no_mask: bool,
+    /// Schedule the controller with the exact weighting functions of eq. (10) instead of the
+    /// linearly interpolated discretised weights (slower: model evaluations at every stage).
+    pub exact_weights: bool,
 }
 
 impl Default for WingStudySettings {
@@ -83,6 +86,7 @@ impl Default for WingStudySettings {
             plant_sign: SignModel::Smooth,
             settling_band: 0.02,
             no_mask: false,
+            exact_weights: false,
         }
     }
 }
@@ -288,6 +292,9 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     let k = design.observer.gains.clone().expect("feasible design has gains");
     let c_rows = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
     let mut ctrl = ObserverController::<4, 1, 2>::new(&cvx, Some(&c_rows), &f, &k)?;
+    if s.exact_weights {
+        ctrl = ctrl.with_weights(Box::new(tp_sim::ExactScheduler::new(&cvx, &qlpv)?))?;
+    }
     let ms = MetricSettings { settling_band: s.settling_band };
     let mut metrics = Vec::new();
     let mut responses = Vec::new();
@@ -310,6 +317,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         });
         responses.push(r);
     }
+    drop(ctrl);
     let t_sim = t.elapsed().as_secs_f64();
     let singular_values = transform
         .singular_values

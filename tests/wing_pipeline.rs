@@ -41,3 +41,15 @@ fn bad_study_settings_are_errors() {
     let s = WingStudySettings { domain: [(25.0, 14.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)], grid_points: 6, ..Default::default() };
     assert!(run_wing_study(&s, &mut |_, _| {}).is_err());
 }
+
+#[test]
+fn exact_weight_scheduling_converges() {
+    // Exact weights (eq. 10) leave [0, 1] for |v| < 0.025, where the friction peak lies between
+    // the grid nodes: no polytopic guarantee there, but the loop must still converge.
+    let s = WingStudySettings { grid_points: 22, t_final: 5.0, decay: DecayChoice::Fixed(1.5), exact_weights: true, ..Default::default() };
+    let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
+    for (m, r) in rep.metrics.iter().zip(&art.responses) {
+        assert!(m.completed, "{:?}", m.status);
+        assert!(r.states.last().unwrap().iter().all(|v| v.abs() < 1e-5), "{:?}", r.states.last());
+    }
+}

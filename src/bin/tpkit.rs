@@ -96,6 +96,9 @@ enum Command {
         /// Ignore the dependency mask and stream the full grid (black-box path, ~30 s at 102⁴).
         #[arg(long)]
         no_mask: bool,
+        /// Schedule with the exact weighting functions (eq. 10) instead of interpolated ones.
+        #[arg(long)]
+        exact_weights: bool,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -109,7 +112,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Friction { out } => friction(&out),
-        Command::Wing { speed, a, h0, alpha0, hull, decay, observer_factor, feasibility_gains, grid, t_final, dt, true_sign, no_mask, out, report } => {
+        Command::Wing { speed, a, h0, alpha0, hull, decay, observer_factor, feasibility_gains, grid, t_final, dt, true_sign, no_mask, exact_weights, out, report } => {
             let s = WingStudySettings {
                 elastic_axis: a,
                 grid_points: grid as usize,
@@ -123,6 +126,7 @@ fn main() -> ExitCode {
                 dt,
                 plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth },
                 no_mask,
+                exact_weights,
                 ..Default::default()
             };
             wing(&s, &out, report)

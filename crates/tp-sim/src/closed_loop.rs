@@ -8,7 +8,7 @@
 //! with A(p), B(p), F(p), K(p) blended from the vertex matrices by the TP weights at p, p taken
 //! from the true state or from the estimate ([`Scheduling`]). Integrated by RK4 with a fixed step.
 
-use crate::control::{Scheduling, TpScheduler, blend};
+use crate::control::{Scheduling, TpScheduler, VertexWeights, blend};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
@@ -27,10 +27,10 @@ pub trait Plant<const N: usize, const M: usize, const Q: usize> {
     fn scheduling(&self, x: &SVector<f64, N>, p: &mut [f64]);
 }
 
-/// Vertex matrices of the polytopic plant model, controller and observer, with the TP weights.
-#[derive(Clone, Debug)]
-pub struct ObserverController<const N: usize, const M: usize, const Q: usize> {
-    scheduler: TpScheduler,
+/// Vertex matrices of the polytopic plant model, controller and observer, with the TP weights
+/// (interpolated by default, or any [`VertexWeights`], e.g. the exact weights of eq. 10).
+pub struct ObserverController<'a, const N: usize, const M: usize, const Q: usize> {
+    scheduler: Box<dyn VertexWeights + 'a>,
     a: Vec<SMatrix<f64, N, N>>,
     b: Vec<SMatrix<f64, N, M>>,
     c: Vec<SMatrix<f64, Q, N>>,
@@ -47,7 +47,7 @@ fn mat_from_rows<const R: usize, const C: usize>(what: &str, rows: &[Vec<f64>]) 
     Ok(SMatrix::from_fn(|i, j| rows[i][j]))
 }
 
-impl<const N: usize, const M: usize, const Q: usize> ObserverController<N, M, Q> {
+impl<'a, const N: usize, const M: usize, const Q: usize> ObserverController<'a, N, M, Q> {
     /// From a TP model whose S(p) is [A B] (with `c` the constant output matrix) or [A B; C D],
     /// and the vertex gains F_r (M × N) and K_r (N × Q) in the model's vertex order.
     ///
@@ -76,7 +76,18 @@ impl<const N: usize, const M: usize, const Q: usize> ObserverController<N, M, Q>
         let f = f.iter().enumerate().map(|(r, m)| mat_from_rows::<M, N>(&format!("F[{r}]"), m)).collect::<Result<_, _>>()?;
         let k = k.iter().enumerate().map(|(r, m)| mat_from_rows::<N, Q>(&format!("K[{r}]"), m)).collect::<Result<_, _>>()?;
         let c_common = cc.iter().all(|m| *m == cc[0]).then(|| cc[0]);
-        Ok(ObserverController { scheduler: TpScheduler::new(tp), a, b, c: cc, f, k, c_common })
+        Ok(ObserverController { scheduler: Box::new(TpScheduler::new(tp)), a, b, c: cc, f, k, c_common })
+    }
+    /// Replaces the interpolated weights by another source (same vertex order and count).
+    ///
+    /// # Errors
+    /// [`SimError::Shape`] when the vertex counts differ.
+    pub fn with_weights(mut self, w: Box<dyn VertexWeights + 'a>) -> Result<Self, SimError> {
+        if w.vertex_count() != self.a.len() {
+            return Err(shape("vertex weights", self.a.len(), w.vertex_count()));
+        }
+        self.scheduler = w;
+        Ok(self)
     }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
@@ -140,7 +151,7 @@ impl<const N: usize> Mul<f64> for Pair<N> {
 /// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
 pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     plant: &impl Plant<N, M, Q>,
-    ctrl: &mut ObserverController<N, M, Q>,
+    ctrl: &mut ObserverController<'_, N, M, Q>,
     x0: &[f64],
     settings: &SimSettings,
 ) -> Result<Response, SimError> {
@@ -173,7 +184,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
     // Control law and weights at a state; returns (u, inside Ω).
-    let law = |ctrl: &mut ObserverController<N, M, Q>, p: &mut [f64], w: &mut [f64], z: &Pair<N>| {
+    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, p: &mut [f64], w: &mut [f64], z: &Pair<N>| {
         match s.scheduling {
             Scheduling::TrueState => plant.scheduling(&z.0, p),
             Scheduling::Estimated => plant.scheduling(&z.1, p),

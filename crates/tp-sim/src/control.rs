@@ -3,7 +3,77 @@
 
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
-use tp_core::TpModel;
+use tp_core::{ExactWeights, OutOfDomain, QlpvModel, TpModel};
+
+/// A source of vertex weights w_r(p) for a polytopic controller.
+pub trait VertexWeights {
+    /// Number of parameters N.
+    fn nparams(&self) -> usize;
+    /// Number of vertices R.
+    fn vertex_count(&self) -> usize;
+    /// Writes w_r(p) (C order over the TP multi-index) into `out`; returns whether p was inside
+    /// the model's domain (false: clamped). Weights that cannot be evaluated are NaN, which the
+    /// simulator reports as a divergence.
+    fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool;
+}
+
+/// Tensor product of per-mode weight vectors into `out` (C order, last mode fastest), expanded
+/// mode by mode in place without allocation.
+fn tensor_product<'a>(modes: impl Iterator<Item = &'a [f64]>, out: &mut [f64]) {
+    out[0] = 1.0;
+    let mut len = 1;
+    for w in modes {
+        let r = w.len();
+        for v in (0..len).rev() {
+            let base = out[v];
+            for j in (0..r).rev() {
+                out[v * r + j] = base * w[j];
+            }
+        }
+        len *= r;
+    }
+}
+
+/// The exact continuous weighting functions of eq. (10), evaluated from the original model at
+/// every call (slower than interpolation: a few model evaluations per mode).
+pub struct ExactScheduler<'m, M: QlpvModel + ?Sized> {
+    exact: ExactWeights<'m, M>,
+    bounds: Vec<(f64, f64)>,
+    vertices: usize,
+}
+
+impl<'m, M: QlpvModel + ?Sized> ExactScheduler<'m, M> {
+    /// From a TP model and the model it was transformed from.
+    ///
+    /// # Errors
+    /// Those of [`TpModel::exact_weights`].
+    pub fn new(tp: &'m TpModel, model: &'m M) -> tp_core::Result<Self> {
+        let bounds = (0..tp.grid().dim())
+            .map(|k| {
+                let p = tp.grid().axis(k).points();
+                (p[0], p[p.len() - 1])
+            })
+            .collect();
+        Ok(ExactScheduler { exact: tp.exact_weights(model)?, bounds, vertices: tp.vertex_count() })
+    }
+}
+
+impl<M: QlpvModel + ?Sized> VertexWeights for ExactScheduler<'_, M> {
+    fn nparams(&self) -> usize {
+        self.bounds.len()
+    }
+    fn vertex_count(&self) -> usize {
+        self.vertices
+    }
+    fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
+        let inside = p.iter().zip(&self.bounds).all(|(x, (lo, hi))| x >= lo && x <= hi);
+        match self.exact.at(p, OutOfDomain::Clamp) {
+            Ok(ws) => tensor_product(ws.iter().map(Vec::as_slice), out),
+            Err(_) => out[..self.vertices].iter_mut().for_each(|v| *v = f64::NAN),
+        }
+        inside
+    }
+}
 
 /// Which state the scheduling parameters are taken from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,17 +114,17 @@ impl TpScheduler {
         }
         TpScheduler { axes, weights, vertices: ranks.iter().product(), scratch: vec![0.0; offsets[n]], ranks, offsets }
     }
-    /// Number of parameters N.
-    pub fn nparams(&self) -> usize {
+}
+
+impl VertexWeights for TpScheduler {
+    fn nparams(&self) -> usize {
         self.axes.len()
     }
-    /// Number of vertices ∏ Iₙ.
-    pub fn vertex_count(&self) -> usize {
+    fn vertex_count(&self) -> usize {
         self.vertices
     }
-    /// Writes the vertex weights ∏ₙ wₙ,ᵢₙ(pₙ) (C order) into `out`; returns whether p was inside
-    /// the grid's box (false: clamped).
-    pub fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
+    /// The vertex weights ∏ₙ wₙ,ᵢₙ(pₙ) by linear interpolation; false when p was clamped.
+    fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
         let mut inside = true;
         for k in 0..self.axes.len() {
             let ax = &self.axes[k];
@@ -75,21 +145,8 @@ impl TpScheduler {
                 self.scratch[self.offsets[k] + j] = (1.0 - t) * w[i * r + j] + t * w[(i + 1) * r + j];
             }
         }
-        // Tensor product in C order (last mode fastest), expanded mode by mode in place:
-        // after mode k the first ∏_{j≤k} I_j entries hold the partial products.
-        out[0] = 1.0;
-        let mut len = 1;
-        for k in 0..self.axes.len() {
-            let r = self.ranks[k];
-            let w = &self.scratch[self.offsets[k]..self.offsets[k] + r];
-            for v in (0..len).rev() {
-                let base = out[v];
-                for j in (0..r).rev() {
-                    out[v * r + j] = base * w[j];
-                }
-            }
-            len *= r;
-        }
+        let (scratch, offsets, ranks) = (&self.scratch, &self.offsets, &self.ranks);
+        tensor_product((0..ranks.len()).map(|k| &scratch[offsets[k]..offsets[k] + ranks[k]]), out);
         inside
     }
 }
@@ -113,6 +170,7 @@ mod tests {
 
     #[test]
     fn scheduler_matches_tp_model_interpolation() {
+        use super::VertexWeights;
         let f = FnModel::new(2, 2, 2, |p, s| s.copy_from_slice(&[1.0, p[0], p[1] * p[0], (p[1]).sin()]));
         let grid = Grid::equidistant(&Domain::new(&[(0.0, 2.0), (-1.0, 1.0)]).unwrap(), &[15, 17]).unwrap();
         let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();

@@ -18,7 +18,7 @@ pub mod response;
 pub mod rk4;
 
 pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
-pub use control::{Scheduling, TpScheduler};
+pub use control::{ExactScheduler, Scheduling, TpScheduler, VertexWeights};
 pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
 pub use models::friction::{Friction, LuGre, LuGreStatic};

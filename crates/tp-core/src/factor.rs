@@ -47,15 +47,20 @@ impl ThinFactor {
         // Y = Qᵀ C, E = C − Q Y, twice.
         let mut y = Mat::zeros(k, ncols);
         let mut e = c.to_owned();
+        let thresh = self.drop * norm_c;
         if k > 0 {
-            for _ in 0..2 {
+            for pass in 0..2 {
                 let dy = mul(self.q.transpose(), e.as_ref());
                 mul_add(e.as_mut(), self.q.as_ref(), dy.as_ref(), -1.0);
                 y += &dy;
+                // A residual already below the drop threshold is dropped: the second pass would
+                // only refine Y by less than that residual, and no direction is added.
+                if pass == 0 && e.norm_l2() <= thresh {
+                    break;
+                }
             }
         }
         let norm_e = e.norm_l2();
-        let thresh = self.drop * norm_c;
         let mut new_dirs = Mat::<f64>::zeros(self.m, 0);
         if norm_e > thresh && k < self.m {
             let svd = thin_svd(e.as_ref(), "SVD of a streaming residual")?;

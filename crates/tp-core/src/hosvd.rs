@@ -177,34 +177,35 @@ impl Hosvd {
     }
 }
 
-fn select_ranks(sv: &[Vec<f64>], sizes: &[usize], sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<Vec<usize>> {
-    let mut out = Vec::with_capacity(sv.len());
-    for (n, s) in sv.iter().enumerate() {
-        let s1 = s.first().copied().unwrap_or(0.0);
-        let exact = s.iter().filter(|&&x| x > tol.rank * s1 && x > 0.0).count();
-        if exact == 0 {
-            // An identically zero model: keep one (zero) weighting function.
-            out.push(1.min(s.len()).max(1));
-            continue;
-        }
-        let r = match sel {
-            RankSelection::Exact => {
-                if reject && exact >= sizes[n] {
-                    return Err(CoreError::GridTooCoarse {
-                        mode: n,
-                        points: sizes[n],
-                        rank: exact,
-                        reason: "the exact rank equals the number of grid points",
-                    });
-                }
-                exact
-            }
-            RankSelection::Cap(c) => exact.min(c[n]),
-            RankSelection::Relative(t) => s.iter().filter(|&&x| x > t * s1).count().max(1).min(exact),
-        };
-        out.push(r);
+fn select_rank(n: usize, s: &[f64], points: usize, sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<usize> {
+    let s1 = s.first().copied().unwrap_or(0.0);
+    let exact = s.iter().filter(|&&x| x > tol.rank * s1 && x > 0.0).count();
+    if exact == 0 {
+        // An identically zero model: keep one (zero) weighting function.
+        return Ok(1);
     }
-    Ok(out)
+    Ok(match sel {
+        RankSelection::Exact => {
+            if reject && exact >= points {
+                return Err(CoreError::GridTooCoarse { mode: n, points, rank: exact, reason: "the exact rank equals the number of grid points" });
+            }
+            exact
+        }
+        RankSelection::Cap(c) => exact.min(c[n]),
+        RankSelection::Relative(t) => s.iter().filter(|&&x| x > t * s1).count().max(1).min(exact),
+    })
+}
+
+fn select_ranks(sv: &[Vec<f64>], sizes: &[usize], sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<Vec<usize>> {
+    sv.iter().enumerate().map(|(n, s)| select_rank(n, s, sizes[n], sel, tol, reject)).collect()
+}
+
+/// Truncates U to rank r (at least one column) and fixes its signs.
+fn truncate(u: &Mat<f64>, r: usize, m: usize) -> Mat<f64> {
+    let r = r.min(u.ncols());
+    let mut t = if r == 0 { Mat::zeros(m, 1) } else { u.as_ref().subcols(0, r).to_owned() };
+    fix_signs(t.as_mut());
+    t
 }
 
 /// Dense reference HOSVD of a sampled tensor: SVD of each full unfolding (the TP Tool method,
@@ -392,6 +393,11 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
     let drop = settings.tolerances.stream_drop;
     let budget = settings.slab_elements;
     let mut factors: Vec<ThinFactor> = sizes.iter().map(|&m| ThinFactor::new(m, drop)).collect();
+    // Fused black-box path: finalised (σ, U) of the earlier passes' modes, and the last pass's
+    // partial core (earlier modes projected, last-pass modes full).
+    let mut early: Vec<Option<(Vec<f64>, Mat<f64>)>> = vec![None; nm];
+    let mut fused: Option<(Vec<usize>, Vec<f64>)> = None;
+    let mut dropped_early = 0.0;
     // Per group: the sum of squares over its own sub-grid, and (for constant groups) the values.
     let mut group_sq = Vec::with_capacity(groups.len());
     let mut constants: Vec<Option<Vec<f64>>> = Vec::with_capacity(groups.len());
@@ -408,20 +414,37 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
             let g = group.entries.len();
             let chunks = chunks_of(&group.modes, &sizes, g, budget);
             let mut total_sq = 0.0;
+            // Black-box streaming (one group over every mode, several passes): the factors of the
+            // earlier passes' modes are final before the last pass, which then also accumulates
+            // the core's projection on them, saving a separate core pass.
+            let fuse = groups.len() == 1 && group.modes.len() == nm && chunks.len() >= 2;
             for (ci, local) in chunks.iter().enumerate() {
+                let last_fused = fuse && ci + 1 == chunks.len();
+                let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
+                if last_fused {
+                    for &k in &outer {
+                        let f = std::mem::replace(&mut factors[k], ThinFactor::new(sizes[k], drop));
+                        dropped_early += f.dropped_sq;
+                        let (sv_k, u_k) = f.finish()?;
+                        let r = select_rank(k, &sv_k, sizes[k], &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
+                        early[k] = Some((sv_k, truncate(&u_k, r, sizes[k])));
+                    }
+                }
+                let orank: Vec<usize> = outer.iter().map(|&k| early[k].as_ref().map_or(0, |e| e.1.ncols())).collect();
+                let wlen: usize = if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
                 let lsizes: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
                 let mut shape = lsizes.clone();
                 shape.push(g);
                 let scale = out_weight.sqrt();
-                let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64);
-                let (accs, ssq) = for_each_slab(
+                let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64, vec![0.0; wlen]);
+                let (accs, ssq, w) = for_each_slab(
                     model,
                     grid,
                     &base,
                     group,
                     local,
                     init,
-                    |(accs, ssq): &mut (Vec<ThinFactor>, f64), _o, data| {
+                    |(accs, ssq, w): &mut (Vec<ThinFactor>, f64, Vec<f64>), oidx, data| {
                         if ci == 0 {
                             *ssq += data.iter().map(|x| x * x).sum::<f64>();
                         }
@@ -430,13 +453,27 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
                             f *= faer::Scale(scale);
                             acc.push(f.as_ref())?;
                         }
+                        if last_fused {
+                            // w[i_outer, :] += (∏ U_k[o_k, i_k]) · slab
+                            let no: usize = orank.iter().product();
+                            let mut oi = vec![0; outer.len()];
+                            for o in 0..no {
+                                multi_index(o, &orank, &mut oi);
+                                let c: f64 = outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().unwrap().1[(gi, i)]).product();
+                                if c != 0.0 {
+                                    let dst = &mut w[o * data.len()..(o + 1) * data.len()];
+                                    dst.iter_mut().zip(data).for_each(|(d, x)| *d += c * x);
+                                }
+                            }
+                        }
                         Ok(())
                     },
-                    |(mut a, sa), (b, sb)| {
+                    |(mut a, sa, mut wa), (b, sb, wb)| {
                         for (x, y) in a.iter_mut().zip(b) {
                             x.merge(y)?;
                         }
-                        Ok((a, sa + sb))
+                        wa.iter_mut().zip(wb).for_each(|(x, y)| *x += y);
+                        Ok((a, sa + sb, wa))
                     },
                 )?;
                 if ci == 0 {
@@ -444,6 +481,9 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
                 }
                 for (&k, acc) in local.iter().zip(accs) {
                     factors[k].merge(acc)?;
+                }
+                if last_fused {
+                    fused = Some((local.clone(), w));
                 }
             }
             sq = total_sq;
@@ -460,22 +500,34 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
     }
     let mut sv = Vec::with_capacity(nm);
     let mut us = Vec::with_capacity(nm);
-    let mut dropped = 0.0;
-    for f in factors {
+    let mut dropped = dropped_early;
+    for (k, f) in factors.into_iter().enumerate() {
+        if let Some((s_k, u_k)) = early[k].take() {
+            sv.push(s_k);
+            us.push(u_k);
+            continue;
+        }
         dropped += f.dropped_sq;
-        let (s, u) = f.finish()?;
-        sv.push(s);
-        us.push(u);
-    }
-    let ranks = select_ranks(&sv, &sizes, &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
-    for (n, u) in us.iter_mut().enumerate() {
-        let r = ranks[n].min(u.ncols());
-        let mut t = if r == 0 { Mat::zeros(sizes[n], 1) } else { u.as_ref().subcols(0, r).to_owned() };
-        fix_signs(t.as_mut());
-        *u = t;
+        let (s_k, u_k) = f.finish()?;
+        let r = select_rank(k, &s_k, sizes[k], &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
+        us.push(truncate(&u_k, r, sizes[k]));
+        sv.push(s_k);
     }
     let ranks: Vec<usize> = us.iter().map(|u| u.ncols()).collect();
-    let core = core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?;
+    let core = match fused {
+        Some((local, w)) => {
+            // w has shape (ranks of the earlier modes…, sizes of the last-pass modes…, entries).
+            let mut shape: Vec<usize> = (0..nm).map(|k| if local.contains(&k) { sizes[k] } else { ranks[k] }).collect();
+            shape.push(rows * cols);
+            let mut core = w;
+            for &k in &local {
+                core = mode_product(&core, &shape, k, us[k].transpose());
+                shape[k] = ranks[k];
+            }
+            core
+        }
+        None => core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?,
+    };
     Ok(Hosvd {
         shape: (rows, cols),
         singular_values: sv,

@@ -196,32 +196,27 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut status = SimStatus::Completed;
     for step in 0..=steps {
         let t = step as f64 * s.dt;
-        let (u, inside) = law(ctrl, &mut p, &mut w, &z);
         if step % every == 0 || step == steps {
+            let (u, _) = law(ctrl, &mut p, &mut w, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
         }
         let bad = (0..N).find(|&i| !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound);
         if let Some(i) = bad {
             status = SimStatus::Diverged { time: t, reason: format!("|state {i}| = {:.3e} / estimate {:.3e} beyond the divergence bound {:.1e}", z.0[i], z.1[i], s.divergence_bound) };
             if step % every != 0 {
+                let (u, _) = law(ctrl, &mut p, &mut w, &z);
                 resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
             }
             break;
         }
-        if !inside {
-            if s.stop_outside_domain {
-                status = SimStatus::Diverged { time: t, reason: format!("scheduling parameters {p:?} left the TP model's domain") };
-                break;
-            }
-            if step < steps {
-                outside_time += s.dt;
-            }
-        }
         if step == steps {
             break;
         }
+        // The first RK4 stage is evaluated at the step's start: its domain check is the step's.
+        let mut first_inside: Option<bool> = None;
         let mut rhs = |tt: f64, zz: &Pair<N>| -> Pair<N> {
-            let (u, _) = law(ctrl, &mut p, &mut w, zz);
+            let (u, inside) = law(ctrl, &mut p, &mut w, zz);
+            first_inside.get_or_insert(inside);
             let y = plant.output(&zz.0);
             let a = blend(&w, &ctrl.a);
             let b = blend(&w, &ctrl.b);
@@ -231,7 +226,15 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
             Pair(dx, dxh)
         };
-        z = rk4_step(&mut rhs, t, &z, s.dt);
+        let next = rk4_step(&mut rhs, t, &z, s.dt);
+        if first_inside == Some(false) {
+            if s.stop_outside_domain {
+                status = SimStatus::Diverged { time: t, reason: format!("scheduling parameters {p:?} left the TP model's domain") };
+                break;
+            }
+            outside_time += s.dt;
+        }
+        z = next;
     }
     resp.status = status;
     resp.time_outside_domain = outside_time;

@@ -10,7 +10,6 @@ use model::{ModelHandle, PyModel};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray2, PyReadonlyArray3};
 use numpy::ndarray::{ArrayD, IxDyn};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 use tpkit::core::hull::{HullKind, HullSettings, convex_hull, hull};
 use tpkit::core::{
     Domain, Grid, HosvdSettings, MaskSource, OutOfDomain, RankSelection, Spacing, TpModel, TransformReport, TransformSettings, accuracy, tp_transform,
@@ -354,6 +353,5 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(wing_study, m)?)?;
     m.add_function(wrap_pyfunction!(wing_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::builtin_model, m)?)?;
-    let _ = PyDict::new(m.py());
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! Models seen from Python: Python callables (point-wise or vectorised) and the built-ins.
 
 use crate::errors::tpkit_error;
-use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -122,7 +122,6 @@ impl QlpvModel for Callback {
             let arr = ArrayD::from_shape_vec(IxDyn(&[n, self.nparams]), points.to_vec()).expect("shape");
             let arg: Bound<'_, PyArrayDyn<f64>> = arr.into_pyarray(py);
             let arg = arg.reshape([n, self.nparams]).map_err(|e| Box::new(e) as ModelError)?;
-            let _: &Bound<'_, PyArray2<f64>> = &arg;
             let r = self.func.bind(py).call1((arg,)).map_err(|e| Box::new(e) as ModelError)?;
             copy_result(py, r, &[n, self.rows, self.cols], out)
         })

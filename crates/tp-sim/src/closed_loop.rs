@@ -179,7 +179,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut w = vec![0.0; rv];
     let steps = (s.t_final / s.dt).round() as usize;
     let every = s.record_every.max(1);
-    let mut resp = Response::with_capacity(steps / every + 2, N, M, Q);
+    let mut resp = Response::with_capacity(steps / every + 2);
     let mut outside_time = 0.0;
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 

@@ -40,7 +40,7 @@ pub struct Response {
 }
 
 impl Response {
-    pub(crate) fn with_capacity(n: usize, _nx: usize, _nu: usize, _ny: usize) -> Self {
+    pub(crate) fn with_capacity(n: usize) -> Self {
         Response {
             time: Vec::with_capacity(n),
             states: Vec::with_capacity(n),

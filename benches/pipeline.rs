@@ -17,7 +17,9 @@ fn bench(c: &mut Criterion) {
     for (name, sched) in [("true_state", Scheduling::TrueState), ("estimated", Scheduling::Estimated)] {
         let mut ctrl = ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), &f, &k).unwrap();
         let ss = SimSettings { scheduling: sched, record_every: 100, ..Default::default() };
-        g.bench_function(format!("simulate_5s_dt1e-4_{name}"), |b| b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap())));
+        g.bench_function(format!("simulate_5s_dt1e-4_{name}"), |b| {
+            b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap()))
+        });
     }
     g.bench_function("main_job_default", |b| b.iter(|| black_box(run_wing_study(&WingStudySettings::default(), &mut |_, _| {}).unwrap())));
     g.finish();

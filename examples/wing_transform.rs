@@ -11,7 +11,8 @@ use tpkit::sim::AeroelasticWing;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let no_mask = args.iter().any(|a| a == "--no-mask");
-    let points: usize = args.iter().position(|a| a == "--points").and_then(|i| args.get(i + 1)).map(|s| s.parse().expect("--points N")).unwrap_or(102);
+    let points: usize =
+        args.iter().position(|a| a == "--points").and_then(|i| args.get(i + 1)).map(|s| s.parse().expect("--points N")).unwrap_or(102);
     let wing = AeroelasticWing::default().qlpv();
     let omega = Domain::new(&[(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]).unwrap();
     let grid = Grid::equidistant(&omega, &[points; 4]).unwrap();

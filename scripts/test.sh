@@ -5,6 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+echo "== hygiene: rustfmt and clippy"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --release --quiet -- -D warnings
+
 echo "== cargo test (workspace)"
 cargo test --workspace --release
 

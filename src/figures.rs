@@ -78,7 +78,14 @@ where
     let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
     let rows = panels.len().div_ceil(cols);
     let areas = root.split_evenly((rows, cols));
-    let palette = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44), RGBColor(214, 39, 40), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
+    let palette = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
     for (panel, area) in panels.iter().zip(areas) {
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()));
         let (y0, y1) = range(panel.series.iter().flat_map(|s| s.y.iter().copied()));
@@ -137,7 +144,9 @@ pub fn weighting_functions(tp: &TpModel, names: &[&str], title: &str, stem: &Pat
                 title: format!("{} ({} weighting functions)", names.get(n).copied().unwrap_or("p"), w.ncols()),
                 x_label: names.get(n).copied().unwrap_or("p").to_string(),
                 y_label: "w".into(),
-                series: (0..w.ncols()).map(|j| Series { label: format!("w{}", j + 1), x, y: (0..w.nrows()).map(|i| w[(i, j)]).collect() }).collect(),
+                series: (0..w.ncols())
+                    .map(|j| Series { label: format!("w{}", j + 1), x, y: (0..w.nrows()).map(|i| w[(i, j)]).collect() })
+                    .collect(),
             }
         })
         .collect();

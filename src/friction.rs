@@ -48,7 +48,16 @@ pub struct FrictionTpForm {
 /// The default grids: v ∈ [−1, 1] with 2000 points (even: no node at v = 0), LuGre
 /// (v, z) ∈ [−1, 1] × [−1e−4, 1e−4] with 400 × 41.
 pub fn friction_models() -> (Vec<Friction>, LuGre) {
-    (vec![Friction::coulomb(), Friction::viscous(), Friction::coulomb_viscous(), Friction::stribeck_exp(), Friction::stribeck_rational()], LuGre::default())
+    (
+        vec![
+            Friction::coulomb(),
+            Friction::viscous(),
+            Friction::coulomb_viscous(),
+            Friction::stribeck_exp(),
+            Friction::stribeck_rational(),
+        ],
+        LuGre::default(),
+    )
 }
 
 fn tp_form(name: &str, model: &dyn QlpvModel, grid: &Grid) -> Result<(FrictionTpForm, Vec<TpModel>)> {

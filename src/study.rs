@@ -12,8 +12,8 @@ use tp_lmi::{
     decay_state_feedback, max_decay_rate, output_feedback,
 };
 use tp_sim::{
-    AeroelasticWing, MetricSettings, ObserverController, Response, Scheduling, SignModel, SignalMetrics, SimSettings, WingParams, WingPlant,
-    signal_metrics, simulate,
+    AeroelasticWing, MetricSettings, ObserverController, Response, Scheduling, SignModel, SignalMetrics, SimSettings, WingParams,
+    WingPlant, signal_metrics, simulate,
 };
 
 /// How the controller's decay rate is chosen.
@@ -275,12 +275,17 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         input_bound: design.controller.input_bound,
         observer_gain_bound: design.observer.gain_bound,
         worst_slack: [design.controller.solution.verification.worst_slack, design.observer.solution.verification.worst_slack],
-        worst_block: [design.controller.solution.verification.worst_block.clone(), design.observer.solution.verification.worst_block.clone()],
+        worst_block: [
+            design.controller.solution.verification.worst_block.clone(),
+            design.observer.solution.verification.worst_block.clone(),
+        ],
         blocks: [design.controller.solution.verification.blocks.len(), design.observer.solution.verification.blocks.len()],
         solve_time: [design.controller.solution.solve_time, design.observer.solution.solve_time],
         vertex_abscissa: [design.controller.vertex_abscissa, design.observer.vertex_abscissa],
         gain_normalisation: match s.controller_objective {
-            ControllerObjective::MinInputBound => format!("controller: minimal input bound μ for ‖x(0)‖ ≤ φ = {phi:.4}; observer: minimal gain bound κ (P ⪰ I)"),
+            ControllerObjective::MinInputBound => {
+                format!("controller: minimal input bound μ for ‖x(0)‖ ≤ φ = {phi:.4}; observer: minimal gain bound κ (P ⪰ I)")
+            }
             ControllerObjective::Feasibility => "controller: feasibility with X ⪰ I; observer: minimal gain bound κ (P ⪰ I)".into(),
         },
     };

@@ -7,12 +7,13 @@ mod model;
 use errors::{guard, to_py};
 use faer::Mat;
 use model::{ModelHandle, PyModel};
-use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray2, PyReadonlyArray3};
 use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use tpkit::core::hull::{HullKind, HullSettings, convex_hull, hull};
 use tpkit::core::{
-    Domain, Grid, HosvdSettings, MaskSource, OutOfDomain, RankSelection, Spacing, TpModel, TransformReport, TransformSettings, accuracy, tp_transform,
+    Domain, Grid, HosvdSettings, MaskSource, OutOfDomain, RankSelection, Spacing, TpModel, TransformReport, TransformSettings, accuracy,
+    tp_transform,
 };
 use tpkit::lmi::{ControllerObjective, ControllerSettings, ObserverObjective, ObserverSettings, PolytopicSystem};
 
@@ -100,7 +101,9 @@ impl PyTpModel {
     fn weights_at(&self, py: Python<'_>, p: Vec<f64>, exact: bool, clamp: bool) -> PyResult<Vec<Vec<f64>>> {
         let ood = if clamp { OutOfDomain::Clamp } else { OutOfDomain::Error };
         if exact {
-            let m = self.model.as_ref().ok_or_else(|| errors::tpkit_error(py, "InvalidInputError", "exact weights need the original model (this TP model has none)"))?;
+            let m = self.model.as_ref().ok_or_else(|| {
+                errors::tpkit_error(py, "InvalidInputError", "exact weights need the original model (this TP model has none)")
+            })?;
             let m = m.as_model();
             py.detach(|| guard(|| self.tp.exact_weights(m.as_ref()).and_then(|e| e.at(&p, ood)).map_err(tpkit::Error::from)))
                 .map_err(|e| to_py(py, e))
@@ -142,9 +145,13 @@ impl PyTpModel {
     /// Max and mean error against the original model on seeded random points (dict).
     #[pyo3(signature = (points=200, seed=1))]
     fn accuracy<'py>(&self, py: Python<'py>, points: usize, seed: u64) -> PyResult<Bound<'py, PyAny>> {
-        let m = self.model.as_ref().ok_or_else(|| errors::tpkit_error(py, "InvalidInputError", "accuracy needs the original model (this TP model has none)"))?;
+        let m = self
+            .model
+            .as_ref()
+            .ok_or_else(|| errors::tpkit_error(py, "InvalidInputError", "accuracy needs the original model (this TP model has none)"))?;
         let m = m.as_model();
-        let rep = py.detach(|| guard(|| accuracy(m.as_ref(), &self.tp, points, seed).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?;
+        let rep =
+            py.detach(|| guard(|| accuracy(m.as_ref(), &self.tp, points, seed).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?;
         json(py, &rep)
     }
     fn __repr__(&self) -> String {
@@ -184,7 +191,9 @@ fn transform(
         "auto" => MaskSource::default(),
         "model" => MaskSource::Model,
         "none" => MaskSource::None,
-        other => return Err(errors::tpkit_error(py, "InvalidInputError", &format!("mask must be 'auto', 'model' or 'none', got {other:?}"))),
+        other => {
+            return Err(errors::tpkit_error(py, "InvalidInputError", &format!("mask must be 'auto', 'model' or 'none', got {other:?}")));
+        }
     };
     let settings = TransformSettings { hosvd: HosvdSettings { ranks: rank_sel, mask, ..Default::default() }, accuracy_points, seed };
     let (tp, rep) = {
@@ -194,10 +203,18 @@ fn transform(
     Ok(PyTpModel { tp, model: Some(handle), report: Some(rep), hull_report: None })
 }
 
+/// (W, T, diagnostics) of [`hull_weights`].
+type HullWeights<'py> = (Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyAny>);
+
 /// Hull of a bare weighting matrix U (M × r): returns (W, T, diagnostics).
 #[pyfunction]
 #[pyo3(signature = (u, kind, seed=0))]
-fn hull_weights<'py>(py: Python<'py>, u: PyReadonlyArray2<'py, f64>, kind: &str, seed: u64) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyAny>)> {
+fn hull_weights<'py>(
+    py: Python<'py>,
+    u: PyReadonlyArray2<'py, f64>,
+    kind: &str,
+    seed: u64,
+) -> PyResult<HullWeights<'py>> {
     let a = u.as_array();
     let m = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);
     let kind = kind.parse::<HullKind>().map_err(|e| to_py(py, e.into()))?;
@@ -236,15 +253,37 @@ fn synthesize<'py>(
     let objective = match objective {
         "min_input" => ControllerObjective::MinInputBound,
         "feasibility" => ControllerObjective::Feasibility,
-        o => return Err(errors::tpkit_error(py, "InvalidInputError", &format!("objective must be 'min_input' or 'feasibility', got {o:?}"))),
+        o => {
+            return Err(errors::tpkit_error(
+                py,
+                "InvalidInputError",
+                &format!("objective must be 'min_input' or 'feasibility', got {o:?}"),
+            ));
+        }
     };
     let observer_objective = match observer_objective {
         "min_gain" => ObserverObjective::MinGain,
         "feasibility" => ObserverObjective::Feasibility,
-        o => return Err(errors::tpkit_error(py, "InvalidInputError", &format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"))),
+        o => {
+            return Err(errors::tpkit_error(
+                py,
+                "InvalidInputError",
+                &format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"),
+            ));
+        }
     };
-    let cs = ControllerSettings { decay_rate, objective, initial_state_bound, input_bound, output_bound, pairs, strict_margin, ..Default::default() };
-    let os = ObserverSettings { decay_rate: observer_decay_rate, objective: observer_objective, pairs, strict_margin, ..Default::default() };
+    let cs = ControllerSettings {
+        decay_rate,
+        objective,
+        initial_state_bound,
+        input_bound,
+        output_bound,
+        pairs,
+        strict_margin,
+        ..Default::default()
+    };
+    let os =
+        ObserverSettings { decay_rate: observer_decay_rate, objective: observer_objective, pairs, strict_margin, ..Default::default() };
     let out = py
         .detach(|| {
             guard(|| -> tpkit::Result<serde_json::Value> {
@@ -283,9 +322,16 @@ fn simulate_wing<'py>(
     let scheduling = match scheduling {
         "true_state" => Scheduling::TrueState,
         "estimated" => Scheduling::Estimated,
-        s => return Err(errors::tpkit_error(py, "InvalidInputError", &format!("scheduling must be 'true_state' or 'estimated', got {s:?}"))),
+        s => {
+            return Err(errors::tpkit_error(
+                py,
+                "InvalidInputError",
+                &format!("scheduling must be 'true_state' or 'estimated', got {s:?}"),
+            ));
+        }
     };
-    let plant = WingPlant { wing: AeroelasticWing { params, plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth } }, speed };
+    let plant =
+        WingPlant { wing: AeroelasticWing { params, plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth } }, speed };
     let c = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
     let settings = SimSettings { dt, t_final, scheduling, record_every, initial_estimate: x0_estimate, ..Default::default() };
     let resp = py
@@ -304,7 +350,11 @@ fn simulate_wing<'py>(
 #[pyo3(signature = (t, y, settling_band=0.02))]
 fn signal_metrics<'py>(py: Python<'py>, t: Vec<f64>, y: Vec<f64>, settling_band: f64) -> PyResult<Bound<'py, PyAny>> {
     if t.len() != y.len() || t.is_empty() {
-        return Err(errors::tpkit_error(py, "ShapeError", &format!("t and y must have the same non-zero length, got {} and {}", t.len(), y.len())));
+        return Err(errors::tpkit_error(
+            py,
+            "ShapeError",
+            &format!("t and y must have the same non-zero length, got {} and {}", t.len(), y.len()),
+        ));
     }
     json(py, &tpkit::sim::signal_metrics(&t, &y, &tpkit::sim::MetricSettings { settling_band }))
 }
@@ -314,7 +364,8 @@ fn signal_metrics<'py>(py: Python<'py>, t: Vec<f64>, y: Vec<f64>, settling_band:
 #[pyfunction]
 fn wing_study<'py>(py: Python<'py>, settings_json: &str) -> PyResult<Bound<'py, PyAny>> {
     let mut base = serde_json::to_value(tpkit::study::WingStudySettings::default()).expect("serialisable");
-    let patch: serde_json::Value = serde_json::from_str(settings_json).map_err(|e| errors::tpkit_error(py, "InvalidInputError", &e.to_string()))?;
+    let patch: serde_json::Value =
+        serde_json::from_str(settings_json).map_err(|e| errors::tpkit_error(py, "InvalidInputError", &e.to_string()))?;
     if let (Some(b), Some(p)) = (base.as_object_mut(), patch.as_object()) {
         for (k, v) in p {
             if !b.contains_key(k) {
@@ -323,7 +374,8 @@ fn wing_study<'py>(py: Python<'py>, settings_json: &str) -> PyResult<Bound<'py, 
             b.insert(k.clone(), v.clone());
         }
     }
-    let s: tpkit::study::WingStudySettings = serde_json::from_value(base).map_err(|e| errors::tpkit_error(py, "InvalidInputError", &e.to_string()))?;
+    let s: tpkit::study::WingStudySettings =
+        serde_json::from_value(base).map_err(|e| errors::tpkit_error(py, "InvalidInputError", &e.to_string()))?;
     let rep = py.detach(|| guard(|| tpkit::study::run_wing_study(&s, &mut |_, _| {}).map(|(r, _)| r))).map_err(|e| to_py(py, e))?;
     json(py, &rep)
 }

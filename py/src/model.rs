@@ -1,9 +1,9 @@
 //! Models seen from Python: Python callables (point-wise or vectorised) and the built-ins.
 
 use crate::errors::tpkit_error;
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::IntoPyArray;
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use std::sync::Arc;
 use tpkit::core::{DependencyMask, ModelError, QlpvModel};
@@ -45,13 +45,13 @@ pub enum ModelHandle {
     /// Python callable.
     Callable { func: Arc<Py<PyAny>>, nparams: usize, shape: (usize, usize), vectorized: bool },
     /// Built-in.
-    Builtin(Builtin),
+    Builtin(Box<Builtin>),
 }
 
 impl ModelHandle {
     pub fn from_py(obj: &Bound<'_, PyAny>, nparams: usize, shape: (usize, usize), vectorized: bool) -> PyResult<Self> {
         if let Ok(m) = obj.extract::<PyRef<'_, PyModel>>() {
-            return Ok(ModelHandle::Builtin(m.inner.clone()));
+            return Ok(ModelHandle::Builtin(Box::new(m.inner.clone())));
         }
         if !obj.is_callable() {
             return Err(tpkit_error(obj.py(), "InvalidInputError", "model must be a callable or a tpkit built-in model"));
@@ -158,7 +158,9 @@ impl PyModel {
         let m = self.inner.model();
         let (r, c) = m.shape();
         let n = m.nparams();
-        m.dependencies().map(|mask: DependencyMask| (0..r).map(|i| (0..c).map(|j| (0..n).filter(|&k| mask.depends(i, j, k)).collect()).collect()).collect())
+        m.dependencies().map(|mask: DependencyMask| {
+            (0..r).map(|i| (0..c).map(|j| (0..n).filter(|&k| mask.depends(i, j, k)).collect()).collect()).collect()
+        })
     }
     /// S(p) as a (rows, cols) array.
     fn __call__<'py>(&self, py: Python<'py>, p: Vec<f64>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {

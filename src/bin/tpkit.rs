@@ -112,7 +112,24 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Friction { out } => friction(&out),
-        Command::Wing { speed, a, h0, alpha0, hull, decay, observer_factor, feasibility_gains, grid, t_final, dt, true_sign, no_mask, exact_weights, out, report } => {
+        Command::Wing {
+            speed,
+            a,
+            h0,
+            alpha0,
+            hull,
+            decay,
+            observer_factor,
+            feasibility_gains,
+            grid,
+            t_final,
+            dt,
+            true_sign,
+            no_mask,
+            exact_weights,
+            out,
+            report,
+        } => {
             let s = WingStudySettings {
                 elastic_axis: a,
                 grid_points: grid as usize,
@@ -147,7 +164,14 @@ fn friction(out: &std::path::Path) -> Result<ExitCode, Box<dyn std::error::Error
     for f in &forms {
         let v: Vec<String> = f.hulls.iter().map(|h| h.vertices.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("×")).collect();
         let err = f.hulls.iter().map(|h| h.relative_error_exact).fold(0.0f64, f64::max);
-        println!("{:<48} {:>8} {:>22} {:>16} {:>12.2e}", f.model, format!("{:?}", f.ranks), format!("{:.6}", f.singular_values[0][0]), v.join(" / "), err);
+        println!(
+            "{:<48} {:>8} {:>22} {:>16} {:>12.2e}",
+            f.model,
+            format!("{:?}", f.ranks),
+            format!("{:.6}", f.singular_values[0][0]),
+            v.join(" / "),
+            err
+        );
     }
     std::fs::create_dir_all(out)?;
     let json = out.join("friction.json");
@@ -172,18 +196,43 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
     let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
     std::fs::write(&report_path, serde_json::to_string_pretty(&rep)?)?;
     let names = ["U [m/s]", "alpha [rad]", "hdot [m/s]", "alphadot [rad/s]"];
-    let mut files = weighting_functions(&art.model, &names, &format!("{} weighting functions of the wing (paper Fig. 3)", s.hull), &out.join("weights"))?;
+    let mut files = weighting_functions(
+        &art.model,
+        &names,
+        &format!("{} weighting functions of the wing (paper Fig. 3)", s.hull),
+        &out.join("weights"),
+    )?;
     for (r, m) in art.responses.iter().zip(&rep.metrics) {
         let tag = match m.scheduling {
             tpkit::sim::Scheduling::TrueState => "true_state",
             tpkit::sim::Scheduling::Estimated => "estimated",
         };
         let panels = vec![
-            Panel { title: "pitch".into(), x_label: "t [s]".into(), y_label: "alpha [rad]".into(), series: vec![Series { label: "alpha".into(), x: &r.time, y: r.state(1) }] },
-            Panel { title: "plunge".into(), x_label: "t [s]".into(), y_label: "h [m]".into(), series: vec![Series { label: "h".into(), x: &r.time, y: r.state(0) }] },
-            Panel { title: "control".into(), x_label: "t [s]".into(), y_label: "beta".into(), series: vec![Series { label: "u".into(), x: &r.time, y: r.input(0) }] },
+            Panel {
+                title: "pitch".into(),
+                x_label: "t [s]".into(),
+                y_label: "alpha [rad]".into(),
+                series: vec![Series { label: "alpha".into(), x: &r.time, y: r.state(1) }],
+            },
+            Panel {
+                title: "plunge".into(),
+                x_label: "t [s]".into(),
+                y_label: "h [m]".into(),
+                series: vec![Series { label: "h".into(), x: &r.time, y: r.state(0) }],
+            },
+            Panel {
+                title: "control".into(),
+                x_label: "t [s]".into(),
+                y_label: "beta".into(),
+                series: vec![Series { label: "u".into(), x: &r.time, y: r.input(0) }],
+            },
         ];
-        let title = format!("Closed loop at U = {} m/s, a = {}, scheduling on the {} (paper Fig. 4)", s.speed, s.elastic_axis, tag.replace('_', " "));
+        let title = format!(
+            "Closed loop at U = {} m/s, a = {}, scheduling on the {} (paper Fig. 4)",
+            s.speed,
+            s.elastic_axis,
+            tag.replace('_', " ")
+        );
         files.extend(write_figure(&out.join(format!("response_{tag}")), &title, &panels, 1, (900, 900))?);
     }
     println!("\nwrote {}", report_path.display());
@@ -203,22 +252,43 @@ fn print_summary(rep: &StudyReport) {
     let names = ["U", "alpha", "hdot", "alphadot"];
     for (n, sv) in rep.singular_values.iter().enumerate() {
         let kept: Vec<String> = sv.kept.iter().map(|v| format!("{v:.6}")).collect();
-        println!("  mode {n} ({:>8}): rank {}  σ = [{}]  first discarded {:.2e}", names[n], rep.ranks[n], kept.join(", "), sv.first_discarded);
+        println!(
+            "  mode {n} ({:>8}): rank {}  σ = [{}]  first discarded {:.2e}",
+            names[n],
+            rep.ranks[n],
+            kept.join(", "),
+            sv.first_discarded
+        );
     }
     println!("  ranks {:?} → {} vertex systems (paper: 3, 2, 2, 2 → 24)", rep.ranks, rep.vertices);
-    println!("  paper's friction singular values: hdot 1009.52, alphadot 51.7953 (its other printed values are not reproducible, see README)");
+    println!(
+        "  paper's friction singular values: hdot 1009.52, alphadot 51.7953 (its other printed values are not reproducible, see README)"
+    );
     println!("\n{} hull ({:.1} ms): per-mode smallest column max (1 = normal):", rep.hull[0].kind, 1e3 * rep.timings.hull);
     for (n, d) in rep.hull.iter().enumerate() {
-        println!("  mode {n}: {} vertices, max weights {:?}", d.vertices, d.column_max.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>());
+        println!(
+            "  mode {n}: {} vertices, max weights {:?}",
+            d.vertices,
+            d.column_max.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>()
+        );
     }
     let l = &rep.lmi;
     println!("\nTheorem 1 ({:.2} s): {:?}", rep.timings.lmi, l.status);
     if let Some(b) = &l.bisection {
         println!("  largest feasible controller decay rate {:.4} 1/s ({} solves, bracket {:.3})", b.decay_rate, b.solves, b.bracket);
     }
-    println!("  controller α = {:.4}, observer α = {:.4}; input bound μ = {:?}, observer gain bound κ = {:?}", l.controller_decay_rate, l.observer_decay_rate, l.input_bound, l.observer_gain_bound);
-    println!("  verified {} + {} LMI blocks, worst slack (λ_min − margin) {:.2e} / {:.2e} ({} / {})", l.blocks[0], l.blocks[1], l.worst_slack[0], l.worst_slack[1], l.worst_block[0], l.worst_block[1]);
-    println!("\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)", rep.settings.speed, rep.settings.elastic_axis, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate);
+    println!(
+        "  controller α = {:.4}, observer α = {:.4}; input bound μ = {:?}, observer gain bound κ = {:?}",
+        l.controller_decay_rate, l.observer_decay_rate, l.input_bound, l.observer_gain_bound
+    );
+    println!(
+        "  verified {} + {} LMI blocks, worst slack (λ_min − margin) {:.2e} / {:.2e} ({} / {})",
+        l.blocks[0], l.blocks[1], l.worst_slack[0], l.worst_slack[1], l.worst_block[0], l.worst_block[1]
+    );
+    println!(
+        "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)",
+        rep.settings.speed, rep.settings.elastic_axis, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate
+    );
     println!("  {:<26} {:>12} {:>16} {:>16}", "metric (2 % band)", "paper", "ours: true p", "ours: estimated p");
     let m = &rep.metrics;
     let row = |name: &str, paper: &str, f: &dyn Fn(&tpkit::study::RunMetrics) -> String| {

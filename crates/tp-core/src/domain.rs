@@ -62,8 +62,7 @@ impl Domain {
         if bounds.is_empty() {
             return Err(CoreError::EmptyDomain);
         }
-        let intervals =
-            bounds.iter().enumerate().map(|(k, &(a, b))| Interval::for_axis(k, a, b)).collect::<Result<_>>()?;
+        let intervals = bounds.iter().enumerate().map(|(k, &(a, b))| Interval::for_axis(k, a, b)).collect::<Result<_>>()?;
         Ok(Domain { intervals })
     }
     /// Number of parameters N.

@@ -139,7 +139,7 @@ mod tests {
         let mut rng = SplitMix64::new(7);
         let m = 12;
         let n = 300;
-        let sv: Vec<f64> = (0..6).map(|i| 10f64.powi(-(i as i32) * 9 / 5)).collect();
+        let sv: Vec<f64> = (0..6).map(|i| 10f64.powi(-i * 9 / 5)).collect();
         let qa = Mat::from_fn(m, 6, |_, _| rng.normal()).qr().compute_thin_Q();
         let qb = Mat::from_fn(n, 6, |_, _| rng.normal()).qr().compute_thin_Q();
         let a = Mat::from_fn(m, n, |i, j| (0..6).map(|l| qa[(i, l)] * sv[l] * qb[(j, l)]).sum::<f64>());

@@ -37,7 +37,13 @@ impl Axis {
                 .map(|i| {
                     let t = std::f64::consts::PI * (n - 1 - i) as f64 / (*n - 1) as f64;
                     let x = 0.5 * (a + b) + 0.5 * (b - a) * t.cos();
-                    if i == 0 { a } else if i == n - 1 { b } else { x }
+                    if i == 0 {
+                        a
+                    } else if i == n - 1 {
+                        b
+                    } else {
+                        x
+                    }
                 })
                 .collect(),
             Spacing::Custom(p) => {
@@ -50,13 +56,7 @@ impl Axis {
                     }
                 }
                 if p[0] < a || p[p.len() - 1] > b {
-                    return Err(CoreError::GridOutsideDomain {
-                        axis,
-                        first: p[0],
-                        last: p[p.len() - 1],
-                        lower: a,
-                        upper: b,
-                    });
+                    return Err(CoreError::GridOutsideDomain { axis, first: p[0], last: p[p.len() - 1], lower: a, upper: b });
                 }
                 p.clone()
             }
@@ -110,11 +110,7 @@ impl Grid {
         if spacings.len() != domain.dim() {
             return Err(CoreError::shape("grid spacings (one per axis)", domain.dim(), spacings.len()));
         }
-        let axes = spacings
-            .iter()
-            .enumerate()
-            .map(|(k, s)| Axis::build(k, domain.interval(k), s))
-            .collect::<Result<_>>()?;
+        let axes = spacings.iter().enumerate().map(|(k, s)| Axis::build(k, domain.interval(k), s)).collect::<Result<_>>()?;
         Ok(Grid { domain: domain.clone(), axes })
     }
     /// `n[k]` equidistant points with endpoints on every axis (TP Tool's default grid).

@@ -187,7 +187,12 @@ fn select_rank(n: usize, s: &[f64], points: usize, sel: &RankSelection, tol: &To
     Ok(match sel {
         RankSelection::Exact => {
             if reject && exact >= points {
-                return Err(CoreError::GridTooCoarse { mode: n, points, rank: exact, reason: "the exact rank equals the number of grid points" });
+                return Err(CoreError::GridTooCoarse {
+                    mode: n,
+                    points,
+                    rank: exact,
+                    reason: "the exact rank equals the number of grid points",
+                });
             }
             exact
         }
@@ -236,16 +241,7 @@ pub fn hosvd_full(samples: &Samples, settings: &HosvdSettings) -> Result<Hosvd> 
         cshape[mode] = ranks[mode];
         us[mode] = u;
     }
-    Ok(Hosvd {
-        shape: samples.shape(),
-        singular_values: sv,
-        ranks,
-        u: us,
-        core,
-        mask_used: MaskUsed::None,
-        groups: 1,
-        dropped_energy: 0.0,
-    })
+    Ok(Hosvd { shape: samples.shape(), singular_values: sv, ranks, u: us, core, mask_used: MaskUsed::None, groups: 1, dropped_energy: 0.0 })
 }
 
 /// Entries that share one dependency set.
@@ -260,9 +256,7 @@ fn groups_of(mask: &DependencyMask, nmodes: usize) -> Vec<Group> {
     for e in 0..r * c {
         map.entry(mask.entry_bits(e)).or_default().push(e);
     }
-    map.into_iter()
-        .map(|(bits, entries)| Group { modes: (0..nmodes).filter(|&k| bits >> k & 1 == 1).collect(), entries })
-        .collect()
+    map.into_iter().map(|(bits, entries)| Group { modes: (0..nmodes).filter(|&k| bits >> k & 1 == 1).collect(), entries }).collect()
 }
 
 /// Splits a group's modes into consecutive chunks whose slab (∏Mₖ · entries) fits the budget.
@@ -287,16 +281,7 @@ fn chunks_of(modes: &[usize], sizes: &[usize], g: usize, budget: usize) -> Vec<V
 /// Runs `f` over every slab of a group (local modes full, the others of the group fixed), in
 /// parallel, folding into per-thread accumulators that `merge` reduces.
 #[allow(clippy::too_many_arguments)]
-fn for_each_slab<M, A, I, F, R>(
-    model: &M,
-    grid: &Grid,
-    base: &[f64],
-    group: &Group,
-    local: &[usize],
-    init: I,
-    f: F,
-    merge: R,
-) -> Result<A>
+fn for_each_slab<M, A, I, F, R>(model: &M, grid: &Grid, base: &[f64], group: &Group, local: &[usize], init: I, f: F, merge: R) -> Result<A>
 where
     M: QlpvModel + ?Sized,
     A: Send,
@@ -334,7 +319,7 @@ where
                 },
             )
             .map(|r: Result<(A, Vec<f64>)>| r.map(|(a, _)| a))
-            .try_reduce_with(|a, b| merge(a, b))
+            .try_reduce_with(merge)
             .unwrap_or_else(|| Ok(init()))
     }
 }
@@ -382,11 +367,7 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
         },
     };
     if mask.dims() != (rows, cols, nm) {
-        return Err(CoreError::shape(
-            "dependency mask (rows, cols, N)",
-            format!("{:?}", (rows, cols, nm)),
-            format!("{:?}", mask.dims()),
-        ));
+        return Err(CoreError::shape("dependency mask (rows, cols, N)", format!("{:?}", (rows, cols, nm)), format!("{:?}", mask.dims())));
     }
     let groups = groups_of(&mask, nm);
     let base: Vec<f64> = grid.axes().iter().map(|a| a.points()[0]).collect();
@@ -431,7 +412,8 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
                     }
                 }
                 let orank: Vec<usize> = outer.iter().map(|&k| early[k].as_ref().map_or(0, |e| e.1.ncols())).collect();
-                let wlen: usize = if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
+                let wlen: usize =
+                    if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
                 let lsizes: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
                 let mut shape = lsizes.clone();
                 shape.push(g);
@@ -459,7 +441,8 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
                             let mut oi = vec![0; outer.len()];
                             for o in 0..no {
                                 multi_index(o, &orank, &mut oi);
-                                let c: f64 = outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().unwrap().1[(gi, i)]).product();
+                                let c: f64 =
+                                    outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().unwrap().1[(gi, i)]).product();
                                 if c != 0.0 {
                                     let dst = &mut w[o * data.len()..(o + 1) * data.len()];
                                     dst.iter_mut().zip(data).for_each(|(d, x)| *d += c * x);
@@ -528,16 +511,7 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
         }
         None => core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?,
     };
-    Ok(Hosvd {
-        shape: (rows, cols),
-        singular_values: sv,
-        ranks,
-        u: us,
-        core,
-        mask_used,
-        groups: groups.len(),
-        dropped_energy: dropped,
-    })
+    Ok(Hosvd { shape: (rows, cols), singular_values: sv, ranks, u: us, core, mask_used, groups: groups.len(), dropped_energy: dropped })
 }
 
 /// core = S ×ₙ Uₙᵀ, group by group: a group that depends on modes D contributes

@@ -177,7 +177,11 @@ impl TpModel {
         let ranks = self.ranks();
         let e = self.shape.0 * self.shape.1;
         if w.len() != ranks.len() || w.iter().zip(&ranks).any(|(v, &r)| v.len() != r) {
-            return Err(CoreError::shape("weight vectors", format!("{ranks:?}"), format!("{:?}", w.iter().map(Vec::len).collect::<Vec<_>>())));
+            return Err(CoreError::shape(
+                "weight vectors",
+                format!("{ranks:?}"),
+                format!("{:?}", w.iter().map(Vec::len).collect::<Vec<_>>()),
+            ));
         }
         if out.len() != e {
             return Err(CoreError::shape("output buffer", e, out.len()));
@@ -305,8 +309,7 @@ impl<'m, M: QlpvModel + ?Sized> ExactWeights<'m, M> {
             let mut chosen: Vec<Vec<usize>> = Vec::new();
             let mut ok = None;
             for (step, f) in fracs.iter().enumerate() {
-                let li: Vec<usize> =
-                    (0..nm).map(|k| ((grid.axis(k).len() - 1) as f64 * f).round() as usize).collect();
+                let li: Vec<usize> = (0..nm).map(|k| ((grid.axis(k).len() - 1) as f64 * f).round() as usize).collect();
                 chosen.push(li);
                 if step < 1 && nm > 1 {
                     continue;
@@ -342,12 +345,7 @@ impl<'m, M: QlpvModel + ?Sized> ExactWeights<'m, M> {
                     reason: "the vertex systems restricted to the chosen grid lines are rank deficient".into(),
                 });
             };
-            lines.push(
-                chosen
-                    .iter()
-                    .map(|li| (0..nm).map(|k| grid.axis(k).points()[li[k]]).collect())
-                    .collect(),
-            );
+            lines.push(chosen.iter().map(|li| (0..nm).map(|k| grid.axis(k).points()[li[k]]).collect()).collect());
             pinvs.push(p);
         }
         Ok(ExactWeights { tp, model, lines, pinvs, sn })

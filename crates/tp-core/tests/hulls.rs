@@ -26,10 +26,6 @@ fn smooth_u(m: usize, r: usize, coeffs: &[f64], with_const: bool, ortho: bool) -
     if ortho { u.qr().compute_thin_Q() } else { u }
 }
 
-fn all_kinds() -> Vec<HullKind> {
-    vec![HullKind::Sn, HullKind::Nn, HullKind::Snnn, HullKind::Ino, HullKind::Rno, HullKind::Irno, HullKind::Cno, HullKind::Mvs, HullKind::Box]
-}
-
 fn check_invariants(u: &Mat<f64>, h: &Hull, kind: &HullKind) {
     let d = &h.diagnostics;
     if *kind != HullKind::Nn {
@@ -41,7 +37,8 @@ fn check_invariants(u: &Mat<f64>, h: &Hull, kind: &HullKind) {
     assert!(d.reconstruction_error <= 1e-10, "{kind}: ‖WT − U‖ = {:e}", d.reconstruction_error);
     // Independent recomputation of the reconstruction.
     let rec = &h.w * &h.t;
-    let err = (0..u.nrows()).flat_map(|i| (0..u.ncols()).map(move |j| (i, j))).map(|(i, j)| (rec[(i, j)] - u[(i, j)]).abs()).fold(0.0, f64::max);
+    let err =
+        (0..u.nrows()).flat_map(|i| (0..u.ncols()).map(move |j| (i, j))).map(|(i, j)| (rec[(i, j)] - u[(i, j)]).abs()).fold(0.0, f64::max);
     assert!(err <= 1e-10);
 }
 
@@ -194,7 +191,8 @@ fn hulls_of_a_tp_model_keep_the_model_and_allow_a_type_per_mode() {
     assert_eq!(diags[1].kind, "IRNO");
     let acc = accuracy(&f, &cvx, 100, 3).unwrap();
     assert!(acc.max_abs_exact.unwrap() < 1e-10, "{acc:?}");
-    let (_, checked, acc2) = convex_hull_checked(&tp, &[HullSettings::of(HullKind::Cno), HullSettings::of(HullKind::Irno)], &f, 100, 3).unwrap();
+    let (_, checked, acc2) =
+        convex_hull_checked(&tp, &[HullSettings::of(HullKind::Cno), HullSettings::of(HullKind::Irno)], &f, 100, 3).unwrap();
     assert_eq!(checked[0].off_grid_error, Some(acc2.max_abs_interpolated));
     assert!(acc2.max_abs_interpolated < 1e-2 && acc2.max_abs_interpolated > 0.0);
     for p in random_points(&grid, 50, 9) {

@@ -179,7 +179,7 @@ pub unsafe extern "C" fn dpotrf_(uplo: *const c_char, n: *const c_int, a: *mut f
                 return;
             }
             let d = d.sqrt();
-            if lower { av[(j, j)] = d } else { av[(j, j)] = d }
+            av[(j, j)] = d;
             for i in j + 1..n {
                 let mut s = get(&av, i, j);
                 for l in 0..j {

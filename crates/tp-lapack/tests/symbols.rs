@@ -134,7 +134,15 @@ fn dpotrf_dpotrs_solve_and_report_indefinite_minors() {
         unsafe { dpotrf_(&ch(uplo), &ni, a.as_mut_ptr(), &la, &mut info) };
         assert_eq!(info, 0);
         // Reconstruct A from the factor.
-        let l = |i: usize, j: usize| if uplo == b'L' { if i >= j { at(&a, lda, i, j) } else { 0.0 } } else if i >= j { at(&a, lda, j, i) } else { 0.0 };
+        let l = |i: usize, j: usize| {
+            if uplo == b'L' {
+                if i >= j { at(&a, lda, i, j) } else { 0.0 }
+            } else if i >= j {
+                at(&a, lda, j, i)
+            } else {
+                0.0
+            }
+        };
         for i in 0..n {
             for j in 0..n {
                 let s: f64 = (0..n).map(|k| l(i, k) * l(j, k)).sum();
@@ -182,13 +190,57 @@ fn dsyevr_eigenpairs_from_either_triangle_with_workspace_query() {
         let (vl, vu, il, iu, tol) = (0.0, 0.0, 0 as c_int, 0 as c_int, -1.0);
         let q = -1 as c_int;
         unsafe {
-            dsyevr_(&ch(b'V'), &ch(b'A'), &ch(uplo), &ni, a.as_mut_ptr(), &la, &vl, &vu, &il, &iu, &tol, &mut m, w.as_mut_ptr(), z.as_mut_ptr(), &ldz, isuppz.as_mut_ptr(), work.as_mut_ptr(), &q, iwork.as_mut_ptr(), &q, &mut info)
+            dsyevr_(
+                &ch(b'V'),
+                &ch(b'A'),
+                &ch(uplo),
+                &ni,
+                a.as_mut_ptr(),
+                &la,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &tol,
+                &mut m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &ldz,
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &q,
+                iwork.as_mut_ptr(),
+                &q,
+                &mut info,
+            )
         };
         assert_eq!(info, 0);
         assert!(work[0] >= 1.0 && iwork[0] >= 1);
         let (lw, liw) = (work[0] as c_int, iwork[0]);
         unsafe {
-            dsyevr_(&ch(b'V'), &ch(b'A'), &ch(uplo), &ni, a.as_mut_ptr(), &la, &vl, &vu, &il, &iu, &tol, &mut m, w.as_mut_ptr(), z.as_mut_ptr(), &ldz, isuppz.as_mut_ptr(), work.as_mut_ptr(), &lw, iwork.as_mut_ptr(), &liw, &mut info)
+            dsyevr_(
+                &ch(b'V'),
+                &ch(b'A'),
+                &ch(uplo),
+                &ni,
+                a.as_mut_ptr(),
+                &la,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &tol,
+                &mut m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &ldz,
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lw,
+                iwork.as_mut_ptr(),
+                &liw,
+                &mut info,
+            )
         };
         assert_eq!((info, m), (0, n as c_int));
         for i in 1..n {
@@ -205,7 +257,29 @@ fn dsyevr_eigenpairs_from_either_triangle_with_workspace_query() {
         let mut w2 = vec![0.0; n];
         let mut a = store(n, n, lda, |i, j| sym[i * n + j]);
         unsafe {
-            dsyevr_(&ch(b'N'), &ch(b'A'), &ch(uplo), &ni, a.as_mut_ptr(), &la, &vl, &vu, &il, &iu, &tol, &mut m, w2.as_mut_ptr(), z.as_mut_ptr(), &(ldz as c_int), isuppz.as_mut_ptr(), work.as_mut_ptr(), &lw, iwork.as_mut_ptr(), &liw, &mut info)
+            dsyevr_(
+                &ch(b'N'),
+                &ch(b'A'),
+                &ch(uplo),
+                &ni,
+                a.as_mut_ptr(),
+                &la,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &tol,
+                &mut m,
+                w2.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &(ldz as c_int),
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lw,
+                iwork.as_mut_ptr(),
+                &liw,
+                &mut info,
+            )
         };
         for i in 0..n {
             assert!((w[i] - w2[i]).abs() < 1e-10);
@@ -238,9 +312,39 @@ fn dgesdd_and_dgesvd_thin_and_full() {
             for lw in [-1 as c_int, 1] {
                 unsafe {
                     if which == 0 {
-                        dgesdd_(&ch(job), &mi, &ni, a.as_mut_ptr(), &la, s.as_mut_ptr(), u.as_mut_ptr(), &lu, vt.as_mut_ptr(), &lv, work.as_mut_ptr(), &lw, iwork.as_mut_ptr(), &mut info)
+                        dgesdd_(
+                            &ch(job),
+                            &mi,
+                            &ni,
+                            a.as_mut_ptr(),
+                            &la,
+                            s.as_mut_ptr(),
+                            u.as_mut_ptr(),
+                            &lu,
+                            vt.as_mut_ptr(),
+                            &lv,
+                            work.as_mut_ptr(),
+                            &lw,
+                            iwork.as_mut_ptr(),
+                            &mut info,
+                        )
                     } else {
-                        dgesvd_(&ch(job), &ch(job), &mi, &ni, a.as_mut_ptr(), &la, s.as_mut_ptr(), u.as_mut_ptr(), &lu, vt.as_mut_ptr(), &lv, work.as_mut_ptr(), &lw, &mut info)
+                        dgesvd_(
+                            &ch(job),
+                            &ch(job),
+                            &mi,
+                            &ni,
+                            a.as_mut_ptr(),
+                            &la,
+                            s.as_mut_ptr(),
+                            u.as_mut_ptr(),
+                            &lu,
+                            vt.as_mut_ptr(),
+                            &lv,
+                            work.as_mut_ptr(),
+                            &lw,
+                            &mut info,
+                        )
                     }
                 };
                 assert_eq!(info, 0);

@@ -31,6 +31,6 @@ pub use problem::{LmiBlock, LmiProblem};
 pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
 pub use system::PolytopicSystem;
 pub use theorems::{
-    ControllerDesign, ControllerObjective, ControllerSettings, DecayRateReport, ObserverDesign, ObserverSettings,
-    ObserverObjective, OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
+    ControllerDesign, ControllerObjective, ControllerSettings, DecayRateReport, ObserverDesign, ObserverObjective, ObserverSettings,
+    OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
 };

@@ -78,7 +78,10 @@ impl Default for ControllerSettings {
 impl ControllerSettings {
     fn validate(&self) -> Result<()> {
         if !(self.decay_rate.is_finite() && self.decay_rate >= 0.0) {
-            return Err(LmiError::InvalidSetting { name: "decay_rate", reason: format!("must be finite and ≥ 0, got {}", self.decay_rate) });
+            return Err(LmiError::InvalidSetting {
+                name: "decay_rate",
+                reason: format!("must be finite and ≥ 0, got {}", self.decay_rate),
+            });
         }
         if !(self.strict_margin.is_finite() && self.strict_margin >= 0.0) {
             return Err(LmiError::InvalidSetting { name: "strict_margin", reason: "must be finite and ≥ 0".into() });
@@ -134,7 +137,13 @@ pub struct ObserverSettings {
 
 impl Default for ObserverSettings {
     fn default() -> Self {
-        ObserverSettings { decay_rate: 0.0, objective: ObserverObjective::MinGain, strict_margin: 1e-6, pairs: true, lmi: LmiSettings::default() }
+        ObserverSettings {
+            decay_rate: 0.0,
+            objective: ObserverObjective::MinGain,
+            strict_margin: 1e-6,
+            pairs: true,
+            lmi: LmiSettings::default(),
+        }
     }
 }
 
@@ -269,12 +278,7 @@ fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings) -> Result<Core> {
     }
     let solution = solve(&prob, &s.lmi)?;
     let xval = xv.value(&solution.x);
-    Ok(Core {
-        x: xval,
-        m: mv.iter().map(|v| v.value(&solution.x)).collect(),
-        mu2: mu2.map(|t| t.value(&solution.x)),
-        solution,
-    })
+    Ok(Core { x: xval, m: mv.iter().map(|v| v.value(&solution.x)).collect(), mu2: mu2.map(|t| t.value(&solution.x)), solution })
 }
 
 /// Decay-rate state feedback (Tanaka–Wang): u = −Σ w_r F_r x with F_r = M_r X⁻¹, all vertices
@@ -346,7 +350,11 @@ pub fn decay_observer(sys: &PolytopicSystem, s: &ObserverSettings) -> Result<Obs
 ///
 /// # Errors
 /// Those of [`decay_state_feedback`] and [`decay_observer`].
-pub fn output_feedback(sys: &PolytopicSystem, controller: &ControllerSettings, observer: &ObserverSettings) -> Result<OutputFeedbackDesign> {
+pub fn output_feedback(
+    sys: &PolytopicSystem,
+    controller: &ControllerSettings,
+    observer: &ObserverSettings,
+) -> Result<OutputFeedbackDesign> {
     let c = decay_state_feedback(sys, controller)?;
     let o = decay_observer(sys, observer)?;
     let status = match (c.status, o.status) {

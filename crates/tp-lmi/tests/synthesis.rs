@@ -1,7 +1,6 @@
 //! Known answers and randomised checks of the LMI layer and the theorems.
 
 use faer::Mat;
-use tp_core::rng::SplitMix64;
 use tp_lmi::*;
 
 fn m(rows: &[&[f64]]) -> Mat<f64> {
@@ -132,7 +131,10 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(PolytopicSystem::new(vec![], vec![], vec![]), Err(LmiError::NoVertices)));
     assert!(matches!(PolytopicSystem::new(vec![a.clone()], vec![m(&[&[1.0]])], vec![m(&[&[1.0, 0.0]])]), Err(LmiError::Shape { .. })));
     let nan = m(&[&[f64::NAN, 0.0], &[0.0, 1.0]]);
-    assert!(matches!(PolytopicSystem::new(vec![nan], vec![m(&[&[1.0], &[0.0]])], vec![m(&[&[1.0, 0.0]])]), Err(LmiError::NonFinite { .. })));
+    assert!(matches!(
+        PolytopicSystem::new(vec![nan], vec![m(&[&[1.0], &[0.0]])], vec![m(&[&[1.0, 0.0]])]),
+        Err(LmiError::NonFinite { .. })
+    ));
     let sys = PolytopicSystem::new(vec![a], vec![m(&[&[1.0], &[0.0]])], vec![m(&[&[1.0, 0.0]])]).unwrap();
     let s = ControllerSettings { decay_rate: -1.0, ..Default::default() };
     assert!(matches!(decay_state_feedback(&sys, &s), Err(LmiError::InvalidSetting { name: "decay_rate", .. })));

@@ -200,9 +200,17 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             let (u, _) = law(ctrl, &mut p, &mut w, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
         }
-        let bad = (0..N).find(|&i| !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound);
+        let bad = (0..N).find(|&i| {
+            !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound
+        });
         if let Some(i) = bad {
-            status = SimStatus::Diverged { time: t, reason: format!("|state {i}| = {:.3e} / estimate {:.3e} beyond the divergence bound {:.1e}", z.0[i], z.1[i], s.divergence_bound) };
+            status = SimStatus::Diverged {
+                time: t,
+                reason: format!(
+                    "|state {i}| = {:.3e} / estimate {:.3e} beyond the divergence bound {:.1e}",
+                    z.0[i], z.1[i], s.divergence_bound
+                ),
+            };
             if step % every != 0 {
                 let (u, _) = law(ctrl, &mut p, &mut w, &z);
                 resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());

@@ -44,9 +44,21 @@ pub fn signal_metrics(time: &[f64], y: &[f64], s: &MetricSettings) -> SignalMetr
     let over = y.iter().map(|v| -sgn * v).fold(0.0f64, f64::max);
     let overshoot_percent = if y0 != 0.0 { 100.0 * over / y0.abs() } else { 0.0 };
     let mut crossings = 0usize;
-    let mut side = if y0 > band { 1 } else if y0 < -band { -1 } else { 0 };
+    let mut side = if y0 > band {
+        1
+    } else if y0 < -band {
+        -1
+    } else {
+        0
+    };
     for v in y {
-        let now = if *v > band { 1 } else if *v < -band { -1 } else { 0 };
+        let now = if *v > band {
+            1
+        } else if *v < -band {
+            -1
+        } else {
+            0
+        };
         if now != 0 && now != side {
             if side != 0 {
                 crossings += 1;

@@ -130,7 +130,15 @@ pub struct HullSettings {
 
 impl Default for HullSettings {
     fn default() -> Self {
-        HullSettings { kind: HullKind::Cno, seed: 0, random_starts: 4, max_evals: 2000, restarts: 2, cno_norm: 4.0, tolerances: Tolerances::default() }
+        HullSettings {
+            kind: HullKind::Cno,
+            seed: 0,
+            random_starts: 4,
+            max_evals: 2000,
+            restarts: 2,
+            cno_norm: 4.0,
+            tolerances: Tolerances::default(),
+        }
     }
 }
 

@@ -23,8 +23,22 @@ fn normals(theta: &[f64], d: usize) -> Mat<f64> {
     Mat::from_fn(d + 1, d, |i, j| if i < d { theta[i * d + j] } else { -(0..d).map(|l| theta[l * d + j]).sum::<f64>() })
 }
 
+/// Projections of the samples on the facet normals, with each normal's extreme values.
+struct Supports {
+    /// p[(k, i)] = aᵢᵀ qₖ.
+    p: Mat<f64>,
+    /// Largest projection per normal (the facet offsets).
+    hi: Vec<f64>,
+    /// Smallest projection per normal.
+    lo: Vec<f64>,
+    /// The sample attaining `hi`, per normal.
+    arg_hi: Vec<usize>,
+    /// The sample attaining `lo`, per normal.
+    arg_lo: Vec<usize>,
+}
+
 /// Projections p[k][i] = aᵢᵀ qₖ, supports and widths.
-fn supports(frame: &Frame, a: &Mat<f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>, Vec<usize>, Vec<usize>) {
+fn supports(frame: &Frame, a: &Mat<f64>) -> Supports {
     let p = crate::linalg::mul(frame.q.as_ref(), a.transpose());
     let n = a.nrows();
     let m = frame.len();
@@ -45,7 +59,7 @@ fn supports(frame: &Frame, a: &Mat<f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>, Vec<u
             }
         }
     }
-    (p, b, lo, arg_hi, arg_lo)
+    Supports { p, hi: b, lo, arg_hi, arg_lo }
 }
 
 fn evaluate(frame: &Frame, theta: &[f64], with_w: bool) -> Option<Eval> {
@@ -57,7 +71,7 @@ fn evaluate(frame: &Frame, theta: &[f64], with_w: bool) -> Option<Eval> {
     if !(det.abs() > 1e-10 * scale) {
         return None;
     }
-    let (p, b, lo, _, _) = supports(frame, &a);
+    let Supports { p, hi: b, lo, .. } = supports(frame, &a);
     let s: f64 = b.iter().sum();
     let width: f64 = b.iter().zip(&lo).map(|(x, y)| x - y).fold(0.0, f64::max);
     if !(s > 1e-12 * width) {
@@ -94,7 +108,7 @@ fn normalise(theta: &mut [f64]) {
 fn regular_theta(d: usize, rng: Option<&mut SplitMix64>) -> Vec<f64> {
     // Vertices of the regular simplex: eᵢ − 1/(d+1) in R^{d+1}, in an orthonormal basis of 1⊥.
     let n = d + 1;
-    let basis = Mat::from_fn(n, n, |i, j| if j == 0 { 1.0 } else if i == j { 1.0 } else { 0.0 }).qr().compute_thin_Q();
+    let basis = Mat::from_fn(n, n, |i, j| if j == 0 || i == j { 1.0 } else { 0.0 }).qr().compute_thin_Q();
     let mut rot = Mat::from_fn(d, d, |i, j| if i == j { 1.0 } else { 0.0 });
     if let Some(rng) = rng {
         let g = Mat::from_fn(d, d, |_, _| rng.normal());
@@ -190,7 +204,7 @@ fn irno_theta(frame: &Frame, start: &[f64]) -> Option<(Vec<f64>, usize)> {
     let mut theta = start.to_vec();
     for it in 0..100 {
         let a = normals(&theta, d);
-        let (_, b, lo, ahi, alo) = supports(frame, &a);
+        let Supports { hi: b, lo, arg_hi: ahi, arg_lo: alo, .. } = supports(frame, &a);
         let widths: Vec<f64> = b.iter().zip(&lo).map(|(x, y)| x - y).collect();
         let mean = widths.iter().sum::<f64>() / n as f64;
         let g: Vec<f64> = widths.iter().map(|w| w / mean - 1.0).collect();
@@ -336,6 +350,8 @@ fn find_no(frame: &Frame, cno: &Mat<f64>, nn_tol: f64) -> Result<Mat<f64>> {
     Err(CoreError::NotConvexifiable {
         mode: 0,
         kind: "NO".into(),
-        reason: format!("no simplex with sample vertices encloses every sample ({total} candidate sets tried); use CNO, its close-to-normal substitute"),
+        reason: format!(
+            "no simplex with sample vertices encloses every sample ({total} candidate sets tried); use CNO, its close-to-normal substitute"
+        ),
     })
 }

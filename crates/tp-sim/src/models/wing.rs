@@ -75,6 +75,8 @@ impl WingParams {
     /// Set A (TP Tool's wing example), the default.
     pub fn set_a() -> Self {
         let a = -0.4;
+        // The published lift slope of set A is 6.28 (two digits), not 2π: keep the data as given.
+        #[allow(clippy::approx_constant)]
         let c_l_alpha = 6.28;
         WingParams {
             a,
@@ -275,10 +277,26 @@ impl WingQlpv {
         let psi_a = mw * xa * b * w.friction_alpha * sa / d;
         let u2 = u * u;
         out.copy_from_slice(&[
-            0.0, 0.0, 1.0, 0.0, 0.0, //
-            0.0, 0.0, 0.0, 1.0, 0.0, //
-            -c.k1, -(c.k2 * u2 + pa), -c1 - phi_h, -c2 + psi_a, c.g3 * u2, //
-            -c.k3, -(c.k4 * u2 + qa), -c3 + psi_h, -c4 - phi_a, c.g4 * u2,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0, //
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0, //
+            -c.k1,
+            -(c.k2 * u2 + pa),
+            -c1 - phi_h,
+            -c2 + psi_a,
+            c.g3 * u2, //
+            -c.k3,
+            -(c.k4 * u2 + qa),
+            -c3 + psi_h,
+            -c4 - phi_a,
+            c.g4 * u2,
         ]);
     }
 
@@ -324,7 +342,15 @@ mod tests {
     fn derived_constants_match_reference() {
         let c = WingParams::set_a().derived();
         // wing-model.md, "Facts to test against" (6 significant digits there).
-        for (v, r) in [(c.d, 0.799056), (c.k1, 231.380), (c.k2, 0.0858525), (c.k3, -277.991), (c.k4, -0.318847), (c.g3, -0.0437883), (c.g4, -0.165495)] {
+        for (v, r) in [
+            (c.d, 0.799056),
+            (c.k1, 231.380),
+            (c.k2, 0.0858525),
+            (c.k3, -277.991),
+            (c.k4, -0.318847),
+            (c.g3, -0.0437883),
+            (c.g4, -0.165495),
+        ] {
             assert!(rel(v, r) < 5e-6, "{v} vs {r}");
         }
     }

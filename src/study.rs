@@ -8,8 +8,9 @@ use std::time::Instant;
 use tp_core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull_checked};
 use tp_core::{Domain, Grid, HosvdSettings, MaskSource, TpModel, TransformReport, TransformSettings, tp_transform};
 use tp_lmi::{
-    ControllerObjective, ControllerSettings, DecayRateReport, LmiStatus, ObserverSettings, OutputFeedbackDesign, PolytopicSystem,
-    decay_state_feedback, max_decay_rate, output_feedback,
+    BlockCheck, ControllerDesign, ControllerObjective, ControllerSettings, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignPart,
+    LmiSolution, LmiStatus, ObserverDesign, ObserverSettings, OutputFeedbackDesign, PolytopicSystem, StateScaling, max_decay_rate,
+    output_feedback,
 };
 use tp_sim::{
     AeroelasticWing, MetricSettings, ObserverController, Response, Scheduling, SignModel, SignalMetrics, SimSettings, WingParams,
@@ -19,7 +20,8 @@ use tp_sim::{
 /// How the controller's decay rate is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum DecayChoice {
-    /// The largest feasible rate, by bisection to `tol` (s⁻¹) on [0, `max`].
+    /// The largest rate with a verified design, searched to `tol` (s⁻¹) on [0, `max`]
+    /// ([`tp_lmi::max_decay_rate`]).
     Largest {
         /// Bisection tolerance.
         tol: f64,
@@ -43,7 +45,8 @@ pub struct WingStudySettings {
     pub grid_points: usize,
     /// Hull type of every mode. Default CNO.
     pub hull: HullKind,
-    /// Controller decay rate. Default the largest feasible (tolerance 0.05 s⁻¹).
+    /// Controller decay rate. Default the largest verified one (tolerance 10⁻³ s⁻¹, observer at its
+    /// rate rule).
     pub decay: DecayChoice,
     /// Observer decay rate as a multiple of the controller's. Default 3.
     pub observer_factor: f64,
@@ -76,7 +79,7 @@ impl Default for WingStudySettings {
             domain: [(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)],
             grid_points: 102,
             hull: HullKind::Cno,
-            decay: DecayChoice::Largest { tol: 0.05, max: 20.0 },
+            decay: DecayChoice::Largest { tol: 1e-3, max: 20.0 },
             observer_factor: 3.0,
             controller_objective: ControllerObjective::MinInputBound,
             speed: 20.0,
@@ -112,33 +115,130 @@ pub struct RunMetrics {
     pub max_rates: [f64; 2],
 }
 
+/// One half of Theorem 1 in the report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PartReport {
+    /// Its status.
+    pub status: LmiStatus,
+    /// The decay rate claimed.
+    pub decay_rate: f64,
+    /// The rate its own matrices certify (≥ `decay_rate` when solved).
+    pub certified_decay_rate: Option<f64>,
+    /// The controller's input bound μ (for ‖x(0)‖) or the observer's gain bound κ, when minimised.
+    pub bound: Option<f64>,
+    /// Worst verification slack (λ_min − margin) and its block.
+    pub worst_slack: f64,
+    /// The block with the worst slack.
+    pub worst_block: String,
+    /// Number of verified LMI blocks.
+    pub blocks: usize,
+    /// The blocks that failed verification, with their margins (empty when solved).
+    pub failing_blocks: Vec<BlockCheck>,
+    /// Clarabel solve time of the final design, s.
+    pub solve_time: f64,
+    /// Clarabel solves of the final design (more after a rescaled retry).
+    pub solves: usize,
+    /// Max spectral abscissa of the closed-loop vertex matrices (A−BF or A−KC).
+    pub vertex_abscissa: Option<f64>,
+    /// The state scaling the final solve used (x = D x̃; identity when off).
+    pub scaling: StateScaling,
+}
+
+impl PartReport {
+    fn from_controller(c: &ControllerDesign) -> Self {
+        Self::from_solution(
+            c.status,
+            c.decay_rate,
+            c.certified_decay_rate,
+            c.input_bound,
+            c.vertex_abscissa,
+            &c.scaling,
+            c.solves,
+            &c.solution,
+        )
+    }
+    fn from_observer(o: &ObserverDesign) -> Self {
+        Self::from_solution(
+            o.status,
+            o.decay_rate,
+            o.certified_decay_rate,
+            o.gain_bound,
+            o.vertex_abscissa,
+            &o.scaling,
+            o.solves,
+            &o.solution,
+        )
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn from_solution(
+        status: LmiStatus,
+        rate: f64,
+        certified: Option<f64>,
+        bound: Option<f64>,
+        abscissa: Option<f64>,
+        scaling: &StateScaling,
+        solves: usize,
+        sol: &LmiSolution,
+    ) -> Self {
+        let v = &sol.verification;
+        PartReport {
+            status,
+            decay_rate: rate,
+            certified_decay_rate: certified,
+            bound,
+            worst_slack: v.worst_slack,
+            worst_block: v.worst_block.clone(),
+            blocks: v.blocks.len(),
+            failing_blocks: if status.is_feasible() {
+                Vec::new()
+            } else {
+                v.blocks.iter().filter(|b| !b.passed).take(FAILING_BLOCKS_REPORTED).cloned().collect()
+            },
+            solve_time: sol.solve_time,
+            solves,
+            vertex_abscissa: abscissa,
+            scaling: scaling.clone(),
+        }
+    }
+}
+
+/// At most this many failing blocks are listed per part (the worst first is in `worst_block`).
+const FAILING_BLOCKS_REPORTED: usize = 12;
+
+/// How the gains were normalised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GainNormalisation {
+    /// Controller: minimal input bound μ for ‖x(0)‖ ≤ φ; observer: minimal gain bound κ (P ⪰ I).
+    MinimalBounds,
+    /// Controller: feasibility with X ⪰ I; observer: minimal gain bound κ (P ⪰ I).
+    ControllerFeasibility,
+}
+
 /// LMI part of the report.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct LmiReport {
-    /// Overall status of Theorem 1.
+    /// Overall status of Theorem 1 (the failing part's when not solved).
     pub status: LmiStatus,
+    /// The part that failed, if any.
+    pub failed_part: Option<DesignPart>,
+    /// One line: what was solved, or which part failed and where.
+    pub message: String,
+    /// What to try when the design failed.
+    pub hint: Option<String>,
     /// Controller decay rate used.
     pub controller_decay_rate: f64,
     /// Observer decay rate used.
     pub observer_decay_rate: f64,
-    /// The bisection, when the rate was searched.
-    pub bisection: Option<DecayRateReport>,
-    /// The controller's input bound μ (for ‖x(0)‖), when minimised.
-    pub input_bound: Option<f64>,
-    /// The observer's gain bound κ.
-    pub observer_gain_bound: Option<f64>,
-    /// Worst verification slack (λ_min − margin) of the controller and observer blocks.
-    pub worst_slack: [f64; 2],
-    /// The blocks with the worst slack.
-    pub worst_block: [String; 2],
-    /// Number of verified LMI blocks (controller, observer).
-    pub blocks: [usize; 2],
-    /// Clarabel solve times of the final designs, s.
-    pub solve_time: [f64; 2],
-    /// Max spectral abscissa of the closed-loop vertex matrices (A−BF, A−KC).
-    pub vertex_abscissa: [Option<f64>; 2],
+    /// The decay-rate search, when the rate was searched.
+    pub search: Option<DecaySearchReport>,
+    /// The controller half.
+    pub controller: PartReport,
+    /// The observer half.
+    pub observer: PartReport,
     /// What the gains were normalised by.
-    pub gain_normalisation: String,
+    pub gain_normalisation: GainNormalisation,
+    /// φ = ‖x(0)‖ used by the input bound.
+    pub initial_state_bound: f64,
 }
 
 /// Stage timings, s.
@@ -194,20 +294,26 @@ pub struct SingularValues {
 pub struct StudyArtifacts {
     /// The convex TP model.
     pub model: TpModel,
-    /// Responses per scheduling mode (same order as `metrics`).
+    /// Responses per scheduling mode (same order as `metrics`; empty without a design).
     pub responses: Vec<Response>,
-    /// The LMI design.
+    /// The LMI design (its status says whether it is usable).
     pub design: OutputFeedbackDesign,
 }
 
 /// Progress callback: (stage, message).
 pub type Progress<'a> = &'a mut dyn FnMut(&str, &str);
 
-/// Runs the study.
+/// The output matrix of the study: the measured outputs are h and α.
+fn output_matrix() -> Mat<f64> {
+    let c = AeroelasticWing::c_matrix();
+    Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j])
+}
+
+/// Runs the study. A design that cannot be solved or verified is an outcome: the report then has
+/// `lmi.status` not feasible, the failing part and blocks, a hint, and no simulation metrics.
 ///
 /// # Errors
-/// Invalid settings, transformation/hull errors, LMI set-up errors, and [`Error::Infeasible`]
-/// when Theorem 1 has no solution (the report is then not meaningful).
+/// Invalid settings, transformation/hull errors, LMI set-up errors and simulation set-up errors.
 pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(StudyReport, StudyArtifacts)> {
     let t_all = Instant::now();
     if !(s.observer_factor.is_finite() && s.observer_factor > 0.0) {
@@ -238,67 +344,108 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
 
     progress("lmi", "Theorem 1: controller and observer LMIs");
     let t = Instant::now();
-    let c = Mat::from_fn(2, 4, |i, j| if i == j { 1.0 } else { 0.0 });
-    let sys = PolytopicSystem::from_tp(&cvx, 4, 1, Some(&c))?;
-    let (alpha, bisection) = match s.decay {
-        DecayChoice::Fixed(a) => (a, None),
-        DecayChoice::Largest { tol, max } => {
-            let rep = max_decay_rate(
-                |a| Ok(decay_state_feedback(&sys, &ControllerSettings { decay_rate: a, ..Default::default() })?.status.is_feasible()),
-                max,
-                tol,
+    let (lmi, design) = lmi_stage(s, &cvx)?;
+    let t_lmi = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let (metrics, responses) = if design.status.is_feasible() {
+        progress("simulate", &format!("closed loop at U = {} m/s, both scheduling modes", s.speed));
+        simulate_stage(s, &wing, &qlpv, &cvx, &design)?
+    } else {
+        progress("simulate", &format!("skipped: {}", design.message));
+        (Vec::new(), Vec::new())
+    };
+    let t_sim = t.elapsed().as_secs_f64();
+    let singular_values = transform
+        .singular_values
+        .iter()
+        .zip(&transform.ranks)
+        .map(|(sv, &r)| SingularValues { kept: sv[..r].to_vec(), first_discarded: sv.get(r).copied().unwrap_or(0.0) })
+        .collect();
+    let report = StudyReport {
+        settings: s.clone(),
+        grid: transform.grid.clone(),
+        ranks: transform.ranks.clone(),
+        singular_values,
+        vertices: cvx.vertex_count(),
+        transform,
+        hull,
+        lmi,
+        metrics,
+        timings: Timings { transform: t_transform, hull: t_hull, lmi: t_lmi, simulate: t_sim, total: t_all.elapsed().as_secs_f64() },
+    };
+    Ok((report, StudyArtifacts { model: cvx, responses, design }))
+}
+
+/// What to try when Theorem 1 failed.
+fn hint(design: &OutputFeedbackDesign) -> Option<String> {
+    let part = design.failed_part?;
+    Some(match design.status {
+        LmiStatus::Infeasible | LmiStatus::InfeasibleInaccurate => format!(
+            "the {part} LMIs have no solution at this rate: lower the rate (--decay), or try another hull (--hull snnn / cno / mvs)"
+        ),
+        _ => format!(
+            "the {part} design could not be verified: try a lower rate (--decay), another hull, or the feasibility objective (--feasibility-gains); the state scaling used is in the report"
+        ),
+    })
+}
+
+/// Theorem 1 on the convex model's vertices: the decay rate searched or fixed, the design at it.
+fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputFeedbackDesign)> {
+    let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;
+    let phi = s.initial_state.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let min_input = s.controller_objective == ControllerObjective::MinInputBound;
+    let cs = ControllerSettings { objective: s.controller_objective, initial_state_bound: min_input.then_some(phi), ..Default::default() };
+    let os = ObserverSettings::default();
+    let (design, search) = match s.decay {
+        DecayChoice::Fixed(a) => {
+            let d = output_feedback(
+                &sys,
+                &ControllerSettings { decay_rate: a, ..cs },
+                &ObserverSettings { decay_rate: s.observer_factor * a, ..os },
             )?;
-            (rep.decay_rate, Some(rep))
+            (d, None)
+        }
+        DecayChoice::Largest { tol, max } => {
+            let target = DecayTarget::OutputFeedback { controller: cs, observer: os, observer_factor: s.observer_factor };
+            let found = max_decay_rate(&sys, &target, &DecaySearchSettings { tol, max_rate: max, ..Default::default() })?;
+            let d = found.output_feedback().ok_or_else(|| Error::Settings("the search returned no design".into()))?;
+            (d, Some(found.report))
         }
     };
-    let phi = s.initial_state.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let cs = ControllerSettings {
-        decay_rate: alpha,
-        objective: s.controller_objective,
-        initial_state_bound: (s.controller_objective == ControllerObjective::MinInputBound).then_some(phi),
-        ..Default::default()
-    };
-    let os = ObserverSettings { decay_rate: s.observer_factor * alpha, ..Default::default() };
-    let design = output_feedback(&sys, &cs, &os)?;
-    let t_lmi = t.elapsed().as_secs_f64();
-    if !design.status.is_feasible() {
-        return Err(Error::Infeasible(format!(
-            "Theorem 1 is not solvable at α = {alpha}: controller {:?}, observer {:?}",
-            design.controller.status, design.observer.status
-        )));
-    }
+    let (c, o) = (&design.controller, &design.observer);
     let lmi = LmiReport {
         status: design.status,
-        controller_decay_rate: alpha,
-        observer_decay_rate: s.observer_factor * alpha,
-        bisection,
-        input_bound: design.controller.input_bound,
-        observer_gain_bound: design.observer.gain_bound,
-        worst_slack: [design.controller.solution.verification.worst_slack, design.observer.solution.verification.worst_slack],
-        worst_block: [
-            design.controller.solution.verification.worst_block.clone(),
-            design.observer.solution.verification.worst_block.clone(),
-        ],
-        blocks: [design.controller.solution.verification.blocks.len(), design.observer.solution.verification.blocks.len()],
-        solve_time: [design.controller.solution.solve_time, design.observer.solution.solve_time],
-        vertex_abscissa: [design.controller.vertex_abscissa, design.observer.vertex_abscissa],
-        gain_normalisation: match s.controller_objective {
-            ControllerObjective::MinInputBound => {
-                format!("controller: minimal input bound μ for ‖x(0)‖ ≤ φ = {phi:.4}; observer: minimal gain bound κ (P ⪰ I)")
-            }
-            ControllerObjective::Feasibility => "controller: feasibility with X ⪰ I; observer: minimal gain bound κ (P ⪰ I)".into(),
-        },
+        failed_part: design.failed_part,
+        message: design.message.clone(),
+        hint: hint(&design),
+        controller_decay_rate: c.decay_rate,
+        observer_decay_rate: o.decay_rate,
+        search,
+        controller: PartReport::from_controller(c),
+        observer: PartReport::from_observer(o),
+        gain_normalisation: if min_input { GainNormalisation::MinimalBounds } else { GainNormalisation::ControllerFeasibility },
+        initial_state_bound: phi,
     };
+    Ok((lmi, design))
+}
 
-    progress("simulate", &format!("closed loop at U = {} m/s, both scheduling modes", s.speed));
-    let t = Instant::now();
+/// Both closed-loop runs (true-state and estimated scheduling) with their metrics.
+fn simulate_stage(
+    s: &WingStudySettings,
+    wing: &AeroelasticWing,
+    qlpv: &tp_sim::WingQlpv,
+    cvx: &TpModel,
+    design: &OutputFeedbackDesign,
+) -> Result<(Vec<RunMetrics>, Vec<Response>)> {
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
-    let f = design.controller.gains.clone().expect("feasible design has gains");
-    let k = design.observer.gains.clone().expect("feasible design has gains");
-    let c_rows = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
-    let mut ctrl = ObserverController::<4, 1, 2>::new(&cvx, Some(&c_rows), &f, &k)?;
+    let (Some(f), Some(k)) = (&design.controller.gains, &design.observer.gains) else {
+        return Err(Error::Settings("a solved design without gains".into()));
+    };
+    let c_rows: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+    let mut ctrl = ObserverController::<4, 1, 2>::new(cvx, Some(&c_rows), f, k)?;
     if s.exact_weights {
-        ctrl = ctrl.with_weights(Box::new(tp_sim::ExactScheduler::new(&cvx, &qlpv)?))?;
+        ctrl = ctrl.with_weights(Box::new(tp_sim::ExactScheduler::new(cvx, qlpv)?))?;
     }
     let ms = MetricSettings { settling_band: s.settling_band };
     let mut metrics = Vec::new();
@@ -322,25 +469,5 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         });
         responses.push(r);
     }
-    drop(ctrl);
-    let t_sim = t.elapsed().as_secs_f64();
-    let singular_values = transform
-        .singular_values
-        .iter()
-        .zip(&transform.ranks)
-        .map(|(sv, &r)| SingularValues { kept: sv[..r].to_vec(), first_discarded: sv.get(r).copied().unwrap_or(0.0) })
-        .collect();
-    let report = StudyReport {
-        settings: s.clone(),
-        grid: transform.grid.clone(),
-        ranks: transform.ranks.clone(),
-        singular_values,
-        vertices: cvx.vertex_count(),
-        transform,
-        hull,
-        lmi,
-        metrics,
-        timings: Timings { transform: t_transform, hull: t_hull, lmi: t_lmi, simulate: t_sim, total: t_all.elapsed().as_secs_f64() },
-    };
-    Ok((report, StudyArtifacts { model: cvx, responses, design }))
+    Ok((metrics, responses))
 }

@@ -11,10 +11,10 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     assert!(rep.lmi.status.is_feasible());
     assert!(art.design.controller.solution.verification.passed && art.design.observer.solution.verification.passed);
     // 24 vertex + 276 pair blocks per problem, plus normalisation and bound blocks.
-    assert!(rep.lmi.blocks[0] >= 301 && rep.lmi.blocks[1] >= 301);
+    assert!(rep.lmi.controller.blocks >= 301 && rep.lmi.observer.blocks >= 301);
     // The vertex closed loops decay at least at the designed rate.
-    assert!(rep.lmi.vertex_abscissa[0].unwrap() <= -rep.lmi.controller_decay_rate + 1e-6);
-    assert!(rep.lmi.vertex_abscissa[1].unwrap() <= -rep.lmi.observer_decay_rate + 1e-6);
+    assert!(rep.lmi.controller.vertex_abscissa.unwrap() <= -rep.lmi.controller_decay_rate + 1e-6);
+    assert!(rep.lmi.observer.vertex_abscissa.unwrap() <= -rep.lmi.observer_decay_rate + 1e-6);
     assert!(rep.lmi.controller_decay_rate > 1.0, "decay rate {}", rep.lmi.controller_decay_rate);
     for (m, r) in rep.metrics.iter().zip(&art.responses) {
         assert!(m.completed, "{:?}", m.status);
@@ -52,4 +52,35 @@ fn exact_weight_scheduling_converges() {
         assert!(m.completed, "{:?}", m.status);
         assert!(r.states.last().unwrap().iter().all(|v| v.abs() < 1e-5), "{:?}", r.states.last());
     }
+}
+
+#[test]
+fn leaving_the_domain_is_its_own_status() {
+    use tpkit::sim::{AeroelasticWing, ObserverController, SimSettings, SimStatus, WingPlant, simulate};
+    let s = WingStudySettings { grid_points: 22, t_final: 0.5, ..Default::default() };
+    let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
+    assert!(rep.lmi.status.is_feasible());
+    let c: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+    let mut ctrl = ObserverController::<4, 1, 2>::new(
+        &art.model,
+        Some(&c),
+        art.design.controller.gains.as_ref().unwrap(),
+        art.design.observer.gains.as_ref().unwrap(),
+    )
+    .unwrap();
+    let plant = WingPlant { wing: AeroelasticWing::default(), speed: 20.0 };
+    // α(0) = 0.15 rad lies beyond Ω's ±0.1: the run stops at once, with the parameters it saw.
+    let x0 = [0.01, 0.15, 0.0, 0.0];
+    let r = simulate(&plant, &mut ctrl, &x0, &SimSettings { t_final: 0.5, stop_outside_domain: true, ..Default::default() }).unwrap();
+    match &r.status {
+        SimStatus::LeftDomain { time, params } => {
+            assert!(*time >= 0.0 && *time < 0.5);
+            assert!((params[1] - 0.15).abs() < 1e-12, "{params:?}");
+            // U, α, ḣ, α̇: one of the state parameters is outside its interval.
+            let bounds = [(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)];
+            assert!(params.iter().zip(bounds).any(|(p, (lo, hi))| *p < lo || *p > hi), "{params:?}");
+        }
+        other => panic!("expected LeftDomain, got {other:?}"),
+    }
+    assert!(!r.success());
 }

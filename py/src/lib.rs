@@ -209,12 +209,7 @@ type HullWeights<'py> = (Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>
 /// Hull of a bare weighting matrix U (M × r): returns (W, T, diagnostics).
 #[pyfunction]
 #[pyo3(signature = (u, kind, seed=0))]
-fn hull_weights<'py>(
-    py: Python<'py>,
-    u: PyReadonlyArray2<'py, f64>,
-    kind: &str,
-    seed: u64,
-) -> PyResult<HullWeights<'py>> {
+fn hull_weights<'py>(py: Python<'py>, u: PyReadonlyArray2<'py, f64>, kind: &str, seed: u64) -> PyResult<HullWeights<'py>> {
     let a = u.as_array();
     let m = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);
     let kind = kind.parse::<HullKind>().map_err(|e| to_py(py, e.into()))?;
@@ -228,10 +223,70 @@ fn stack(a: &PyReadonlyArray3<'_, f64>) -> Vec<Mat<f64>> {
     (0..v.shape()[0]).map(|r| Mat::from_fn(v.shape()[1], v.shape()[2], |i, j| v[[r, i, j]])).collect()
 }
 
+/// The largest decay rate of a design on vertex systems and the verified design at it (dict).
+#[pyfunction]
+#[pyo3(signature = (a, b, c, *, design="output_feedback", objective="feasibility", initial_state_bound=None, observer_objective="min_gain", observer_factor=3.0, pairs=true, tol=1e-3, max_rate=1e3, method="margin"))]
+#[allow(clippy::too_many_arguments)]
+fn decay_search<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    c: PyReadonlyArray3<'py, f64>,
+    design: &str,
+    objective: &str,
+    initial_state_bound: Option<f64>,
+    observer_objective: &str,
+    observer_factor: f64,
+    pairs: bool,
+    tol: f64,
+    max_rate: f64,
+    method: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    use tpkit::lmi::{DecaySearchSettings, DecayTarget, SearchMethod};
+    let sys = PolytopicSystem::new(stack(&a), stack(&b), stack(&c)).map_err(|e| to_py(py, e.into()))?;
+    let invalid = |msg: String| errors::tpkit_error(py, "InvalidInputError", &msg);
+    let objective = match objective {
+        "min_input" => ControllerObjective::MinInputBound,
+        "feasibility" => ControllerObjective::Feasibility,
+        o => return Err(invalid(format!("objective must be 'min_input' or 'feasibility', got {o:?}"))),
+    };
+    let observer_objective = match observer_objective {
+        "min_gain" => ObserverObjective::MinGain,
+        "feasibility" => ObserverObjective::Feasibility,
+        o => return Err(invalid(format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"))),
+    };
+    let method = match method {
+        "margin" => SearchMethod::Margin,
+        "bisection" => SearchMethod::Bisection,
+        m => return Err(invalid(format!("method must be 'margin' or 'bisection', got {m:?}"))),
+    };
+    let phi = match (objective, initial_state_bound) {
+        (ControllerObjective::MinInputBound, None) => Some(1.0),
+        (_, p) => p,
+    };
+    let cs = ControllerSettings { objective, initial_state_bound: phi, pairs, ..Default::default() };
+    let os = ObserverSettings { objective: observer_objective, pairs, ..Default::default() };
+    let target = match design {
+        "state_feedback" => DecayTarget::StateFeedback(cs),
+        "observer" => DecayTarget::Observer(os),
+        "output_feedback" => DecayTarget::OutputFeedback { controller: cs, observer: os, observer_factor },
+        d => return Err(invalid(format!("design must be 'state_feedback', 'observer' or 'output_feedback', got {d:?}"))),
+    };
+    let settings = DecaySearchSettings { tol, max_rate, method, ..Default::default() };
+    let out = py
+        .detach(|| {
+            guard(|| -> tpkit::Result<serde_json::Value> {
+                Ok(serde_json::to_value(tpkit::lmi::max_decay_rate(&sys, &target, &settings)?).expect("serialisable"))
+            })
+        })
+        .map_err(|e| to_py(py, e))?;
+    json(py, &out)
+}
+
 /// Theorem 1 (controller + observer) on vertex systems A (R,n,n), B (R,n,m), C (R,q,n); returns
 /// the design as a dict (JSON-shaped) for the Python layer.
 #[pyfunction]
-#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective="min_input", initial_state_bound=None, input_bound=None, output_bound=None, observer_objective="min_gain", pairs=true, strict_margin=1e-6, which="both"))]
+#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective="min_input", initial_state_bound=None, input_bound=None, output_bound=None, observer_objective="min_gain", pairs=true, strict_margin=0.0, which="both"))]
 #[allow(clippy::too_many_arguments)]
 fn synthesize<'py>(
     py: Python<'py>,
@@ -400,6 +455,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transform, m)?)?;
     m.add_function(wrap_pyfunction!(hull_weights, m)?)?;
     m.add_function(wrap_pyfunction!(synthesize, m)?)?;
+    m.add_function(wrap_pyfunction!(decay_search, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_wing, m)?)?;
     m.add_function(wrap_pyfunction!(signal_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(wing_study, m)?)?;

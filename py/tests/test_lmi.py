@@ -52,5 +52,75 @@ def test_objective_agrees_with_cvxpy_clarabel(seed):
     s = tpkit.state_feedback(A, B, alpha, objective="min_input", initial_state_bound=phi)
     assert s.success, s.status
     mu2 = s.input_bound**2
-    ref = cvxpy_min_input_bound(A, B, alpha, phi, 1e-6, "CLARABEL")
+    # The design's LMIs are solved at alpha + rate_margin (its claimed rate is alpha).
+    ref = cvxpy_min_input_bound(A, B, alpha + s.raw["rate_margin"], phi, 0.0, "CLARABEL")
     assert abs(mu2 - ref) <= 1e-5 * abs(ref), (mu2, ref)
+
+
+def cvxpy_feasible(A, B, alpha):
+    """The decay LMIs (vertices and pairs) at alpha in cvxpy + Clarabel, normalised by X >= I."""
+    cp = pytest.importorskip("cvxpy")
+    R, n, m = B.shape
+    X = cp.Variable((n, n), symmetric=True)
+    M = [cp.Variable((m, n)) for _ in range(R)]
+    sym = lambda E: (E + E.T) / 2
+    G = [A[r] @ X + X @ A[r].T + 2 * alpha * X for r in range(R)]
+    cons = [X - np.eye(n) >> 0]
+    for r in range(R):
+        cons.append(-sym(G[r] - B[r] @ M[r] - M[r].T @ B[r].T) >> 0)
+        for q in range(r + 1, R):
+            cons.append(-sym(G[r] + G[q] - B[r] @ M[q] - M[q].T @ B[r].T - B[q] @ M[r] - M[r].T @ B[q].T) >> 0)
+    prob = cp.Problem(cp.Minimize(0), cons)
+    prob.solve(solver="CLARABEL")
+    return prob.status in ("optimal", "optimal_inaccurate")
+
+
+def cvxpy_bisection(A, B, hi, tol=2e-4):
+    lo = 0.0
+    assert cvxpy_feasible(A, B, lo)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cvxpy_feasible(A, B, mid) else (lo, mid)
+    return lo
+
+
+def stabilisable_polytopes(count):
+    out = []
+    for seed in range(40):
+        A, B, C = random_polytope(seed)
+        r = tpkit.max_decay_rate(A, B, max_rate=20.0)
+        if r.success and r.outcome == "Found":
+            out.append((A, B, r))
+        if len(out) == count:
+            return out
+    raise AssertionError("fewer stabilisable seeds than asked for")
+
+
+def test_max_decay_rate_agrees_with_a_cvxpy_bisection():
+    pytest.importorskip("clarabel")
+    for A, B, r in stabilisable_polytopes(2):
+        ref = cvxpy_bisection(A, B, hi=r.bracket[1] + 0.5)
+        assert abs(r.rate - ref) <= 2e-3, (r.rate, ref, r.bracket)
+        F = r.design.controller_gains
+        for k in range(A.shape[0]):
+            assert np.linalg.eigvals(A[k] - B[k] @ F[k]).real.max() <= -r.rate + 1e-9
+        assert r.solves < 14
+
+
+def test_max_decay_rate_on_the_wing_cno_vertices(wing_design):
+    pytest.importorskip("clarabel")
+    A, B, C, _ = wing_design
+    r = tpkit.max_decay_rate(A, B, max_rate=20.0)
+    assert r.success and r.outcome == "Found", r.message
+    ref = cvxpy_bisection(A, B, hi=r.bracket[1] + 0.2)
+    assert abs(r.rate - ref) <= 2e-3, (r.rate, ref)
+    of = tpkit.max_decay_rate(A, B, C, design="output_feedback", objective="min_input", initial_state_bound=0.1005, max_rate=20.0)
+    assert of.success, of.message
+    assert abs(of.observer_rate - 3 * of.rate) < 1e-9 and of.rate <= r.bracket[1]
+
+
+def test_no_stabilising_design_is_an_outcome():
+    A = np.array([[[1.0, 0.0], [0.0, -1.0]]])
+    B = np.array([[[0.0], [1.0]]])
+    r = tpkit.max_decay_rate(A, B)
+    assert not r.success and r.outcome == "NoStabilisingDesign" and r.rate is None

@@ -13,15 +13,29 @@ use tpkit::sim::SignModel;
 use tpkit::study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
 
 #[derive(Parser)]
-#[command(name = "tpkit", version, about = "TP model transformation, convex hulls and LMI control design for qLPV systems")]
+#[command(
+    name = "tpkit",
+    version,
+    about = "TP model transformation, convex hulls and LMI control design for qLPV systems",
+    after_help = "Exit codes: 0 success; 1 invalid settings or a computation that could not be done; \
+                  2 no usable LMI design (report.json still written); 3 a closed-loop simulation diverged \
+                  (report and figures written); 64 a usage error (unknown or malformed flag)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+/// Exit code: Theorem 1 has no usable (solved and verified) design; report.json is written.
+const EXIT_DESIGN: u8 = 2;
+/// Exit code: a closed-loop simulation diverged; report.json and the figures are written.
+const EXIT_DIVERGED: u8 = 3;
+/// Exit code: the command line itself is wrong (clap's usage errors).
+const EXIT_USAGE: u8 = 64;
+
 fn parse_decay(s: &str) -> Result<DecayChoice, String> {
     if s == "max" {
-        return Ok(DecayChoice::Largest { tol: 0.05, max: 20.0 });
+        return Ok(DecayChoice::Largest { tol: 1e-3, max: 20.0 });
     }
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v >= 0.0 => Ok(DecayChoice::Fixed(v)),
@@ -109,7 +123,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(EXIT_USAGE) } else { ExitCode::SUCCESS };
+        }
+    };
     let result = match cli.command {
         Command::Friction { out } => friction(&out),
         Command::Wing {
@@ -239,10 +259,14 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
     for f in &files {
         println!("wrote {}", f.display());
     }
+    if !rep.lmi.status.is_feasible() {
+        eprintln!("error: no usable design: {} (see report.json: lmi)", rep.lmi.message);
+        return Ok(ExitCode::from(EXIT_DESIGN));
+    }
     let diverged = rep.metrics.iter().any(|m| !m.completed);
     if diverged {
         eprintln!("error: a closed-loop simulation diverged (see report.json: metrics[].status)");
-        return Ok(ExitCode::from(2));
+        return Ok(ExitCode::from(EXIT_DIVERGED));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -273,18 +297,41 @@ fn print_summary(rep: &StudyReport) {
         );
     }
     let l = &rep.lmi;
-    println!("\nTheorem 1 ({:.2} s): {:?}", rep.timings.lmi, l.status);
-    if let Some(b) = &l.bisection {
-        println!("  largest feasible controller decay rate {:.4} 1/s ({} solves, bracket {:.3})", b.decay_rate, b.solves, b.bracket);
+    println!("\nTheorem 1 ({:.2} s): {}", rep.timings.lmi, l.status.name());
+    println!("  {}", l.message);
+    if let Some(b) = &l.search {
+        let hi = b.bracket.1.map_or("max".into(), |h| format!("{h:.4}"));
+        println!(
+            "  decay-rate search ({:?}): bracket [{:.4}, {hi}] 1/s, set by the {}, {} solves in {:.2} s",
+            b.method,
+            b.bracket.0,
+            b.limited_by.map_or("design".into(), |p| p.to_string()),
+            b.solves,
+            b.seconds
+        );
     }
-    println!(
-        "  controller α = {:.4}, observer α = {:.4}; input bound μ = {:?}, observer gain bound κ = {:?}",
-        l.controller_decay_rate, l.observer_decay_rate, l.input_bound, l.observer_gain_bound
-    );
-    println!(
-        "  verified {} + {} LMI blocks, worst slack (λ_min − margin) {:.2e} / {:.2e} ({} / {})",
-        l.blocks[0], l.blocks[1], l.worst_slack[0], l.worst_slack[1], l.worst_block[0], l.worst_block[1]
-    );
+    let part = |name: &str, bound: &str, p: &tpkit::study::PartReport| {
+        println!(
+            "  {name}: α = {:.4} (certified {}), {bound} = {}, {} blocks, worst slack {:.2e} ({}), {}",
+            p.decay_rate,
+            p.certified_decay_rate.map_or("-".into(), |c| format!("{c:.4}")),
+            p.bound.map_or("-".into(), |b| format!("{b:.4}")),
+            p.blocks,
+            p.worst_slack,
+            p.worst_block,
+            p.status.name()
+        );
+    };
+    part("controller", "input bound μ", &l.controller);
+    part("observer", "gain bound κ", &l.observer);
+    if let Some(h) = &l.hint {
+        println!("  hint: {h}");
+    }
+    if rep.metrics.len() < 2 {
+        println!("\nno closed-loop simulation: the design is not usable");
+        println!("\ntotal {:.3} s", rep.timings.total);
+        return;
+    }
     println!(
         "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)",
         rep.settings.speed, rep.settings.elastic_axis, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate

@@ -209,6 +209,16 @@ impl Expr {
         }
         out
     }
+    /// tr F(x) as a 1 × 1 expression (F square).
+    ///
+    /// # Panics
+    /// When F is not square (a programming error in the caller's LMI).
+    pub fn trace(&self) -> Self {
+        let (r, c) = self.dims();
+        assert_eq!(r, c, "Expr::trace: square expression expected");
+        let tr = |m: &Mat<f64>| Mat::from_fn(1, 1, |_, _| (0..r).map(|i| m[(i, i)]).sum::<f64>());
+        Expr { c0: tr(&self.c0), terms: self.terms.iter().map(|(i, f)| (*i, tr(f))).filter(|(_, f)| f[(0, 0)] != 0.0).collect() }
+    }
     /// The value F(x) at a solution vector.
     pub fn value(&self, x: &[f64]) -> Mat<f64> {
         let mut v = self.c0.clone();

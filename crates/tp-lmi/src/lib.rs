@@ -7,8 +7,10 @@
 //! ([`LmiStatus`]), never a panic or a silent success.
 //!
 //! The theorems ([`theorems`]) are the decay-rate controller and observer of Tanaka & Wang and
-//! their combination, the paper's Theorem 1, with input/output constraints and a decay-rate
-//! bisection.
+//! their combination, the paper's Theorem 1, with input/output constraints; each design's decay
+//! rate is certified from its own matrices ([`certificate`]), the vertex data is scaled exactly
+//! before solving ([`scaling`]), and the largest decay rate is found by root finding on an LMI
+//! margin with few solves ([`search`]).
 //!
 //! Clarabel's dense kernels come from `tp-lapack` (pure Rust, on faer) by default, or from the
 //! system OpenBLAS with the `openblas` feature.
@@ -17,20 +19,29 @@
 #[cfg(feature = "faer-lapack")]
 use tp_lapack as _;
 
+pub mod certificate;
 pub mod error;
 pub mod expr;
 pub mod problem;
+pub mod scaling;
+pub mod search;
 pub mod solve;
 pub mod svec;
 pub mod system;
 pub mod theorems;
 
+pub use certificate::certified_decay_rate;
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
-pub use problem::{LmiBlock, LmiProblem};
+pub use problem::{LmiBlock, LmiEquality, LmiProblem};
+pub use scaling::{Scaling, StateScaling};
+pub use search::{
+    DecaySearch, DecaySearchReport, DecaySearchSettings, DecayTarget, SearchMethod, SearchOutcome, SearchStep, StepKind, StepRule,
+    max_decay_rate,
+};
 pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
 pub use system::PolytopicSystem;
 pub use theorems::{
-    ControllerDesign, ControllerObjective, ControllerSettings, DecayRateReport, ObserverDesign, ObserverObjective, ObserverSettings,
-    OutputFeedbackDesign, decay_observer, decay_state_feedback, from_rows, max_decay_rate, output_feedback, spectral_abscissa,
+    ControllerDesign, ControllerObjective, ControllerSettings, DesignPart, ObserverDesign, ObserverObjective, ObserverSettings,
+    OutputFeedbackDesign, decay_observer, decay_state_feedback, default_rate_margin, from_rows, output_feedback, spectral_abscissa,
 };

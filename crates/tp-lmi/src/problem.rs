@@ -16,11 +16,21 @@ pub struct LmiBlock {
     pub label: String,
 }
 
-/// Variables, LMI constraints and a linear objective (minimised).
+/// One affine equality F(x) = 0 (every entry).
+#[derive(Clone, Debug)]
+pub struct LmiEquality {
+    /// F(x).
+    pub expr: Expr,
+    /// A label for reports.
+    pub label: String,
+}
+
+/// Variables, LMI constraints, affine equalities and a linear objective (minimised).
 #[derive(Clone, Debug, Default)]
 pub struct LmiProblem {
     nvars: usize,
     blocks: Vec<LmiBlock>,
+    equalities: Vec<LmiEquality>,
     objective: Vec<(usize, f64)>,
 }
 
@@ -87,6 +97,23 @@ impl LmiProblem {
         self.blocks.push(LmiBlock { expr, margin, label: label.into() });
         Ok(())
     }
+    /// Adds the affine equality F(x) = 0, entry by entry (e.g. a trace normalisation
+    /// `tr X − 1 = 0`, built with [`Expr::trace`]).
+    ///
+    /// # Errors
+    /// [`LmiError::NonFinite`] for NaN or Inf coefficients.
+    pub fn equal(&mut self, expr: Expr, label: impl Into<String>) -> Result<()> {
+        let finite = |m: &faer::Mat<f64>| (0..m.ncols()).all(|j| (0..m.nrows()).all(|i| m[(i, j)].is_finite()));
+        if !(finite(&expr.c0) && expr.terms.iter().all(|t| finite(&t.1))) {
+            return Err(LmiError::NonFinite { what: format!("equality {}", self.equalities.len()) });
+        }
+        self.equalities.push(LmiEquality { expr, label: label.into() });
+        Ok(())
+    }
+    /// The equalities.
+    pub fn equalities(&self) -> &[LmiEquality] {
+        &self.equalities
+    }
     /// Adds F(x) ⪯ −margin·I.
     pub fn nsd(&mut self, expr: Expr, margin: f64, label: impl Into<String>) -> Result<()> {
         self.psd(expr.scale(-1.0), margin, label)
@@ -94,6 +121,10 @@ impl LmiProblem {
     /// Sets the objective to minimise c·s for a scalar variable s (replaces any previous one).
     pub fn minimize_scalar(&mut self, s: ScalarVar, c: f64) {
         self.objective = vec![(s.index, c)];
+    }
+    /// Sets the objective to maximise the scalar s (minimise −s).
+    pub fn maximize_scalar(&mut self, s: ScalarVar) {
+        self.objective = vec![(s.index, -1.0)];
     }
     /// Sets the objective to minimise trace(X).
     pub fn minimize_trace(&mut self, x: SymVar) {

@@ -41,8 +41,11 @@ pub enum LmiStatus {
     Solved,
     /// Clarabel reported `AlmostSolved` and every block passed verification: usable.
     SolvedInaccurate,
-    /// The LMIs are (almost) infeasible, by Clarabel's certificate.
+    /// The LMIs are infeasible, by Clarabel's certificate (`PrimalInfeasible`).
     Infeasible,
+    /// Clarabel found only an approximate infeasibility certificate (`AlmostPrimalInfeasible`):
+    /// not a proof. The theorems retry once with a new state scaling before reporting it.
+    InfeasibleInaccurate,
     /// Clarabel reported dual infeasibility: the objective is unbounded below.
     Unbounded,
     /// Clarabel returned a point, but some block violates its margin: do not use it.
@@ -55,6 +58,23 @@ impl LmiStatus {
     /// Whether the returned variables satisfy every LMI (Solved or SolvedInaccurate).
     pub fn is_feasible(&self) -> bool {
         matches!(self, LmiStatus::Solved | LmiStatus::SolvedInaccurate)
+    }
+    /// Whether the verdict is a doubtful "no" that a rescaled solve may overturn: an inaccurate
+    /// infeasibility certificate, a point that failed verification, or a solver failure.
+    pub fn is_doubtful(&self) -> bool {
+        matches!(self, LmiStatus::InfeasibleInaccurate | LmiStatus::VerificationFailed | LmiStatus::SolverFailed)
+    }
+    /// The status's name, as printed and as Python sees it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LmiStatus::Solved => "Solved",
+            LmiStatus::SolvedInaccurate => "SolvedInaccurate",
+            LmiStatus::Infeasible => "Infeasible",
+            LmiStatus::InfeasibleInaccurate => "InfeasibleInaccurate",
+            LmiStatus::Unbounded => "Unbounded",
+            LmiStatus::VerificationFailed => "VerificationFailed",
+            LmiStatus::SolverFailed => "SolverFailed",
+        }
     }
 }
 
@@ -106,9 +126,31 @@ pub struct LmiSolution {
     pub residuals: (f64, f64),
     /// The eigenvalue verification.
     pub verification: Verification,
+    /// Clarabel's dual variables z (svec per block, then the equalities).
+    #[serde(skip)]
+    pub dual: Vec<f64>,
+    /// Offset of each LMI block's rows in `dual`.
+    #[serde(skip)]
+    pub block_offsets: Vec<usize>,
 }
 
 impl LmiSolution {
+    /// The dual matrix Z_k ⪰ 0 of LMI block k (n × n, from Clarabel's svec z), so that the
+    /// sensitivity of the optimal value to a change ΔF of the block is −tr(Z_k ΔF).
+    ///
+    /// # Panics
+    /// When `k` is not a block of the solved problem.
+    pub fn block_dual(&self, k: usize, n: usize) -> faer::Mat<f64> {
+        let off = self.block_offsets[k];
+        if n == 1 {
+            return faer::Mat::from_fn(1, 1, |_, _| self.dual.get(off).copied().unwrap_or(f64::NAN));
+        }
+        let z = self.dual.get(off..off + svec_len(n)).unwrap_or(&[]);
+        if z.is_empty() {
+            return faer::Mat::from_fn(n, n, |_, _| f64::NAN);
+        }
+        crate::svec::smat(z, n)
+    }
     /// Turns a non-feasible outcome into an error, for callers who want one.
     pub fn ensure_feasible(self) -> std::result::Result<Self, LmiError> {
         if self.status.is_feasible() {
@@ -119,7 +161,8 @@ impl LmiSolution {
     }
 }
 
-/// Checks every block of `problem` at `x`.
+/// Checks every block of `problem` at `x`; an equality is reported as a block whose
+/// `min_eigenvalue` is −max|F(x)| (it passes when that is within `verify_tol` of 0).
 pub fn verify(problem: &LmiProblem, x: &[f64], verify_tol: f64) -> Verification {
     let mut blocks = Vec::with_capacity(problem.blocks().len());
     let (mut worst, mut worst_block) = (f64::INFINITY, String::new());
@@ -137,6 +180,20 @@ pub fn verify(problem: &LmiProblem, x: &[f64], verify_tol: f64) -> Verification 
             worst_block = b.label.clone();
         }
         blocks.push(BlockCheck { label: b.label.clone(), min_eigenvalue: lmin, margin: b.margin, passed });
+    }
+    for e in problem.equalities() {
+        let f = e.expr.value(x);
+        let max_abs = |m: &faer::Mat<f64>, s: f64| {
+            (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| (i, j))).fold(0.0f64, |acc, (i, j)| acc.max((s * m[(i, j)]).abs()))
+        };
+        let scale = e.expr.terms.iter().fold(max_abs(&e.expr.c0, 1.0).max(1.0), |m, (i, c)| m.max(max_abs(c, x[*i])));
+        let resid = max_abs(&f, 1.0);
+        let passed = resid <= verify_tol * scale;
+        if -resid < worst {
+            worst = -resid;
+            worst_block = e.label.clone();
+        }
+        blocks.push(BlockCheck { label: e.label.clone(), min_eigenvalue: -resid, margin: 0.0, passed });
     }
     let passed = blocks.iter().all(|b| b.passed);
     Verification { blocks, worst_slack: worst, worst_block, passed }
@@ -159,9 +216,11 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
     let nv = problem.num_vars();
     let (mut ii, mut jj, mut vv) = (Vec::new(), Vec::new(), Vec::new());
     let mut b = Vec::new();
-    let mut cones = Vec::with_capacity(problem.blocks().len());
+    let mut cones = Vec::with_capacity(problem.blocks().len() + 1);
+    let mut block_offsets = Vec::with_capacity(problem.blocks().len());
     let mut row0 = 0;
     for blk in problem.blocks() {
+        block_offsets.push(row0);
         let n = blk.expr.dims().0;
         let w = |r: usize, c: usize| if r == c { 1.0 } else { SQRT_2 };
         for c in 0..n {
@@ -185,6 +244,31 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         cones.push(if n == 1 { SupportedConeT::NonnegativeConeT(1) } else { SupportedConeT::PSDTriangleConeT(n) });
         row0 += svec_len(n);
     }
+    // Equalities F(x) = 0: b − A x = 0 in a zero cone, entry by entry.
+    let eq_rows: usize = problem.equalities().iter().map(|e| e.expr.dims().0 * e.expr.dims().1).sum();
+    for e in problem.equalities() {
+        let (r, c) = e.expr.dims();
+        for j in 0..c {
+            for i in 0..r {
+                b.push(e.expr.c0[(i, j)]);
+            }
+        }
+        for (var, f) in &e.expr.terms {
+            for j in 0..c {
+                for i in 0..r {
+                    if f[(i, j)] != 0.0 {
+                        ii.push(row0 + j * r + i);
+                        jj.push(*var);
+                        vv.push(-f[(i, j)]);
+                    }
+                }
+            }
+        }
+        row0 += r * c;
+    }
+    if eq_rows > 0 {
+        cones.push(SupportedConeT::ZeroConeT(eq_rows));
+    }
     let a = CscMatrix::new_from_triplets(row0, nv, ii, jj, vv);
     let p = CscMatrix::zeros((nv, nv));
     let q = problem.q();
@@ -207,7 +291,8 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         SolverStatus::Solved | SolverStatus::AlmostSolved if !verification.passed => LmiStatus::VerificationFailed,
         SolverStatus::Solved => LmiStatus::Solved,
         SolverStatus::AlmostSolved => LmiStatus::SolvedInaccurate,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => LmiStatus::Infeasible,
+        SolverStatus::PrimalInfeasible => LmiStatus::Infeasible,
+        SolverStatus::AlmostPrimalInfeasible => LmiStatus::InfeasibleInaccurate,
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => LmiStatus::Unbounded,
         _ => LmiStatus::SolverFailed,
     };
@@ -221,5 +306,7 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         setup_time,
         residuals: (sol.r_prim, sol.r_dual),
         verification,
+        dual: sol.z.clone(),
+        block_offsets,
     })
 }

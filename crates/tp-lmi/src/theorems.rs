@@ -16,17 +16,63 @@
 //! two independent problems, and [`output_feedback`] solves them as such. The observer problem is
 //! the controller problem of the dual system (A_rᵀ, C_rᵀ) with N_r = M̃_rᵀ.
 //!
+//! **Strictness without absolute margins.** A design claimed for the rate α is solved at the rate
+//! α + δ (δ = [`ControllerSettings::rate_margin`], by default [`default_rate_margin`]) with
+//! non-strict blocks. At α every decay block then has the slack 2δX ≻ 0 (4δX for pairs), which
+//! is relative to X and so independent of the problem's units: the optimum of an objective (the
+//! smallest input bound, say) pushes blocks onto their boundary at α + δ, never at α. The claim is
+//! checked by [`certified_decay_rate`], the rate the returned (X, M) proves on its own; the design
+//! is `Solved` only when that rate is at least α.
+//!
+//! **Scaling.** By default ([`Scaling::Auto`]) the vertex systems are equilibrated by an exact
+//! power-of-two similarity before they reach Clarabel, and a doubtful verdict (an inaccurate or
+//! plain infeasibility certificate, a failed verification, a solver failure) is retried once the
+//! scaling has been taken from the Lyapunov matrix of a solved lower rate (see [`crate::scaling`]).
+//!
 //! The number of pair LMIs is R(R−1)/2 (276 for the wing's 24 vertices); each pair block is built
 //! from per-vertex terms computed once, so assembly is linear in the number of blocks.
 
+use crate::certificate::certified_decay_rate;
 use crate::error::{LmiError, Result};
 use crate::expr::Expr;
 use crate::problem::LmiProblem;
+use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
+
+/// Which half of an observer-based design a result belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DesignPart {
+    /// The state-feedback gains F_r (LMIs in X = P₁, M_r).
+    Controller,
+    /// The observer gains K_r (LMIs in P = P₂, N_r).
+    Observer,
+}
+
+impl std::fmt::Display for DesignPart {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            DesignPart::Controller => "controller",
+            DesignPart::Observer => "observer",
+        })
+    }
+}
+
+/// The default rate margin δ(α) = 2.5·10⁻⁴ + 10⁻⁴·α (s⁻¹): the LMIs of a design claimed for α
+/// are solved at α + δ(α). It is far below any rate a user would tell apart, and far above the
+/// solver's accuracy relative to X (≈ 10⁻⁸).
+pub fn default_rate_margin(rate: f64) -> f64 {
+    RATE_MARGIN_ABS + RATE_MARGIN_REL * rate
+}
+/// Absolute part of [`default_rate_margin`], s⁻¹.
+const RATE_MARGIN_ABS: f64 = 2.5e-4;
+/// Relative part of [`default_rate_margin`].
+const RATE_MARGIN_REL: f64 = 1e-4;
+/// Halvings of the rate tried at most when looking for a solvable lower rate to rescale from.
+const CONTINUATION_HALVINGS: usize = 6;
 
 /// What the controller LMIs optimise.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -41,12 +87,15 @@ pub enum ControllerObjective {
 /// Settings of the decay-rate state-feedback (controller) LMIs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerSettings {
-    /// Decay rate α ≥ 0.
+    /// Decay rate α ≥ 0 claimed for the design.
     pub decay_rate: f64,
-    /// Margin ε of the strict inequalities (… ⪯ −ε I). Default 1e-6.
+    /// An extra absolute margin ε of the vertex blocks (… ⪯ −ε I). Default 0: strictness comes
+    /// from the rate margin.
     pub strict_margin: f64,
-    /// Include the pair conditions r < s (default true; without them the design is only valid for
-    /// inputs matrices common to all vertices).
+    /// The rate margin δ: the LMIs are solved at α + δ. `None` (default) = [`default_rate_margin`].
+    pub rate_margin: Option<f64>,
+    /// Include the pair conditions r < s (default true). Without them the guarantee holds only
+    /// when every vertex has the same input matrix B.
     pub pairs: bool,
     /// Objective. Default [`ControllerObjective::Feasibility`].
     pub objective: ControllerObjective,
@@ -56,6 +105,8 @@ pub struct ControllerSettings {
     pub input_bound: Option<f64>,
     /// λ: a fixed output bound ‖y(t)‖ ≤ λ (needs φ).
     pub output_bound: Option<f64>,
+    /// State scaling. Default [`Scaling::Auto`].
+    pub scaling: Scaling,
     /// Solver settings.
     pub lmi: LmiSettings,
 }
@@ -64,27 +115,37 @@ impl Default for ControllerSettings {
     fn default() -> Self {
         ControllerSettings {
             decay_rate: 0.0,
-            strict_margin: 1e-6,
+            strict_margin: 0.0,
+            rate_margin: None,
             pairs: true,
             objective: ControllerObjective::Feasibility,
             initial_state_bound: None,
             input_bound: None,
             output_bound: None,
+            scaling: Scaling::Auto,
             lmi: LmiSettings::default(),
         }
     }
 }
 
+fn check_rate(name: &'static str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(LmiError::InvalidSetting { name, reason: format!("must be finite and ≥ 0, got {v}") })
+    }
+}
+
 impl ControllerSettings {
-    fn validate(&self) -> Result<()> {
-        if !(self.decay_rate.is_finite() && self.decay_rate >= 0.0) {
-            return Err(LmiError::InvalidSetting {
-                name: "decay_rate",
-                reason: format!("must be finite and ≥ 0, got {}", self.decay_rate),
-            });
-        }
-        if !(self.strict_margin.is_finite() && self.strict_margin >= 0.0) {
-            return Err(LmiError::InvalidSetting { name: "strict_margin", reason: "must be finite and ≥ 0".into() });
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`LmiError::InvalidSetting`] naming the setting.
+    pub fn validate(&self) -> Result<()> {
+        check_rate("decay_rate", self.decay_rate)?;
+        check_rate("strict_margin", self.strict_margin)?;
+        if let Some(d) = self.rate_margin {
+            check_rate("rate_margin", d)?;
         }
         let needs_phi = self.objective == ControllerObjective::MinInputBound || self.input_bound.is_some() || self.output_bound.is_some();
         match self.initial_state_bound {
@@ -107,6 +168,10 @@ impl ControllerSettings {
             }
         }
     }
+    /// The rate margin δ in force at the claimed rate.
+    pub fn effective_rate_margin(&self) -> f64 {
+        self.rate_margin.unwrap_or_else(|| default_rate_margin(self.decay_rate))
+    }
 }
 
 /// What the observer LMIs optimise.
@@ -114,8 +179,7 @@ impl ControllerSettings {
 pub enum ObserverObjective {
     /// Feasibility only, normalised by P ⪰ I. Gains can be large.
     Feasibility,
-    /// Minimise κ with P ⪰ I and [I N_rᵀ; N_r κ² I]-type bounds, so ‖K_r‖ ≤ κ: moderate gains.
-    /// (Default.)
+    /// Minimise κ with P ⪰ I and [P N_r; N_rᵀ κ² I] ⪰ 0, so ‖K_r‖ ≤ κ: moderate gains. (Default.)
     #[default]
     MinGain,
 }
@@ -123,14 +187,18 @@ pub enum ObserverObjective {
 /// Settings of the decay-rate observer LMIs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObserverSettings {
-    /// Decay rate α ≥ 0 of the estimation error.
+    /// Decay rate α ≥ 0 of the estimation error claimed for the design.
     pub decay_rate: f64,
     /// Objective. Default [`ObserverObjective::MinGain`].
     pub objective: ObserverObjective,
-    /// Margin of the strict inequalities. Default 1e-6.
+    /// An extra absolute margin of the vertex blocks. Default 0.
     pub strict_margin: f64,
+    /// The rate margin δ (see [`ControllerSettings::rate_margin`]). Default `None`.
+    pub rate_margin: Option<f64>,
     /// Include the pair conditions (default true).
     pub pairs: bool,
+    /// State scaling. Default [`Scaling::Auto`].
+    pub scaling: Scaling,
     /// Solver settings.
     pub lmi: LmiSettings,
 }
@@ -140,11 +208,41 @@ impl Default for ObserverSettings {
         ObserverSettings {
             decay_rate: 0.0,
             objective: ObserverObjective::MinGain,
-            strict_margin: 1e-6,
+            strict_margin: 0.0,
+            rate_margin: None,
             pairs: true,
+            scaling: Scaling::Auto,
             lmi: LmiSettings::default(),
         }
     }
+}
+
+impl ObserverSettings {
+    /// The equivalent state-feedback settings of the dual system: the gain bound κ is the dual's
+    /// input bound with φ = 1 (P ⪰ I bounds ‖K_r‖ = ‖P⁻¹N_r‖ ≤ ‖P^{-1/2}‖·κ ≤ κ).
+    fn dual(&self) -> ControllerSettings {
+        let (objective, phi) = match self.objective {
+            ObserverObjective::Feasibility => (ControllerObjective::Feasibility, None),
+            ObserverObjective::MinGain => (ControllerObjective::MinInputBound, Some(1.0)),
+        };
+        ControllerSettings {
+            decay_rate: self.decay_rate,
+            strict_margin: self.strict_margin,
+            rate_margin: self.rate_margin,
+            pairs: self.pairs,
+            objective,
+            initial_state_bound: phi,
+            input_bound: None,
+            output_bound: None,
+            scaling: self.scaling.clone(),
+            lmi: self.lmi.clone(),
+        }
+    }
+}
+
+/// The observer's settings as the dual system's state-feedback settings.
+pub(crate) fn observer_dual_settings(os: &ObserverSettings) -> ControllerSettings {
+    os.dual()
 }
 
 /// A state-feedback design u = −Σ w_r F_r x.
@@ -153,8 +251,12 @@ impl Default for ObserverSettings {
 pub struct ControllerDesign {
     /// Outcome (gains are present only when feasible).
     pub status: LmiStatus,
-    /// Decay rate α designed for.
+    /// Decay rate α claimed (the LMIs were solved at α + `rate_margin`).
     pub decay_rate: f64,
+    /// The rate margin δ used.
+    pub rate_margin: f64,
+    /// The rate the returned X and M_r certify ([`certified_decay_rate`]); ≥ α when feasible.
+    pub certified_decay_rate: Option<f64>,
     /// Vertex gains F_r (m × n), row-major nested vectors.
     pub gains: Option<Vec<Vec<Vec<f64>>>>,
     /// X = P₁ (n × n).
@@ -163,7 +265,11 @@ pub struct ControllerDesign {
     pub input_bound: Option<f64>,
     /// max over vertices of the spectral abscissa of A_r − B_r F_r (≤ −α when feasible).
     pub vertex_abscissa: Option<f64>,
-    /// The LMI solution (status, timings, verification).
+    /// The state scaling of the solve that produced this design.
+    pub scaling: StateScaling,
+    /// Clarabel solves made for it (more than one after a rescaled retry).
+    pub solves: usize,
+    /// The LMI solution (status, timings, verification) of the final solve.
     pub solution: LmiSolution,
 }
 
@@ -173,8 +279,12 @@ pub struct ControllerDesign {
 pub struct ObserverDesign {
     /// Outcome.
     pub status: LmiStatus,
-    /// Decay rate α designed for.
+    /// Decay rate α claimed.
     pub decay_rate: f64,
+    /// The rate margin δ used.
+    pub rate_margin: f64,
+    /// The rate the returned P and N_r certify; ≥ α when feasible.
+    pub certified_decay_rate: Option<f64>,
     /// Vertex gains K_r (n × q).
     pub gains: Option<Vec<Vec<Vec<f64>>>>,
     /// P = P₂ (n × n).
@@ -183,6 +293,10 @@ pub struct ObserverDesign {
     pub vertex_abscissa: Option<f64>,
     /// The gain bound κ ≥ maxᵣ ‖K_r‖ (for [`ObserverObjective::MinGain`]).
     pub gain_bound: Option<f64>,
+    /// The state scaling of the dual system in the final solve.
+    pub scaling: StateScaling,
+    /// Clarabel solves made for it.
+    pub solves: usize,
     /// The LMI solution.
     pub solution: LmiSolution,
 }
@@ -191,8 +305,12 @@ pub struct ObserverDesign {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[must_use = "the LMIs may be infeasible: check `status`"]
 pub struct OutputFeedbackDesign {
-    /// Solved (inaccurate) only when both parts are.
+    /// Solved (inaccurate) only when both parts are; otherwise the failing part's status.
     pub status: LmiStatus,
+    /// The part that failed (the controller when both did), `None` when both are feasible.
+    pub failed_part: Option<DesignPart>,
+    /// One line: what was solved, or which part failed, how, and where.
+    pub message: String,
     /// The controller part.
     pub controller: ControllerDesign,
     /// The observer part.
@@ -217,68 +335,184 @@ pub fn spectral_abscissa(m: MatRef<'_, f64>) -> f64 {
     }
 }
 
-struct Core {
-    x: Mat<f64>,
-    m: Vec<Mat<f64>>,
-    mu2: Option<f64>,
-    solution: LmiSolution,
+/// The solved decay LMIs of one part, in the unscaled coordinates of the system handed in.
+pub(crate) struct Core {
+    /// X (unscaled).
+    pub x: Mat<f64>,
+    /// M_r (unscaled).
+    pub m: Vec<Mat<f64>>,
+    /// The minimised input bound μ (unscaled), when asked for.
+    pub bound: Option<f64>,
+    /// The certified rate, when the solver returned a point.
+    pub certified: Option<f64>,
+    /// Our verdict on the design (solver status, verification and certificate).
+    pub status: LmiStatus,
+    /// The rate margin δ used.
+    pub rate_margin: f64,
+    /// The scaling of the solve.
+    pub scaling: StateScaling,
+    /// The final solve.
+    pub solution: LmiSolution,
+    /// Solves made.
+    pub solves: usize,
 }
 
-/// The decay-rate state-feedback LMIs on `sys`.
-fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings) -> Result<Core> {
-    s.validate()?;
+/// Block labels of one part.
+fn labels(part: DesignPart) -> (&'static str, &'static str) {
+    match part {
+        DesignPart::Controller => ("X ⪰ φ²I", "input bound"),
+        DesignPart::Observer => ("P ⪰ I", "observer gain bound"),
+    }
+}
+
+/// One solve of the decay LMIs of `sys` at α + δ in the coordinates of `scaling`.
+fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart, scaling: &StateScaling) -> Result<Core> {
+    let scaled = scaling.apply(sys)?;
     let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
-    let alpha = s.decay_rate;
+    let delta = s.effective_rate_margin();
+    let rate = s.decay_rate + delta;
+    let d = &scaling.state;
     let mut prob = LmiProblem::new();
     let xv = prob.sym_var(n);
     let mv: Vec<_> = (0..rn).map(|_| prob.mat_var(m, n)).collect();
     let x = Expr::sym(xv);
     let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
-    // G_r = A_r X + X A_rᵀ + 2α X.
-    let g: Vec<Expr> = (0..rn).map(|r| x.lmul(sys.a(r).as_ref()).plus_t().add(&x.scale(2.0 * alpha))).collect();
-    // B_r M_s + (B_r M_s)ᵀ.
-    let bm = |r: usize, q: usize| ms[q].lmul(sys.b(r).as_ref()).plus_t();
-    let phi2 = s.initial_state_bound.map(|p| p * p);
-    prob.psd(x.sub(&Expr::identity(n, phi2.unwrap_or(1.0))), 0.0, "X ⪰ φ²I")?;
+    // G_r = Ã_r X̃ + X̃ Ã_rᵀ + 2(α + δ) X̃.
+    let g: Vec<Expr> = (0..rn).map(|r| x.lmul(scaled.a(r).as_ref()).plus_t().add(&x.scale(2.0 * rate))).collect();
+    let bm = |r: usize, q: usize| ms[q].lmul(scaled.b(r).as_ref()).plus_t();
+    // φ² I ⪯ X  ⟺  φ² D⁻² ⪯ X̃. Without φ (a feasibility design with no bound) the decay LMIs
+    // are homogeneous and any normalisation will do: X̃ ⪰ I, in the well-scaled coordinates.
+    let floor = match s.initial_state_bound {
+        Some(phi) => Mat::from_fn(n, n, |i, j| if i == j { phi * phi / (d[i] * d[i]) } else { 0.0 }),
+        None => Mat::identity(n, n),
+    };
+    let (norm_label, bound_label) = labels(part);
+    prob.psd(x.sub(&Expr::constant(floor.as_ref())), 0.0, norm_label)?;
+    let first_decay = prob.blocks().len();
     for r in 0..rn {
-        prob.nsd(g[r].sub(&bm(r, r)), s.strict_margin, format!("controller vertex {r}"))?;
+        prob.nsd(g[r].sub(&bm(r, r)), s.strict_margin, format!("{part} vertex {r}"))?;
     }
     if s.pairs {
         for r in 0..rn {
             for q in r + 1..rn {
-                prob.nsd(g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r)), 0.0, format!("controller pair ({r}, {q})"))?;
+                prob.nsd(g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r)), 0.0, format!("{part} pair ({r}, {q})"))?;
             }
         }
     }
+    let decay_blocks = first_decay..prob.blocks().len();
     let mu2 = match s.objective {
         ControllerObjective::MinInputBound => {
             let t = prob.scalar_var();
             for r in 0..rn {
                 let blk = Expr::block(&[vec![x.clone(), ms[r].t()], vec![ms[r].clone(), Expr::scalar_identity(t, m)]]);
-                prob.psd(blk, 0.0, format!("input bound vertex {r}"))?;
+                prob.psd(blk, 0.0, format!("{bound_label} vertex {r}"))?;
             }
             prob.minimize_scalar(t, 1.0);
             Some(t)
         }
         ControllerObjective::Feasibility => None,
     };
+    // ‖u‖ = s_u ‖ũ‖ and ‖y‖ = s_y ‖ỹ‖: the fixed bounds in scaled units.
     if let Some(mu) = s.input_bound {
+        let mu_s = mu / scaling.input;
         for r in 0..rn {
-            let blk = Expr::block(&[vec![x.clone(), ms[r].t()], vec![ms[r].clone(), Expr::identity(m, mu * mu)]]);
+            let blk = Expr::block(&[vec![x.clone(), ms[r].t()], vec![ms[r].clone(), Expr::identity(m, mu_s * mu_s)]]);
             prob.psd(blk, 0.0, format!("input bound μ vertex {r}"))?;
         }
     }
     if let Some(lam) = s.output_bound {
         let q = sys.noutputs();
+        let lam_s = lam / scaling.output;
         for r in 0..rn {
-            let cx = x.lmul(sys.c(r).as_ref());
-            let blk = Expr::block(&[vec![x.clone(), cx.t()], vec![cx, Expr::identity(q, lam * lam)]]);
+            let cx = x.lmul(scaled.c(r).as_ref());
+            let blk = Expr::block(&[vec![x.clone(), cx.t()], vec![cx, Expr::identity(q, lam_s * lam_s)]]);
             prob.psd(blk, 0.0, format!("output bound vertex {r}"))?;
         }
     }
     let solution = solve(&prob, &s.lmi)?;
-    let xval = xv.value(&solution.x);
-    Ok(Core { x: xval, m: mv.iter().map(|v| v.value(&solution.x)).collect(), mu2: mu2.map(|t| t.value(&solution.x)), solution })
+    let xs = xv.value(&solution.x);
+    let mss: Vec<Mat<f64>> = mv.iter().map(|v| v.value(&solution.x)).collect();
+    let returned_point = solution.status.is_feasible() || solution.status == LmiStatus::VerificationFailed;
+    // The certificate is computed in the scaled coordinates: the congruence by a power-of-two D
+    // is exact, so it is the certificate of the unscaled design too.
+    let certified = returned_point.then(|| certified_decay_rate(&scaled, xs.as_ref(), &mss, s.pairs));
+    let certified_ok = certified.is_some_and(|c| c >= s.decay_rate);
+    // Decay blocks are checked by the certificate (at α); the others by their eigenvalues.
+    let others_pass = solution.verification.blocks.iter().enumerate().all(|(k, b)| b.passed || decay_blocks.contains(&k));
+    let status = match solution.status {
+        LmiStatus::Solved | LmiStatus::SolvedInaccurate if !certified_ok => LmiStatus::VerificationFailed,
+        LmiStatus::VerificationFailed if certified_ok && others_pass => LmiStatus::SolvedInaccurate,
+        st => st,
+    };
+    Ok(Core {
+        x: scaling.unscale_lyapunov(xs.as_ref()),
+        m: mss.iter().map(|mm| scaling.unscale_m(mm.as_ref())).collect(),
+        bound: mu2.map(|t| scaling.input * t.value(&solution.x).max(0.0).sqrt()),
+        certified,
+        status,
+        rate_margin: delta,
+        scaling: scaling.clone(),
+        solution,
+        solves: 1,
+    })
+}
+
+/// The decay LMIs of `sys` with the scaling policy of the settings: one solve, and with
+/// [`Scaling::Auto`] a continuation after a "no" — halve the rate until it solves, then climb back
+/// by doubling, each solve scaled by the Lyapunov matrix of the previous one.
+pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart) -> Result<Core> {
+    s.validate()?;
+    let base = match &s.scaling {
+        Scaling::Off => StateScaling::identity(sys.nstates()),
+        Scaling::Given(g) => g.clone(),
+        Scaling::Auto => StateScaling::equilibrate(sys),
+    };
+    let first = decay_core_once(sys, s, part, &base)?;
+    if s.scaling != Scaling::Auto || !(first.status.is_doubtful() || first.status == LmiStatus::Infeasible) {
+        return Ok(first);
+    }
+    let mut solves = first.solves;
+    let feasibility = |rate: f64| ControllerSettings {
+        decay_rate: rate,
+        objective: ControllerObjective::Feasibility,
+        input_bound: None,
+        output_bound: None,
+        rate_margin: s.rate_margin,
+        ..s.clone()
+    };
+    // Down: the largest halved rate that solves.
+    let mut ladder = Vec::new();
+    let mut rate = s.decay_rate;
+    let mut anchor = None;
+    for _ in 0..CONTINUATION_HALVINGS {
+        rate *= 0.5;
+        ladder.push(rate);
+        let c = decay_core_once(sys, &feasibility(rate), part, &base)?;
+        solves += 1;
+        if c.status.is_feasible() {
+            anchor = Some(c);
+            break;
+        }
+        if rate == 0.0 {
+            break;
+        }
+    }
+    let Some(mut anchor) = anchor else {
+        return Ok(Core { solves, ..first });
+    };
+    // Up: double back to the requested rate, rescaling from each solved X.
+    ladder.pop();
+    while let Some(r) = ladder.pop() {
+        let next = decay_core_once(sys, &feasibility(r), part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base))?;
+        solves += 1;
+        if !next.status.is_feasible() {
+            return Ok(Core { solves, ..first });
+        }
+        anchor = next;
+    }
+    let last = decay_core_once(sys, s, part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base))?;
+    solves += 1;
+    Ok(if last.status.is_feasible() { Core { solves, ..last } } else { Core { solves, ..first } })
 }
 
 /// Decay-rate state feedback (Tanaka–Wang): u = −Σ w_r F_r x with F_r = M_r X⁻¹, all vertices
@@ -287,8 +521,12 @@ fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings) -> Result<Core> {
 /// # Errors
 /// Invalid settings and solver set-up failures. Infeasibility is `status`, not an error.
 pub fn decay_state_feedback(sys: &PolytopicSystem, s: &ControllerSettings) -> Result<ControllerDesign> {
-    let core = decay_core(sys, s)?;
-    let status = core.solution.status;
+    let core = decay_core(sys, s, DesignPart::Controller)?;
+    Ok(controller_design(sys, s.decay_rate, core))
+}
+
+pub(crate) fn controller_design(sys: &PolytopicSystem, decay_rate: f64, core: Core) -> ControllerDesign {
+    let status = core.status;
     let (gains, x, abscissa) = if status.is_feasible() {
         let xinv = core.x.partial_piv_lu().inverse();
         let f: Vec<Mat<f64>> = core.m.iter().map(|m| m * &xinv).collect();
@@ -297,15 +535,19 @@ pub fn decay_state_feedback(sys: &PolytopicSystem, s: &ControllerSettings) -> Re
     } else {
         (None, None, None)
     };
-    Ok(ControllerDesign {
+    ControllerDesign {
         status,
-        decay_rate: s.decay_rate,
+        decay_rate,
+        rate_margin: core.rate_margin,
+        certified_decay_rate: core.certified,
         gains,
         x,
-        input_bound: core.mu2.filter(|_| status.is_feasible()).map(|t| t.max(0.0).sqrt()),
+        input_bound: core.bound.filter(|_| status.is_feasible()),
         vertex_abscissa: abscissa,
+        scaling: core.scaling,
+        solves: core.solves,
         solution: core.solution,
-    })
+    }
 }
 
 /// Decay-rate observer: K_r = P⁻¹ N_r, error dynamics ė = Σ w_r (A_r − K_r C_r) e (vertices and
@@ -314,24 +556,12 @@ pub fn decay_state_feedback(sys: &PolytopicSystem, s: &ControllerSettings) -> Re
 /// # Errors
 /// Invalid settings and solver set-up failures.
 pub fn decay_observer(sys: &PolytopicSystem, s: &ObserverSettings) -> Result<ObserverDesign> {
-    let dual = sys.dual();
-    // On the dual, the input bound with φ = 1 (P ⪰ I) bounds M̃_r P⁻¹ M̃_rᵀ ⪯ κ², hence
-    // ‖K_r‖ = ‖P⁻¹ M̃_rᵀ‖ ≤ ‖P^{-1/2}‖·κ ≤ κ.
-    let (objective, phi) = match s.objective {
-        ObserverObjective::Feasibility => (ControllerObjective::Feasibility, None),
-        ObserverObjective::MinGain => (ControllerObjective::MinInputBound, Some(1.0)),
-    };
-    let cs = ControllerSettings {
-        decay_rate: s.decay_rate,
-        strict_margin: s.strict_margin,
-        pairs: s.pairs,
-        objective,
-        initial_state_bound: phi,
-        lmi: s.lmi.clone(),
-        ..Default::default()
-    };
-    let core = decay_core(&dual, &cs)?;
-    let status = core.solution.status;
+    let core = decay_core(&sys.dual(), &s.dual(), DesignPart::Observer)?;
+    Ok(observer_design(sys, s.decay_rate, core))
+}
+
+pub(crate) fn observer_design(sys: &PolytopicSystem, decay_rate: f64, core: Core) -> ObserverDesign {
+    let status = core.status;
     let (gains, p, abscissa) = if status.is_feasible() {
         // Dual gain F̃_r = M̃_r P⁻¹; K_r = P⁻¹ N_r = P⁻¹ M̃_rᵀ = F̃_rᵀ.
         let pinv = core.x.partial_piv_lu().inverse();
@@ -341,8 +571,19 @@ pub fn decay_observer(sys: &PolytopicSystem, s: &ObserverSettings) -> Result<Obs
     } else {
         (None, None, None)
     };
-    let gain_bound = core.mu2.filter(|_| status.is_feasible()).map(|t| t.max(0.0).sqrt());
-    Ok(ObserverDesign { status, decay_rate: s.decay_rate, gains, p, vertex_abscissa: abscissa, gain_bound, solution: core.solution })
+    ObserverDesign {
+        status,
+        decay_rate,
+        rate_margin: core.rate_margin,
+        certified_decay_rate: core.certified,
+        gains,
+        p,
+        vertex_abscissa: abscissa,
+        gain_bound: core.bound.filter(|_| status.is_feasible()),
+        scaling: core.scaling,
+        solves: core.solves,
+        solution: core.solution,
+    }
 }
 
 /// The paper's Theorem 1: observer-based output feedback with decay rates, solved as the two
@@ -357,56 +598,35 @@ pub fn output_feedback(
 ) -> Result<OutputFeedbackDesign> {
     let c = decay_state_feedback(sys, controller)?;
     let o = decay_observer(sys, observer)?;
-    let status = match (c.status, o.status) {
-        (LmiStatus::Solved, LmiStatus::Solved) => LmiStatus::Solved,
-        (a, b) if a.is_feasible() && b.is_feasible() => LmiStatus::SolvedInaccurate,
-        (a, _) if !a.is_feasible() => a,
-        (_, b) => b,
+    Ok(combine(c, o))
+}
+
+/// Theorem 1's verdict from its two halves.
+pub(crate) fn combine(c: ControllerDesign, o: ObserverDesign) -> OutputFeedbackDesign {
+    let part_line = |part: DesignPart, st: LmiStatus, rate: f64, sol: &LmiSolution| {
+        format!(
+            "{part} {} at decay rate {rate:.6} (worst block `{}`, slack {:.3e})",
+            st.name(),
+            sol.verification.worst_block,
+            sol.verification.worst_slack
+        )
     };
-    Ok(OutputFeedbackDesign { status, controller: c, observer: o })
-}
-
-/// Result of a decay-rate bisection.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DecayRateReport {
-    /// The largest decay rate found feasible (the lower end of the final bracket).
-    pub decay_rate: f64,
-    /// The smallest rate found infeasible (`None` when `max_rate` itself is feasible).
-    pub infeasible_at: Option<f64>,
-    /// Bracket width reached (≤ the tolerance unless the search stopped at `max_rate`).
-    pub bracket: f64,
-    /// LMI solves performed.
-    pub solves: usize,
-}
-
-/// The largest α in [0, `max_rate`] for which `feasible(α)` holds, by bisection to an absolute
-/// tolerance `tol` (feasibility in α is monotone for these LMIs: a design for α works for every
-/// smaller rate).
-///
-/// # Errors
-/// Propagates errors of `feasible`; [`LmiError::InvalidSetting`] for bad bounds, and when α = 0
-/// is already infeasible (no stabilising design exists for these vertices).
-pub fn max_decay_rate(mut feasible: impl FnMut(f64) -> Result<bool>, max_rate: f64, tol: f64) -> Result<DecayRateReport> {
-    if !(max_rate.is_finite() && max_rate > 0.0 && tol > 0.0) {
-        return Err(LmiError::InvalidSetting { name: "max_rate/tol", reason: "must be positive and finite".into() });
-    }
-    let mut solves = 1;
-    if !feasible(0.0)? {
-        return Err(LmiError::InvalidSetting { name: "decay_rate", reason: "the LMIs are infeasible even at decay rate 0".into() });
-    }
-    solves += 1;
-    if feasible(max_rate)? {
-        return Ok(DecayRateReport { decay_rate: max_rate, infeasible_at: None, bracket: 0.0, solves });
-    }
-    let (mut lo, mut hi) = (0.0, max_rate);
-    while hi - lo > tol {
-        let mid = 0.5 * (lo + hi);
-        solves += 1;
-        if feasible(mid)? {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Ok(DecayRateReport { decay_rate: lo, infeasible_at: Some(hi), bracket: hi - lo, solves })
+    let (status, failed_part) = match (c.status, o.status) {
+        (LmiStatus::Solved, LmiStatus::Solved) => (LmiStatus::Solved, None),
+        (a, b) if a.is_feasible() && b.is_feasible() => (LmiStatus::SolvedInaccurate, None),
+        (a, _) if !a.is_feasible() => (a, Some(DesignPart::Controller)),
+        (_, b) => (b, Some(DesignPart::Observer)),
+    };
+    let message = match failed_part {
+        None => format!(
+            "Theorem 1 solved: controller at {:.6} (certified {:.6}), observer at {:.6} (certified {:.6})",
+            c.decay_rate,
+            c.certified_decay_rate.unwrap_or(f64::NAN),
+            o.decay_rate,
+            o.certified_decay_rate.unwrap_or(f64::NAN)
+        ),
+        Some(DesignPart::Controller) => part_line(DesignPart::Controller, c.status, c.decay_rate, &c.solution),
+        Some(DesignPart::Observer) => part_line(DesignPart::Observer, o.status, o.decay_rate, &o.solution),
+    };
+    OutputFeedbackDesign { status, failed_part, message, controller: c, observer: o }
 }

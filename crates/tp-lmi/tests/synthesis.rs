@@ -45,7 +45,8 @@ fn unstable_uncontrollable_mode_is_reported_infeasible() {
 #[test]
 fn two_vertex_scalar_system_has_the_hand_computed_input_bound() {
     // ẋ = a_r x + u, a = (1, 2). With u = −F x, X ⪰ φ², M_r ≥ (a_r + α) X and
-    // μ² ≥ M_r² / X the smallest input bound is μ* = (max a_r + α) φ.
+    // μ² ≥ M_r² / X the smallest input bound is μ* = (max a_r + α) φ, at the rate α + δ that the
+    // LMIs are solved at (δ = the design's rate margin).
     let sys = PolytopicSystem::new(vec![m(&[&[1.0]]), m(&[&[2.0]])], vec![m(&[&[1.0]]); 2], vec![m(&[&[1.0]]); 2]).unwrap();
     let (alpha, phi) = (0.5, 2.0);
     let s = ControllerSettings {
@@ -57,7 +58,8 @@ fn two_vertex_scalar_system_has_the_hand_computed_input_bound() {
     let d = decay_state_feedback(&sys, &s).unwrap();
     assert!(d.status.is_feasible(), "{:?}", d.status);
     let mu = d.input_bound.unwrap();
-    assert!((mu - 2.5 * phi).abs() < 1e-4, "μ = {mu}");
+    assert!(d.rate_margin > 0.0 && d.rate_margin < 1e-3);
+    assert!((mu - (2.0 + alpha + d.rate_margin) * phi).abs() < 1e-5, "μ = {mu}");
     let f = d.gains.as_ref().unwrap();
     // Each closed-loop vertex a_r − F_r is at most −α.
     for (r, a) in [1.0, 2.0].iter().enumerate() {
@@ -103,26 +105,21 @@ fn random_polytopes_get_verified_gains_with_the_decay_rate() {
 }
 
 #[test]
-fn decay_rate_bisection_brackets_the_scalar_answer() {
+fn a_fixed_input_bound_is_searched_by_bisection_to_the_scalar_answer() {
     // ẋ = x + u with |F| bounded through the input bound μ = 3 at φ = 1: F ≤ 3 ⇒ α ≤ F − 1 = 2.
     let sys = PolytopicSystem::new(vec![m(&[&[1.0]])], vec![m(&[&[1.0]])], vec![m(&[&[1.0]])]).unwrap();
-    let rep = max_decay_rate(
-        |alpha| {
-            let s = ControllerSettings {
-                decay_rate: alpha,
-                strict_margin: 0.0,
-                initial_state_bound: Some(1.0),
-                input_bound: Some(3.0),
-                ..Default::default()
-            };
-            Ok(decay_state_feedback(&sys, &s)?.status.is_feasible())
-        },
-        10.0,
-        1e-3,
-    )
-    .unwrap();
-    assert!((rep.decay_rate - 2.0).abs() < 2e-3, "{rep:?}");
-    assert!(rep.infeasible_at.unwrap() > rep.decay_rate);
+    let s = ControllerSettings { initial_state_bound: Some(1.0), input_bound: Some(3.0), ..Default::default() };
+    let found =
+        max_decay_rate(&sys, &DecayTarget::StateFeedback(s), &DecaySearchSettings { tol: 1e-3, max_rate: 10.0, ..Default::default() })
+            .unwrap();
+    let rep = &found.report;
+    assert_eq!(rep.method, SearchMethod::Bisection, "a fixed bound is not homogeneous: bisection");
+    assert_eq!(rep.outcome, SearchOutcome::Found);
+    let rate = rep.decay_rate.unwrap();
+    assert!((rate - 2.0).abs() < 2e-3, "{rep:?}");
+    assert!(rep.bracket.1.unwrap() > rate);
+    let d = found.controller.unwrap();
+    assert!(d.status.is_feasible() && d.certified_decay_rate.unwrap() >= rate);
 }
 
 #[test]

@@ -108,8 +108,8 @@ pub struct SimSettings {
     pub record_every: usize,
     /// The run is stopped as diverged when any |xᵢ| or |x̂ᵢ| exceeds this. Default 1e3.
     pub divergence_bound: f64,
-    /// Stop (as diverged) when the scheduling parameters leave the grid's box, instead of
-    /// saturating the weights. Default false (saturate and report the time outside).
+    /// Stop with [`SimStatus::LeftDomain`] when the scheduling parameters leave the grid's box,
+    /// instead of saturating the weights. Default false (saturate and report the time outside).
     pub stop_outside_domain: bool,
     /// Observer initial state x̂(0); `None` = 0.
     pub initial_estimate: Option<Vec<f64>>,
@@ -237,7 +237,12 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         let next = rk4_step(&mut rhs, t, &z, s.dt);
         if first_inside == Some(false) {
             if s.stop_outside_domain {
-                status = SimStatus::Diverged { time: t, reason: format!("scheduling parameters {p:?} left the TP model's domain") };
+                // The parameters of the step's start (the RK stages have moved `p` on since).
+                match s.scheduling {
+                    Scheduling::TrueState => plant.scheduling(&z.0, &mut p),
+                    Scheduling::Estimated => plant.scheduling(&z.1, &mut p),
+                }
+                status = SimStatus::LeftDomain { time: t, params: p.clone() };
                 break;
             }
             outside_time += s.dt;

@@ -9,12 +9,20 @@ use serde::{Deserialize, Serialize};
 pub enum SimStatus {
     /// Reached the horizon.
     Completed,
-    /// Stopped early.
+    /// Stopped early: a non-finite state or one beyond the divergence bound.
     Diverged {
         /// When.
         time: f64,
-        /// Why (non-finite state, blow-up, leaving Ω).
+        /// Why.
         reason: String,
+    },
+    /// Stopped because the scheduling parameters left the TP model's domain Ω (only when
+    /// `SimSettings::stop_outside_domain` asks for it): the guarantee no longer holds there.
+    LeftDomain {
+        /// When (the start of the step whose parameters were outside).
+        time: f64,
+        /// The scheduling parameters at that time.
+        params: Vec<f64>,
     },
 }
 
@@ -67,6 +75,9 @@ impl Response {
         match &self.status {
             SimStatus::Completed => Ok(self),
             SimStatus::Diverged { time, reason } => Err(SimError::Diverged { time: *time, reason: reason.clone() }),
+            SimStatus::LeftDomain { time, params } => {
+                Err(SimError::Diverged { time: *time, reason: format!("the scheduling parameters {params:?} left the TP model's domain") })
+            }
         }
     }
     /// One state component over time.

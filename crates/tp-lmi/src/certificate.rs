@@ -1,0 +1,63 @@
+//! The decay rate that a computed Lyapunov matrix actually certifies.
+//!
+//! For the decay-rate conditions of Tanaka & Wang (2001, Thm. 5 and §3) with X ≻ 0,
+//!
+//! ```text
+//! vertex r:      H_r + 2α X ⪯ 0,      H_r  = A_r X + X A_rᵀ − B_r M_r − M_rᵀ B_rᵀ
+//! pair r < s:    H_rs + 4α X ⪯ 0,     H_rs = A_r X + X A_rᵀ + A_s X + X A_sᵀ
+//!                                             − B_r M_s − M_sᵀ B_rᵀ − B_s M_r − M_rᵀ B_sᵀ
+//! ```
+//! each block holds for every α up to λ_min(L⁻¹(−H)L⁻ᵀ)/c with X = L Lᵀ and c = 2 or 4 (a
+//! generalised eigenvalue of the pencil (−H, cX)). The smallest of these over all blocks is the
+//! rate the pair (X, M) proves: V = xᵀX⁻¹x decays at least like e^{−2αt} along every convex
+//! combination of the vertex closed loops. It is computed from the returned matrices alone, so it
+//! does not depend on the solver's tolerances, and it is exact up to the rounding of a few small
+//! dense factorisations.
+
+use crate::system::PolytopicSystem;
+use faer::{Mat, MatRef, Side};
+
+/// H = A X + X Aᵀ − B M − Mᵀ Bᵀ for one (A, B, M).
+fn h_term(a: &Mat<f64>, b: &Mat<f64>, x: MatRef<'_, f64>, m: &Mat<f64>) -> Mat<f64> {
+    let ax = a * x;
+    let bm = b * m;
+    Mat::from_fn(x.nrows(), x.nrows(), |i, j| ax[(i, j)] + ax[(j, i)] - bm[(i, j)] - bm[(j, i)])
+}
+
+/// λ_min(L⁻¹(−H)L⁻ᵀ) / c, with `linv` = L⁻¹.
+fn block_rate(linv: &Mat<f64>, h: &Mat<f64>, c: f64) -> f64 {
+    let s = linv * h * linv.transpose();
+    let n = s.nrows();
+    let sym = Mat::from_fn(n, n, |i, j| -0.5 * (s[(i, j)] + s[(j, i)]));
+    sym.self_adjoint_eigenvalues(Side::Lower).map_or(f64::NEG_INFINITY, |ev| ev[0] / c)
+}
+
+/// The largest α for which (X, M_r) satisfies every vertex condition and (with `pairs`) every
+/// pair condition above; −∞ when X is not positive definite or a factorisation fails.
+pub fn certified_decay_rate(sys: &PolytopicSystem, x: MatRef<'_, f64>, m: &[Mat<f64>], pairs: bool) -> f64 {
+    let n = x.nrows();
+    let xs = Mat::from_fn(n, n, |i, j| 0.5 * (x[(i, j)] + x[(j, i)]));
+    let Ok(llt) = xs.llt(Side::Lower) else {
+        return f64::NEG_INFINITY;
+    };
+    let mut linv = Mat::<f64>::identity(n, n);
+    llt.L().solve_lower_triangular_in_place(linv.as_mut());
+    if m.len() != sys.len() {
+        return f64::NEG_INFINITY;
+    }
+    let h: Vec<Mat<f64>> = (0..sys.len()).map(|r| h_term(sys.a(r), sys.b(r), xs.as_ref(), &m[r])).collect();
+    let mut rate = f64::INFINITY;
+    for r in 0..sys.len() {
+        rate = rate.min(block_rate(&linv, &h[r], 2.0));
+    }
+    if pairs {
+        for r in 0..sys.len() {
+            for s in r + 1..sys.len() {
+                // H_rs = (A_r + A_s) X + X (A_r + A_s)ᵀ − B_r M_s − … : the cross terms of the pair.
+                let cross = &h_term(sys.a(r), sys.b(r), xs.as_ref(), &m[s]) + &h_term(sys.a(s), sys.b(s), xs.as_ref(), &m[r]);
+                rate = rate.min(block_rate(&linv, &cross, 4.0));
+            }
+        }
+    }
+    if rate.is_nan() { f64::NEG_INFINITY } else { rate }
+}

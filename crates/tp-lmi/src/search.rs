@@ -476,39 +476,54 @@ fn search_part(
     if !p0.feasible() {
         return Ok(PartSearch { lo: None, hi: Some(0.0) });
     }
-    // One Dinkelbach step from the start: most of the way to the largest rate.
+    // One Dinkelbach step from the start: often most of the way to the largest rate.
     let mut lo = p0;
     let t0 = Instant::now();
     let (p1, st) = normalised_probe(sys, pairs, lo.certified, lo.x.as_ref(), &next_scaling(policy, &base, lo.x.as_ref()), lmi)?;
     record(log, &p1, st, StepRule::Dinkelbach, t0);
-    let mut step = tol;
+    let gain = p1.certified - lo.certified;
     if p1.certified > lo.certified {
-        step = step.max(0.25 * (p1.certified - lo.certified));
         lo = p1;
     }
-    // Then a bracket just above, enlarged while feasible, and bisection inside it. Every probe's
-    // (X, M) certifies a rate, which raises the solved end whether the probe was feasible or not.
-    let mut hi: Option<f64> = None;
-    let mut hi_certified: Option<f64> = None;
-    let mut last_estimate_was_feasible = false;
+    // The first enlargement: a quarter of a substantial Dinkelbach gain (its steps shrink about
+    // geometrically near the optimum), else a tenth of the rate.
+    let mut step = if gain > 0.05 * lo.certified { 0.25 * gain } else { 0.1 * lo.certified }.max(tol);
+    // Then estimates from g(α) = α − c(α) > 0, c(α) the rate certified by an infeasible margin
+    // probe at α (its X still certifies a rate, below the largest rate α*; g(α*) = 0), and
+    // bisection whenever an estimate falls outside the bracket or two steps did not halve it.
+    // Before a probe has been infeasible the rate is enlarged geometrically.
+    let mut points: Vec<(f64, f64)> = Vec::new(); // (α, g) of informative infeasible probes
+    let mut infeasible_run = 0; // consecutive infeasible estimate probes
+    let mut above: Option<(f64, f64)> = None; // the smallest infeasible probe
+    let mut widths: Vec<f64> = Vec::new();
     while !log.exhausted() {
         let lo_rate = lo.certified;
+        let hi = above.map(|a| a.0);
         if lo_rate >= limit || hi.is_some_and(|h| h - lo_rate <= tol) {
             break;
         }
-        let (rate, rule) = match hi {
+        let (rate, rule) = match above {
             None => ((lo_rate + step).min(limit), StepRule::Bracket),
-            Some(h) => {
-                // An infeasible probe at α returns an X certifying about as far below the largest
-                // rate as α is above it: estimate the rate between the two and probe just above.
-                let w = h - lo_rate;
-                // Safeguard: the estimate only when the infeasible probe's certificate is inside
-                // the bracket, and never twice in a row after it moved the solved end.
-                match hi_certified {
-                    Some(c) if c >= lo_rate && !last_estimate_was_feasible => {
-                        ((0.5 * (h + c) + tol / 3.0).clamp(lo_rate + 0.1 * w, h - 0.1 * w), StepRule::Estimate)
+            Some((h, g_h)) => {
+                let (l, w) = (lo_rate, h - lo_rate);
+                let inside = |r: f64| r.is_finite() && r > l && r < h;
+                let stalled = widths.len() >= 3 && widths[widths.len() - 1] > 0.5 * widths[widths.len() - 3];
+                // α* is about halfway between an infeasible probe and its certificate; after two
+                // infeasible estimates in a row, the secant of g through them instead.
+                let estimate = if infeasible_run >= 2 && points.len() >= 2 {
+                    let ((a1, g1), (a2, g2)) = (points[points.len() - 2], points[points.len() - 1]);
+                    a2 - g2 * (a2 - a1) / (g2 - g1)
+                } else {
+                    h - 0.5 * g_h
+                };
+                match (stalled, inside(estimate)) {
+                    (false, true) => {
+                        // Beside the estimate, on the side of the end that is farther from it:
+                        // one probe there brings that end within the tolerance.
+                        let side = if estimate - l > h - estimate { -1.0 } else { 1.0 };
+                        ((estimate + side * tol / 3.0).clamp(l + 0.05 * w, h - 0.05 * w), StepRule::Estimate)
                     }
-                    _ => (0.5 * (lo_rate + h), StepRule::Bisection),
+                    _ => (0.5 * (l + h), StepRule::Bisection),
                 }
             }
         };
@@ -524,21 +539,31 @@ fn search_part(
             p = q;
         }
         let feasible = p.t > 0.0;
-        last_estimate_was_feasible = feasible && rule == StepRule::Estimate;
-        let p_certified = p.certified;
+        let g = rate - p.certified;
+        // A point enters the secant model only with an informative certificate: far above α* an
+        // infeasible probe's X certifies little (less than is already known).
+        let informative = g.is_finite() && !feasible && p.certified >= lo.certified;
+        if informative {
+            points.push((rate, g.max(0.0)));
+        }
+        infeasible_run = if rule == StepRule::Estimate && !feasible { infeasible_run + 1 } else { 0 };
+        if feasible {
+            if above.is_none() {
+                step *= 2.0;
+            }
+        } else if above.is_none_or(|(a, _)| rate < a) {
+            // An uninformative certificate gives no estimate: g = ∞ puts it outside the bracket.
+            above = Some((rate, if informative { g.max(0.0) } else { f64::INFINITY }));
+        }
         let proven = if feasible { p.certified.max(rate) } else { p.certified };
-        if proven > lo_rate {
+        if proven > lo.certified {
             lo = Probe { certified: proven, ..p };
         }
-        if !feasible {
-            if hi.is_none_or(|h| rate < h) {
-                hi = Some(rate);
-                hi_certified = Some(p_certified);
-            }
-        } else if hi.is_none() {
-            step *= 2.0;
+        if let Some((h, _)) = above {
+            widths.push(h - lo.certified);
         }
     }
+    let hi = above.map(|a| a.0);
     Ok(PartSearch { lo: Some(lo), hi })
 }
 
@@ -759,27 +784,39 @@ fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) ->
             // The rule: observer at k·α. Check it at the controller's result first.
             let base = base_scaling(&os.scaling, f.dual);
             let t0 = Instant::now();
-            let (probe, status) = normalised_probe(f.dual, dual_pairs, limit, None, &base, &os.lmi)?;
-            log.solves += 1;
-            log.steps.push(SearchStep {
-                part: DesignPart::Observer,
-                kind: StepKind::Margin,
-                rule: StepRule::Check,
-                rate: limit,
-                margin: (!probe.t.is_nan()).then_some(probe.t),
-                certified: probe.certified.is_finite().then_some(probe.certified),
-                feasible: probe.feasible(),
-                status,
-                solves: 1,
-                seconds: t0.elapsed().as_secs_f64(),
-            });
+            let check = |probe: &Probe, status: LmiStatus, t0: Instant, log: &mut Log| {
+                log.solves += 1;
+                log.steps.push(SearchStep {
+                    part: DesignPart::Observer,
+                    kind: StepKind::Margin,
+                    rule: StepRule::Check,
+                    rate: limit,
+                    margin: (!probe.t.is_nan()).then_some(probe.t),
+                    certified: probe.certified.is_finite().then_some(probe.certified),
+                    feasible: probe.feasible(),
+                    status,
+                    solves: 1,
+                    seconds: t0.elapsed().as_secs_f64(),
+                });
+            };
+            let (mut probe, status) = normalised_probe(f.dual, dual_pairs, limit, None, &base, &os.lmi)?;
+            check(&probe, status, t0, log);
+            if probe.t.is_nan() {
+                // The normalised probe failed to solve: the plain margin decides.
+                let t0 = Instant::now();
+                let (q, status) = margin_probe(f.dual, dual_pairs, limit, &base, &os.lmi)?;
+                check(&q, status, t0, log);
+                probe = q;
+            }
             if probe.feasible() {
-                po = Some(probe);
+                po = Some(Probe { certified: probe.certified.max(limit), ..probe });
             }
         }
         if po.is_none() {
             let s = search_part(f.dual, DesignPart::Observer, dual_pairs, &os.scaling, &os.lmi, limit, k * tol, log)?;
             match s.lo {
+                // The observer reached its rule's rate: the controller still sets the rate.
+                Some(p) if pc.is_some() && p.certified >= limit => po = Some(p),
                 Some(p) => {
                     bracket = (p.certified / k, s.hi.map(|h| h / k));
                     limited_by = Some(DesignPart::Observer);

@@ -9,7 +9,7 @@ use tp_core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull_checked
 use tp_core::{Domain, Grid, HosvdSettings, MaskSource, TpModel, TransformReport, TransformSettings, tp_transform};
 use tp_lmi::{
     BlockCheck, ControllerDesign, ControllerObjective, ControllerSettings, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignPart,
-    LmiSolution, LmiStatus, ObserverDesign, ObserverSettings, OutputFeedbackDesign, PolytopicSystem, StateScaling, max_decay_rate,
+    LmiSolution, LmiStatus, ObserverDesign, ObserverSettings, OutputFeedbackDesign, PolytopicSystem, Scaling, StateScaling, max_decay_rate,
     output_feedback,
 };
 use tp_sim::{
@@ -69,6 +69,9 @@ pub struct WingStudySettings {
     /// Schedule the controller with the exact weighting functions of eq. (10) instead of the
     /// linearly interpolated discretised weights (slower: model evaluations at every stage).
     pub exact_weights: bool,
+    /// Scale the vertex systems before the LMIs (exact power-of-two state scaling,
+    /// [`tp_lmi::Scaling::Auto`]). Default true; false solves the data as given.
+    pub scaling: bool,
 }
 
 impl Default for WingStudySettings {
@@ -90,6 +93,7 @@ impl Default for WingStudySettings {
             settling_band: 0.02,
             no_mask: false,
             exact_weights: false,
+            scaling: true,
         }
     }
 }
@@ -395,8 +399,14 @@ fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputF
     let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;
     let phi = s.initial_state.iter().map(|v| v * v).sum::<f64>().sqrt();
     let min_input = s.controller_objective == ControllerObjective::MinInputBound;
-    let cs = ControllerSettings { objective: s.controller_objective, initial_state_bound: min_input.then_some(phi), ..Default::default() };
-    let os = ObserverSettings::default();
+    let scaling = if s.scaling { Scaling::Auto } else { Scaling::Off };
+    let cs = ControllerSettings {
+        objective: s.controller_objective,
+        initial_state_bound: min_input.then_some(phi),
+        scaling: scaling.clone(),
+        ..Default::default()
+    };
+    let os = ObserverSettings { scaling, ..Default::default() };
     let (design, search) = match s.decay {
         DecayChoice::Fixed(a) => {
             let d = output_feedback(

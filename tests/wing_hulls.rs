@@ -42,3 +42,84 @@ fn the_paper_grid_cno_rate_is_bracketed_to_1e3_with_few_solves() {
     assert!(rep.lmi.controller_decay_rate < lo && rep.lmi.controller_decay_rate > lo - 1e-3);
     assert!(rep.lmi.status.is_feasible());
 }
+
+/// The wing's vertex systems for a hull on an n⁴ grid.
+fn wing_vertices(hull: HullKind, points: usize) -> tpkit::lmi::PolytopicSystem {
+    use tpkit::core::hull::{HullSettings, convex_hull};
+    use tpkit::core::{Domain, Grid, TransformSettings, tp_transform};
+    let omega = Domain::new(&[(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]).unwrap();
+    let grid = Grid::equidistant(&omega, &[points; 4]).unwrap();
+    let (tp, _) = tp_transform(&tpkit::sim::AeroelasticWing::default().qlpv(), &grid, &TransformSettings::default()).unwrap();
+    let (cvx, _) = convex_hull(&tp, &[HullSettings::of(hull)]).unwrap();
+    let c = tpkit::sim::AeroelasticWing::c_matrix();
+    let c = faer::Mat::from_fn(2, 4, |i, j| c[i][j]);
+    tpkit::lmi::PolytopicSystem::from_tp(&cvx, 4, 1, Some(&c)).unwrap()
+}
+
+#[test]
+fn the_raw_snnn_observer_is_feasible_with_the_state_scaling() {
+    // Regression: on the wing's SNNN vertices (paper grid) the minimal-gain observer was
+    // VerificationFailed at 30 s⁻¹ and Infeasible at 100 s⁻¹, where the feasibility objective
+    // (and a diagonal similarity diag(1, 1, s, s)) solves.
+    use tpkit::lmi::{ObserverObjective, ObserverSettings, decay_observer, from_rows, spectral_abscissa};
+    let sys = wing_vertices(HullKind::Snnn, 102);
+    for rate in [30.0, 100.0] {
+        for objective in [ObserverObjective::MinGain, ObserverObjective::Feasibility] {
+            let d = decay_observer(&sys, &ObserverSettings { decay_rate: rate, objective, ..Default::default() }).unwrap();
+            assert!(d.status.is_feasible(), "{rate} {objective:?}: {:?}", d.status);
+            assert!(!d.scaling.is_identity(), "the default scales the raw SNNN data");
+            assert!(d.certified_decay_rate.unwrap() >= rate);
+            for (r, k) in d.gains.as_ref().unwrap().iter().enumerate() {
+                let k = from_rows(k);
+                assert!(spectral_abscissa((sys.a(r) - &k * sys.c(r)).as_ref()) <= -rate * (1.0 - 1e-9));
+            }
+        }
+    }
+}
+
+/// Feasible at α ⇒ feasible at every α' < α.
+fn assert_monotone(name: &str, verdicts: &[(f64, bool)]) {
+    let first_no = verdicts.iter().position(|v| !v.1).unwrap_or(verdicts.len());
+    assert!(verdicts[first_no..].iter().all(|v| !v.1), "{name}: verdicts not monotone in α: {verdicts:?}");
+}
+
+#[test]
+fn every_objective_is_monotone_in_the_rate_on_the_wing() {
+    use tpkit::lmi::{
+        ControllerObjective, ControllerSettings, DecaySearchSettings, DecayTarget, ObserverObjective, ObserverSettings, decay_observer,
+        decay_state_feedback, max_decay_rate,
+    };
+    let sys = wing_vertices(HullKind::Cno, 30);
+    let top = |t: DecayTarget| {
+        max_decay_rate(&sys, &t, &DecaySearchSettings { max_rate: 40.0, ..Default::default() }).unwrap().report.decay_rate.unwrap()
+    };
+    let tc = top(DecayTarget::StateFeedback(ControllerSettings::default()));
+    let to = top(DecayTarget::Observer(ObserverSettings::default()));
+    let rates = |t: f64| (0..10).map(move |k| t * (0.1 + 0.12 * k as f64));
+    let phi = (0.01f64 * 0.01 + 0.1 * 0.1).sqrt();
+    for objective in [ControllerObjective::Feasibility, ControllerObjective::MinInputBound] {
+        let v: Vec<(f64, bool)> = rates(tc)
+            .map(|a| {
+                let s = ControllerSettings { decay_rate: a, objective, initial_state_bound: Some(phi), ..Default::default() };
+                (a, decay_state_feedback(&sys, &s).unwrap().status.is_feasible())
+            })
+            .collect();
+        assert_monotone(&format!("controller {objective:?}"), &v);
+        assert!(v[..8].iter().all(|x| x.1), "controller {objective:?}: every rate below the largest solves: {v:?}");
+    }
+    for objective in [ObserverObjective::Feasibility, ObserverObjective::MinGain] {
+        let v: Vec<(f64, bool)> = rates(to)
+            .map(|a| {
+                (
+                    a,
+                    decay_observer(&sys, &ObserverSettings { decay_rate: a, objective, ..Default::default() })
+                        .unwrap()
+                        .status
+                        .is_feasible(),
+                )
+            })
+            .collect();
+        assert_monotone(&format!("observer {objective:?}"), &v);
+        assert!(v[..8].iter().all(|x| x.1), "observer {objective:?}: {v:?}");
+    }
+}

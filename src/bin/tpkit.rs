@@ -113,6 +113,9 @@ enum Command {
         /// Schedule with the exact weighting functions (eq. 10) instead of interpolated ones.
         #[arg(long)]
         exact_weights: bool,
+        /// Solve the LMIs on the vertex data as given (no exact power-of-two state scaling).
+        #[arg(long)]
+        no_scaling: bool,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -147,6 +150,7 @@ fn main() -> ExitCode {
             true_sign,
             no_mask,
             exact_weights,
+            no_scaling,
             out,
             report,
         } => {
@@ -164,6 +168,7 @@ fn main() -> ExitCode {
                 plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth },
                 no_mask,
                 exact_weights,
+                scaling: !no_scaling,
                 ..Default::default()
             };
             wing(&s, &out, report)

@@ -5,20 +5,27 @@
 //! c(α − α')X ⪰ 0). Feasibility is therefore an interval [0, α*), and any search that keeps a
 //! solved rate below and an unsolved one above brackets α*.
 //!
-//! **The margin function.** Bisection uses one bit of each solve. [`SearchMethod::Margin`] solves
-//! instead the largest uniform margin
+//! **Certificates, not bits.** Bisection uses one bit of each solve. Here every solve returns a
+//! point (X, M_r), and [`certified_decay_rate`] gives the exact rate that point proves — a lower
+//! end of the bracket from every solve, feasible or not. The search ([`SearchMethod::Margin`]):
 //!
-//! ```text
-//! t(α) = max t   subject to   H_k(X, M) + c_k α X + t I ⪯ 0  (every vertex and pair block k),
-//!                             X ⪰ 0,  tr X = 1
-//! ```
-//! (in the scaled coordinates of [`crate::scaling`]). By homogeneity of the decay LMIs, t(α) > 0
-//! exactly when α is strictly feasible; t is non-increasing in α; and its slope comes free with
-//! the solve: by the envelope theorem dt/dα = −Σ_k c_k tr(Z_k X) with Z_k the blocks' dual
-//! matrices. The root α* of t is found by safeguarded Newton and secant steps inside the bracket,
-//! with bisection when a step misbehaves, each probe placed a little beside the estimate so that
-//! one probe on each side closes the bracket. On the wing this takes 4–6 solves to 10⁻³ where
-//! bisection from [0, 8] takes 14.
+//! 1. **Start** at α = 0 with the margin normalised by a reference R = I (see
+//!    `normalised_probe`): max t with H_j + c_j α X + c_j t R ⪯ 0, X ⪰ R/κ, tr(R⁻¹X) = n.
+//! 2. **One Dinkelbach step** (the same problem at the certified rate with R = the last X: the
+//!    generalised-eigenvalue method of Crouzeix, Ferland & Schaible), which raises the certified
+//!    rate most of the way on well-posed data.
+//! 3. **Bracket**: the largest uniform margin t(α) = max t with H_j + c_j α X + t I ⪯ 0, X ⪰ 0,
+//!    tr X = 1 (t > 0 ⟺ α strictly feasible, by homogeneity) is probed above the certified rate,
+//!    the step doubling while it is feasible.
+//! 4. **Estimates**: an infeasible probe at α still returns an X that certifies some c(α) < α*,
+//!    and g(α) = α − c(α) vanishes at α*. The next probe is placed at the midpoint of α and c(α)
+//!    (after two infeasible estimates in a row: the secant of g through them), a third of the
+//!    tolerance toward the end of the bracket that is farther from it, so that one probe closes
+//!    that end. Bisection takes over when an estimate leaves the bracket, or when two steps did
+//!    not halve it.
+//!
+//! On the wing (24 vertices, 276 pairs) this brackets the controller's largest rate to 10⁻³ in 5
+//! probes; bisection from [0, 8] takes 14.
 //!
 //! **The design that is used.** The search ends by solving the design itself — the part's own
 //! objective and bounds — at a rate that was probed feasible (the claimed rate plus the rate

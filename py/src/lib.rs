@@ -225,7 +225,7 @@ fn stack(a: &PyReadonlyArray3<'_, f64>) -> Vec<Mat<f64>> {
 
 /// The largest decay rate of a design on vertex systems and the verified design at it (dict).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, *, design="output_feedback", objective="feasibility", initial_state_bound=None, observer_objective="min_gain", observer_factor=3.0, pairs=true, tol=1e-3, max_rate=1e3, method="margin"))]
+#[pyo3(signature = (a, b, c, *, design="output_feedback", objective="feasibility", initial_state_bound=None, observer_objective="min_gain", observer_factor=3.0, pairs=true, tol=1e-3, max_rate=1e3, method="margin", scaling=true))]
 #[allow(clippy::too_many_arguments)]
 fn decay_search<'py>(
     py: Python<'py>,
@@ -241,6 +241,7 @@ fn decay_search<'py>(
     tol: f64,
     max_rate: f64,
     method: &str,
+    scaling: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     use tpkit::lmi::{DecaySearchSettings, DecayTarget, SearchMethod};
     let sys = PolytopicSystem::new(stack(&a), stack(&b), stack(&c)).map_err(|e| to_py(py, e.into()))?;
@@ -264,8 +265,9 @@ fn decay_search<'py>(
         (ControllerObjective::MinInputBound, None) => Some(1.0),
         (_, p) => p,
     };
-    let cs = ControllerSettings { objective, initial_state_bound: phi, pairs, ..Default::default() };
-    let os = ObserverSettings { objective: observer_objective, pairs, ..Default::default() };
+    let scaling = if scaling { tpkit::lmi::Scaling::Auto } else { tpkit::lmi::Scaling::Off };
+    let cs = ControllerSettings { objective, initial_state_bound: phi, pairs, scaling: scaling.clone(), ..Default::default() };
+    let os = ObserverSettings { objective: observer_objective, pairs, scaling, ..Default::default() };
     let target = match design {
         "state_feedback" => DecayTarget::StateFeedback(cs),
         "observer" => DecayTarget::Observer(os),
@@ -286,7 +288,7 @@ fn decay_search<'py>(
 /// Theorem 1 (controller + observer) on vertex systems A (R,n,n), B (R,n,m), C (R,q,n); returns
 /// the design as a dict (JSON-shaped) for the Python layer.
 #[pyfunction]
-#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective="min_input", initial_state_bound=None, input_bound=None, output_bound=None, observer_objective="min_gain", pairs=true, strict_margin=0.0, which="both"))]
+#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective="min_input", initial_state_bound=None, input_bound=None, output_bound=None, observer_objective="min_gain", pairs=true, strict_margin=0.0, which="both", scaling=true))]
 #[allow(clippy::too_many_arguments)]
 fn synthesize<'py>(
     py: Python<'py>,
@@ -303,7 +305,9 @@ fn synthesize<'py>(
     pairs: bool,
     strict_margin: f64,
     which: &str,
+    scaling: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let scaling = if scaling { tpkit::lmi::Scaling::Auto } else { tpkit::lmi::Scaling::Off };
     let sys = PolytopicSystem::new(stack(&a), stack(&b), stack(&c)).map_err(|e| to_py(py, e.into()))?;
     let objective = match objective {
         "min_input" => ControllerObjective::MinInputBound,
@@ -335,10 +339,17 @@ fn synthesize<'py>(
         output_bound,
         pairs,
         strict_margin,
+        scaling: scaling.clone(),
         ..Default::default()
     };
-    let os =
-        ObserverSettings { decay_rate: observer_decay_rate, objective: observer_objective, pairs, strict_margin, ..Default::default() };
+    let os = ObserverSettings {
+        decay_rate: observer_decay_rate,
+        objective: observer_objective,
+        pairs,
+        strict_margin,
+        scaling,
+        ..Default::default()
+    };
     let out = py
         .detach(|| {
             guard(|| -> tpkit::Result<serde_json::Value> {

@@ -124,3 +124,13 @@ def test_no_stabilising_design_is_an_outcome():
     B = np.array([[[0.0], [1.0]]])
     r = tpkit.max_decay_rate(A, B)
     assert not r.success and r.outcome == "NoStabilisingDesign" and r.rate is None
+
+
+def test_scaling_switch_keeps_the_answer_on_well_scaled_data():
+    for A, B, r in stabilisable_polytopes(1):
+        off = tpkit.max_decay_rate(A, B, max_rate=20.0, scaling=False)
+        assert off.success and abs(off.rate - r.rate) < 2e-3, (off.rate, r.rate)
+        s_on = tpkit.state_feedback(A, B, 0.5 * r.rate)
+        s_off = tpkit.state_feedback(A, B, 0.5 * r.rate, scaling=False)
+        assert s_on.success and s_off.success
+        assert s_off.raw["scaling"]["state"] == [1.0] * A.shape[1]

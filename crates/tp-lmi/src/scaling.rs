@@ -27,8 +27,8 @@ use serde::{Deserialize, Serialize};
 /// How the theorems scale the vertex systems before solving.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub enum Scaling {
-    /// Equilibrate the vertex data; after a doubtful verdict, rescale from the Lyapunov matrix of
-    /// a solved lower rate and solve once more (default).
+    /// Equilibrate the vertex data; after a doubtful verdict or an infeasibility certificate,
+    /// rescale from the Lyapunov matrix of a solved lower rate and solve once more (default).
     #[default]
     Auto,
     /// Solve the data as given.

@@ -77,12 +77,13 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
                     objective: str = "min_input", initial_state_bound: float | None = None,
                     input_bound: float | None = None, output_bound: float | None = None,
                     observer_objective: str = "min_gain", pairs: bool = True,
-                    strict_margin: float = 0.0) -> Synthesis:
+                    strict_margin: float = 0.0, scaling: bool = True) -> Synthesis:
     """Theorem 1: decay-rate controller and observer LMIs on vertex systems (solved as the two
     independent problems they are). ``u = -F(p) x_hat``, ``F_r = M_r X^-1``, ``K_r = P^-1 N_r``.
 
     ``objective='min_input'`` minimises the input bound mu for ``||x(0)|| <= initial_state_bound``
-    (default 1 when omitted); ``'feasibility'`` normalises by X >= I.
+    (default 1 when omitted); ``'feasibility'`` normalises by X >= I. ``scaling=False`` solves the
+    vertex data as given (by default an exact power-of-two state scaling is applied first).
     """
     A, B, C = _stack("A", A), _stack("B", B), _stack("C", C)
     if objective == "min_input" and initial_state_bound is None:
@@ -90,7 +91,7 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
     d = _tpkit.synthesize(A, B, C, float(decay_rate), float(decay_rate if observer_decay_rate is None else observer_decay_rate),
                           objective=objective, initial_state_bound=initial_state_bound, input_bound=input_bound,
                           output_bound=output_bound, observer_objective=observer_objective, pairs=pairs,
-                          strict_margin=strict_margin, which="both")
+                          strict_margin=strict_margin, which="both", scaling=scaling)
     c, o = d["controller"], d["observer"]
     return Synthesis(status=d["status"], success=d["status"] in _FEASIBLE, controller_gains=_part(c), observer_gains=_part(o),
                      input_bound=c.get("input_bound"), observer_gain_bound=o.get("gain_bound"),
@@ -98,21 +99,26 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
 
 
 def state_feedback(A, B, decay_rate: float, *, C=None, objective: str = "feasibility", initial_state_bound=None,
-                   input_bound=None, output_bound=None, pairs: bool = True, strict_margin: float = 0.0) -> Synthesis:
-    """Decay-rate state feedback (Tanaka-Wang) on vertex systems (A_r, B_r)."""
+                   input_bound=None, output_bound=None, pairs: bool = True, strict_margin: float = 0.0,
+                   scaling: bool = True) -> Synthesis:
+    """Decay-rate state feedback (Tanaka-Wang) on vertex systems (A_r, B_r); ``scaling`` as in
+    :func:`output_feedback`."""
     A, B = _stack("A", A), _stack("B", B)
     C = _stack("C", np.eye(A.shape[1])[None].repeat(A.shape[0], 0) if C is None else C)
     d = _tpkit.synthesize(A, B, C, float(decay_rate), float(decay_rate), objective=objective, initial_state_bound=initial_state_bound,
-                          input_bound=input_bound, output_bound=output_bound, pairs=pairs, strict_margin=strict_margin, which="controller")
+                          input_bound=input_bound, output_bound=output_bound, pairs=pairs, strict_margin=strict_margin, which="controller",
+                          scaling=scaling)
     return Synthesis(status=d["status"], success=d["status"] in _FEASIBLE, controller_gains=_part(d), input_bound=d.get("input_bound"),
                      verification={"controller": d["solution"]["verification"]}, raw=d)
 
 
-def observer(A, C, decay_rate: float, *, objective: str = "min_gain", pairs: bool = True, strict_margin: float = 0.0) -> Synthesis:
-    """Decay-rate observer on vertex systems (A_r, C_r)."""
+def observer(A, C, decay_rate: float, *, objective: str = "min_gain", pairs: bool = True, strict_margin: float = 0.0,
+             scaling: bool = True) -> Synthesis:
+    """Decay-rate observer on vertex systems (A_r, C_r); ``scaling`` as in :func:`output_feedback`."""
     A, C = _stack("A", A), _stack("C", C)
     B = np.zeros((A.shape[0], A.shape[1], 1))
-    d = _tpkit.synthesize(A, B, C, 0.0, float(decay_rate), observer_objective=objective, pairs=pairs, strict_margin=strict_margin, which="observer")
+    d = _tpkit.synthesize(A, B, C, 0.0, float(decay_rate), observer_objective=objective, pairs=pairs, strict_margin=strict_margin, which="observer",
+                          scaling=scaling)
     return Synthesis(status=d["status"], success=d["status"] in _FEASIBLE, observer_gains=_part(d), observer_gain_bound=d.get("gain_bound"),
                      verification={"observer": d["solution"]["verification"]}, raw=d)
 
@@ -159,7 +165,7 @@ class DecayRateSearch:
 def max_decay_rate(A, B, C=None, *, design: str = "state_feedback", objective: str = "feasibility",
                    initial_state_bound: float | None = None, observer_objective: str = "min_gain",
                    observer_factor: float = 3.0, pairs: bool = True, tol: float = 1e-3,
-                   max_rate: float = 1e3, method: str = "margin") -> DecayRateSearch:
+                   max_rate: float = 1e3, method: str = "margin", scaling: bool = True) -> DecayRateSearch:
     """The largest decay rate of a design on vertex systems, and the verified design at it.
 
     Parameters
@@ -183,6 +189,9 @@ def max_decay_rate(A, B, C=None, *, design: str = "state_feedback", objective: s
     method : {"margin", "bisection"}
         ``margin``: certified-rate steps and bracketing with few solves (default); ``bisection``:
         bisection on the verified design.
+    scaling : bool
+        Apply the exact power-of-two state scaling before the LMIs (default); False solves the
+        vertex data as given.
 
     Returns
     -------
@@ -210,7 +219,7 @@ def max_decay_rate(A, B, C=None, *, design: str = "state_feedback", objective: s
     C = _stack("C", C)
     d = _tpkit.decay_search(A, B, C, design=design, objective=objective, initial_state_bound=initial_state_bound,
                             observer_objective=observer_objective, observer_factor=float(observer_factor), pairs=pairs,
-                            tol=float(tol), max_rate=float(max_rate), method=method)
+                            tol=float(tol), max_rate=float(max_rate), method=method, scaling=bool(scaling))
     rep = d["report"]
     c, o = d.get("controller"), d.get("observer")
     statuses = [p["status"] for p in (c, o) if p is not None]

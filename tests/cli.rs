@@ -69,3 +69,30 @@ fn usage_errors_have_their_own_exit_code() {
     assert!(help.status.success());
     assert!(String::from_utf8_lossy(&help.stdout).contains("Exit codes"));
 }
+
+#[test]
+fn bad_output_paths_fail_before_the_work_and_name_the_path() {
+    // Regression: `--report DIR` failed after the whole run with a bare "Is a directory (os error
+    // 21)", and `--report` did not create its parent.
+    let dir = std::env::temp_dir().join(format!("tpkit-cli-paths-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let t = std::time::Instant::now();
+    let out = tpkit().args(["wing", "--grid", "14", "--decay", "1.0", "--out"]).arg(&dir).arg("--report").arg(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains(&dir.display().to_string()) && err.contains("directory"), "{err}");
+    assert!(!err.contains("lmi:"), "the check comes before the work: {err}");
+    assert!(t.elapsed().as_secs_f64() < 5.0);
+    // A report in a directory that does not exist yet is created with its parent.
+    let nested = dir.join("a/b/report.json");
+    let out = tpkit()
+        .args(["wing", "--grid", "14", "--decay", "1.0", "--t-final", "0.1", "--out"])
+        .arg(dir.join("figs"))
+        .arg("--report")
+        .arg(&nested)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(nested.is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -204,7 +204,11 @@ fn merge<T: serde::Serialize + serde::de::DeserializeOwned>(py: Python<'_>, base
 pub fn builtin_model(py: Python<'_>, name: &str, params_json: &str, set: &str) -> PyResult<PyModel> {
     let inner = match name {
         "wing" => {
-            let base = if set == "b" { WingParams::set_b() } else { WingParams::set_a() };
+            let base = match set {
+                "a" | "A" => WingParams::set_a(),
+                "b" | "B" => WingParams::set_b(),
+                s => return Err(tpkit_error(py, "InvalidInputError", &format!("parameter set must be 'a' or 'b', got {s:?}"))),
+            };
             let p: WingParams = merge(py, base, params_json)?;
             Builtin::Wing(tpkit::sim::AeroelasticWing::new(p).qlpv())
         }

@@ -19,7 +19,8 @@ use tpkit::study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
     about = "TP model transformation, convex hulls and LMI control design for qLPV systems",
     after_help = "Exit codes: 0 success; 1 invalid settings or a computation that could not be done; \
                   2 no usable LMI design (report.json still written); 3 a closed-loop simulation diverged \
-                  (report and figures written); 64 a usage error (unknown or malformed flag)."
+                  (report and figures written); 4 an output path could not be created or written (checked \
+                  before the work starts); 64 a usage error (unknown or malformed flag)."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -30,6 +31,8 @@ struct Cli {
 const EXIT_DESIGN: u8 = 2;
 /// Exit code: a closed-loop simulation diverged; report.json and the figures are written.
 const EXIT_DIVERGED: u8 = 3;
+/// Exit code: an output file or directory could not be created or written (the path is named).
+const EXIT_IO: u8 = 4;
 /// Exit code: the command line itself is wrong (clap's usage errors).
 const EXIT_USAGE: u8 = 64;
 
@@ -178,7 +181,7 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            if e.downcast_ref::<IoError>().is_some() { ExitCode::from(EXIT_IO) } else { ExitCode::FAILURE }
         }
     }
 }
@@ -198,14 +201,48 @@ fn friction(out: &std::path::Path) -> Result<ExitCode, Box<dyn std::error::Error
             err
         );
     }
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out).map_err(|e| IoError::at(out, e))?;
     let json = out.join("friction.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&forms)?)?;
+    std::fs::write(&json, serde_json::to_string_pretty(&forms)?).map_err(|e| IoError::at(&json, e))?;
     println!("\nwrote {}", json.display());
     for f in files {
         println!("wrote {}", f.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// An I/O failure with the path it concerns.
+#[derive(Debug)]
+struct IoError {
+    path: PathBuf,
+    source: std::io::Error,
+}
+
+impl IoError {
+    fn at(path: &std::path::Path, source: std::io::Error) -> Self {
+        IoError { path: path.to_path_buf(), source }
+    }
+}
+
+impl std::fmt::Display for IoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.source)
+    }
+}
+
+impl std::error::Error for IoError {}
+
+/// Creates the output directory and the report's parent, and checks that the report path is a
+/// writable file, before any work is done.
+fn prepare_outputs(out: &std::path::Path, report: &std::path::Path) -> Result<(), IoError> {
+    std::fs::create_dir_all(out).map_err(|e| IoError::at(out, e))?;
+    if let Some(parent) = report.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| IoError::at(parent, e))?;
+    }
+    if report.is_dir() {
+        return Err(IoError::at(report, std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory, not a file")));
+    }
+    std::fs::OpenOptions::new().create(true).append(true).open(report).map(drop).map_err(|e| IoError::at(report, e))
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -215,11 +252,12 @@ fn opt(v: Option<f64>, unit: &str) -> String {
 fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBuf>) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let t0 = Instant::now();
     let mut progress = |stage: &str, msg: &str| eprintln!("[{:>7.3} s] {stage}: {msg}", t0.elapsed().as_secs_f64());
+    // Output locations are checked (and created) before the work, not after it.
+    let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
+    prepare_outputs(out, &report_path)?;
     let (rep, art) = run_wing_study(s, &mut progress)?;
     print_summary(&rep);
-    std::fs::create_dir_all(out)?;
-    let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
-    std::fs::write(&report_path, serde_json::to_string_pretty(&rep)?)?;
+    std::fs::write(&report_path, serde_json::to_string_pretty(&rep)?).map_err(|e| IoError::at(&report_path, e))?;
     let names = ["U [m/s]", "alpha [rad]", "hdot [m/s]", "alphadot [rad/s]"];
     let mut files = weighting_functions(
         &art.model,

@@ -25,8 +25,9 @@ pub enum CoreError {
     /// Explicit grid points that are not finite or not strictly increasing.
     #[error("axis {axis}: grid point {index} ({value}) is not finite or not strictly increasing")]
     InvalidGridPoint { axis: usize, index: usize, value: f64 },
-    /// Explicit grid points outside the interval they are meant to discretise.
-    #[error("axis {axis}: grid points span [{first}, {last}] but the interval is [{lower}, {upper}]")]
+    /// Explicit grid points that do not span the interval they discretise (the first and last
+    /// point must be its end points).
+    #[error("axis {axis}: grid points span [{first}, {last}] but must start and end at the interval's end points [{lower}, {upper}]")]
     GridOutsideDomain { axis: usize, first: f64, last: f64, lower: f64, upper: f64 },
     /// Dimensions that do not agree (parameters, matrix sizes, buffers, ranks).
     #[error("shape mismatch for {what}: expected {expected}, found {found}")]

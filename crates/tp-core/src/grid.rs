@@ -11,9 +11,13 @@ pub enum Spacing {
     Equidistant(usize),
     /// `n` Chebyshev–Lobatto points (cosine-spaced, endpoints included).
     Chebyshev(usize),
-    /// Explicit strictly increasing points inside the interval.
+    /// Explicit strictly increasing points whose first and last are the interval's end points.
     Custom(Vec<f64>),
 }
+
+/// Explicit grid end points may differ from the interval's by this share of its width (rounding
+/// of a user's `linspace`); they are then snapped onto the end points.
+const GRID_END_TOL: f64 = 1e-12;
 
 /// The points of one grid axis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -55,10 +59,18 @@ impl Axis {
                         return Err(CoreError::InvalidGridPoint { axis, index: i, value: x });
                     }
                 }
-                if p[0] < a || p[p.len() - 1] > b {
-                    return Err(CoreError::GridOutsideDomain { axis, first: p[0], last: p[p.len() - 1], lower: a, upper: b });
+                // The grid's hull is the domain: its end points are the interval's (to rounding),
+                // so that no point of Ω is evaluated by extrapolation or silent clamping.
+                let tol = GRID_END_TOL * (b - a);
+                let last = p[p.len() - 1];
+                if (p[0] - a).abs() > tol || (last - b).abs() > tol {
+                    return Err(CoreError::GridOutsideDomain { axis, first: p[0], last, lower: a, upper: b });
                 }
-                p.clone()
+                let mut q = p.clone();
+                q[0] = a;
+                let n = q.len();
+                q[n - 1] = b;
+                q
             }
         };
         Ok(Axis { interval, points })

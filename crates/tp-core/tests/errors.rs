@@ -27,6 +27,9 @@ fn grid_errors() {
     assert!(matches!(nan, Err(CoreError::InvalidGridPoint { index: 1, .. })));
     let out = Grid::new(&d, &[Spacing::Equidistant(3), Spacing::Custom(vec![-2.0, 0.0, 1.0])]);
     assert!(matches!(out, Err(CoreError::GridOutsideDomain { axis: 1, .. })));
+    // Regression: points strictly inside Ω were accepted and evaluation outside them clamped.
+    let inside = Grid::new(&d, &[Spacing::Equidistant(3), Spacing::Custom(vec![-0.5, 0.0, 0.5])]);
+    assert!(matches!(inside, Err(CoreError::GridOutsideDomain { axis: 1, first, last, .. }) if first == -0.5 && last == 0.5), "{inside:?}");
     assert!(matches!(Grid::new(&d, &[Spacing::Custom(vec![0.5]), Spacing::Equidistant(3)]), Err(CoreError::TooFewPoints { .. })));
 }
 

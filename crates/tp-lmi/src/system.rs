@@ -32,7 +32,8 @@ impl PolytopicSystem {
     /// Vertex systems from per-vertex A (n × n), B (n × m), C (q × n).
     ///
     /// # Errors
-    /// [`LmiError::NoVertices`], [`LmiError::Shape`], [`LmiError::NonFinite`].
+    /// [`LmiError::NoVertices`], [`LmiError::Shape`] (including zero states, inputs or outputs),
+    /// [`LmiError::NonFinite`].
     pub fn new(a: Vec<Mat<f64>>, b: Vec<Mat<f64>>, c: Vec<Mat<f64>>) -> Result<Self> {
         if a.is_empty() {
             return Err(LmiError::NoVertices);
@@ -44,6 +45,12 @@ impl PolytopicSystem {
         let n = a[0].nrows();
         let m = b[0].ncols();
         let q = c[0].nrows();
+        // The designs need a state, an input and an output; Clarabel must never see 0 × 0 blocks.
+        for (what, size) in [("states (rows of A)", n), ("inputs (columns of B)", m), ("outputs (rows of C)", q)] {
+            if size == 0 {
+                return Err(LmiError::shape(format!("number of {what}"), "at least 1", 0));
+            }
+        }
         check("A", &a, n, n)?;
         check("B", &b, n, m)?;
         check("C", &c, q, n)?;

@@ -126,6 +126,9 @@ fn a_fixed_input_bound_is_searched_by_bisection_to_the_scalar_answer() {
 fn bad_input_is_a_typed_error() {
     let a = m(&[&[1.0, 0.0], &[0.0, 1.0]]);
     assert!(matches!(PolytopicSystem::new(vec![], vec![], vec![]), Err(LmiError::NoVertices)));
+    // Regression: zero states reached Clarabel and panicked there.
+    let zero = PolytopicSystem::new(vec![Mat::zeros(0, 0)], vec![Mat::zeros(0, 1)], vec![Mat::zeros(1, 0)]);
+    assert!(matches!(&zero, Err(LmiError::Shape { what, .. }) if what.contains("states")), "{zero:?}");
     assert!(matches!(PolytopicSystem::new(vec![a.clone()], vec![m(&[&[1.0]])], vec![m(&[&[1.0, 0.0]])]), Err(LmiError::Shape { .. })));
     let nan = m(&[&[f64::NAN, 0.0], &[0.0, 1.0]]);
     assert!(matches!(

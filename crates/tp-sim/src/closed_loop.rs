@@ -144,6 +144,63 @@ impl<const N: usize> Mul<f64> for Pair<N> {
     }
 }
 
+/// Steps above which a run is refused (≈ hours of RK4 on this machine's kind).
+const MAX_STEPS: f64 = 1e10;
+/// Bytes of recorded trajectory above which a run is refused.
+const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
+/// Points reserved up front at most; the trajectory grows beyond as it is recorded.
+const RESERVE_POINTS: usize = 1 << 16;
+
+/// The fixed-step time grid 0, dt, 2dt, …, t_final: full steps, then one shortened step so that
+/// the run ends exactly at t_final.
+struct Horizon {
+    dt: f64,
+    t_final: f64,
+    /// Number of steps (the last may be shorter than dt).
+    steps: usize,
+    /// Points recorded (every `record_every`-th, the first and the last).
+    recorded: usize,
+}
+
+/// A last step shorter than this share of dt is dropped (t_final is then a multiple of dt to
+/// rounding).
+const LAST_STEP_TOL: f64 = 1e-9;
+
+impl Horizon {
+    fn new(t_final: f64, dt: f64, every: usize, values_per_point: usize) -> Result<Self, SimError> {
+        let ratio = t_final / dt;
+        if !(ratio <= MAX_STEPS) {
+            return Err(SimError::TooLarge {
+                needed: ratio,
+                unit: "steps",
+                limit: MAX_STEPS,
+                hint: format!("t_final = {t_final} s at dt = {dt} s; shorten the horizon or enlarge the step"),
+            });
+        }
+        let full = (ratio + LAST_STEP_TOL).floor();
+        let steps = if t_final - full * dt > LAST_STEP_TOL * dt { full as usize + 1 } else { full as usize };
+        let recorded = steps / every + 2;
+        let bytes = recorded as f64 * values_per_point as f64 * std::mem::size_of::<f64>() as f64;
+        if bytes > MAX_RECORDED_BYTES {
+            return Err(SimError::TooLarge {
+                needed: bytes,
+                unit: "bytes",
+                limit: MAX_RECORDED_BYTES,
+                hint: format!("{recorded} recorded points; record fewer with record_every (now {every})"),
+            });
+        }
+        Ok(Horizon { dt, t_final, steps, recorded })
+    }
+    /// Time of step boundary k.
+    fn time(&self, k: usize) -> f64 {
+        if k >= self.steps { self.t_final } else { k as f64 * self.dt }
+    }
+    /// Length of step k (from `time(k)` to `time(k + 1)`).
+    fn step_size(&self, k: usize) -> f64 {
+        self.time(k + 1) - self.time(k)
+    }
+}
+
 /// Simulates the closed loop from plant state `x0` (observer from `settings.initial_estimate`).
 ///
 /// # Errors
@@ -159,7 +216,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     if !(s.dt.is_finite() && s.dt > 0.0) {
         return Err(SimError::InvalidStep { dt: s.dt });
     }
-    if !(s.t_final.is_finite() && s.t_final >= s.dt) {
+    if !(s.t_final.is_finite() && s.t_final > 0.0) {
         return Err(SimError::InvalidHorizon { t_final: s.t_final });
     }
     if x0.len() != N {
@@ -177,9 +234,10 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let rv = ctrl.vertex_count();
     let mut p = vec![0.0; np];
     let mut w = vec![0.0; rv];
-    let steps = (s.t_final / s.dt).round() as usize;
     let every = s.record_every.max(1);
-    let mut resp = Response::with_capacity(steps / every + 2);
+    let horizon = Horizon::new(s.t_final, s.dt, every, 3 * N + M + Q + 1)?;
+    let steps = horizon.steps;
+    let mut resp = Response::with_capacity(horizon.recorded.min(RESERVE_POINTS));
     let mut outside_time = 0.0;
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
@@ -195,7 +253,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     };
     let mut status = SimStatus::Completed;
     for step in 0..=steps {
-        let t = step as f64 * s.dt;
+        let t = horizon.time(step);
         if step % every == 0 || step == steps {
             let (u, _) = law(ctrl, &mut p, &mut w, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
@@ -234,7 +292,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
             Pair(dx, dxh)
         };
-        let next = rk4_step(&mut rhs, t, &z, s.dt);
+        let next = rk4_step(&mut rhs, t, &z, horizon.step_size(step));
         if first_inside == Some(false) {
             if s.stop_outside_domain {
                 // The parameters of the step's start (the RK stages have moved `p` on since).
@@ -245,7 +303,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
                 status = SimStatus::LeftDomain { time: t, params: p.clone() };
                 break;
             }
-            outside_time += s.dt;
+            outside_time += horizon.step_size(step);
         }
         z = next;
     }

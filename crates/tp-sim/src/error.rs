@@ -11,7 +11,7 @@ pub enum SimError {
         dt: f64,
     },
     /// A non-positive or non-finite horizon.
-    #[error("invalid horizon t_final = {t_final} (must be finite and ≥ dt)")]
+    #[error("invalid horizon t_final = {t_final} (must be finite and > 0)")]
     InvalidHorizon {
         /// The horizon.
         t_final: f64,
@@ -39,6 +39,19 @@ pub enum SimError {
         name: &'static str,
         /// Why.
         reason: String,
+    },
+    /// A run whose steps or recorded trajectory would exceed what this machine should be asked
+    /// for: refused up front instead of aborting on an allocation.
+    #[error("the simulation would need {needed:.3e} {unit} (limit {limit:.1e}): {hint}")]
+    TooLarge {
+        /// Steps or bytes needed.
+        needed: f64,
+        /// "steps" or "bytes".
+        unit: &'static str,
+        /// The limit.
+        limit: f64,
+        /// The way out.
+        hint: String,
     },
     /// A diverged run turned into an error by [`crate::Response::ensure_completed`].
     #[error("simulation diverged at t = {time:.6} s: {reason}")]

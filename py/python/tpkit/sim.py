@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _tpkit
-from .exceptions import ShapeError, SimulationError
+from .exceptions import DomainError, InvalidInputError, ShapeError, SimulationError
 
 
 @dataclass
@@ -41,6 +41,11 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
     F, K = synthesis.controller_gains, synthesis.observer_gains
     if F is None or K is None:
         raise ShapeError("the synthesis has no controller/observer gains (was it successful?)")
+    if int(record_every) < 1:
+        raise InvalidInputError(f"record_every must be a positive integer, got {record_every}")
+    u_grid = np.asarray(model.grid_points(0))
+    if not (u_grid[0] <= float(speed) <= u_grid[-1]):
+        raise DomainError(f"speed {speed} m/s is outside the model's U interval [{u_grid[0]}, {u_grid[-1]}]")
     x0 = [float(v) for v in np.asarray(x0, dtype=float).ravel()]
     if len(x0) != 4:
         raise ShapeError(f"x0 must have 4 components (h, alpha, hdot, alphadot), got {len(x0)}")

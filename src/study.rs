@@ -107,10 +107,10 @@ pub struct RunMetrics {
     pub completed: bool,
     /// The run's status.
     pub status: tp_sim::SimStatus,
-    /// Pitch α metrics.
-    pub pitch: SignalMetrics,
-    /// Plunge h metrics.
-    pub plunge: SignalMetrics,
+    /// Pitch α metrics (`None` when the run did not complete).
+    pub pitch: Option<SignalMetrics>,
+    /// Plunge h metrics (`None` when the run did not complete).
+    pub plunge: Option<SignalMetrics>,
     /// max |u|.
     pub peak_control: f64,
     /// Time the scheduling parameters spent outside Ω (weights saturated), s.
@@ -463,8 +463,12 @@ fn simulate_stage(
     for scheduling in [Scheduling::TrueState, Scheduling::Estimated] {
         let ss = SimSettings { dt: s.dt, t_final: s.t_final, scheduling, ..Default::default() };
         let r = simulate(&plant, &mut ctrl, &s.initial_state, &ss)?;
-        let pitch = signal_metrics(&r.time, &r.state(1), &ms);
-        let plunge = signal_metrics(&r.time, &r.state(0), &ms);
+        // A run that did not complete has no metrics (not zeros).
+        let (pitch, plunge) = if r.success() {
+            (Some(signal_metrics(&r.time, &r.state(1), &ms)?), Some(signal_metrics(&r.time, &r.state(0), &ms)?))
+        } else {
+            (None, None)
+        };
         let peak_control = r.input(0).iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let max_rates = [r.state(2).iter().fold(0.0f64, |m, v| m.max(v.abs())), r.state(3).iter().fold(0.0f64, |m, v| m.max(v.abs()))];
         metrics.push(RunMetrics {

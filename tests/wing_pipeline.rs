@@ -18,7 +18,7 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     assert!(rep.lmi.controller_decay_rate > 1.0, "decay rate {}", rep.lmi.controller_decay_rate);
     for (m, r) in rep.metrics.iter().zip(&art.responses) {
         assert!(m.completed, "{:?}", m.status);
-        assert!(m.pitch.settling_time.unwrap() < 2.0 && m.plunge.settling_time.unwrap() < 3.0, "{m:?}");
+        assert!(m.pitch.as_ref().unwrap().settling_time.unwrap() < 2.0 && m.plunge.as_ref().unwrap().settling_time.unwrap() < 3.0, "{m:?}");
         let last = r.states.last().unwrap();
         assert!(last.iter().all(|v| v.abs() < 1e-6), "final state {last:?}");
         // The estimate converges to the state.

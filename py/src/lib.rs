@@ -422,7 +422,8 @@ fn signal_metrics<'py>(py: Python<'py>, t: Vec<f64>, y: Vec<f64>, settling_band:
             &format!("t and y must have the same non-zero length, got {} and {}", t.len(), y.len()),
         ));
     }
-    json(py, &tpkit::sim::signal_metrics(&t, &y, &tpkit::sim::MetricSettings { settling_band }))
+    let m = tpkit::sim::signal_metrics(&t, &y, &tpkit::sim::MetricSettings { settling_band }).map_err(|e| to_py(py, e.into()))?;
+    json(py, &m)
 }
 
 /// The whole wing study (the CLI's `tpkit wing`); settings as JSON (partial allowed), returns the
@@ -437,7 +438,15 @@ fn wing_study<'py>(py: Python<'py>, settings_json: &str) -> PyResult<Bound<'py, 
             if !b.contains_key(k) {
                 return Err(errors::tpkit_error(py, "InvalidInputError", &format!("unknown wing_study setting `{k}`")));
             }
-            b.insert(k.clone(), v.clone());
+            // Hull kinds in the spelling of the rest of the API ("cno", "box", …).
+            let v = match (k.as_str(), v) {
+                ("hull", serde_json::Value::String(name)) => {
+                    let kind = name.parse::<HullKind>().map_err(|e| to_py(py, e.into()))?;
+                    serde_json::to_value(kind).expect("serialisable")
+                }
+                _ => v.clone(),
+            };
+            b.insert(k.clone(), v);
         }
     }
     let s: tpkit::study::WingStudySettings =

@@ -52,3 +52,27 @@ def test_item8_small_ones(wing14):
         tpkit.simulate_wing(cno, s, speed=-20.0)
     with pytest.raises(tpkit.InvalidInputError, match="record_every"):
         tpkit.simulate_wing(cno, s, record_every=-1)
+
+
+def test_item8_parameters_and_spellings():
+    with pytest.raises(tpkit.InvalidInputError, match="'m_w' must be finite"):
+        tpkit.models.aeroelastic_wing(m_w=float("nan"))
+    # The hull is spelt as everywhere else in the API.
+    rep = tpkit.wing_study(hull="box", grid_points=8, t_final=0.05, decay={"Fixed": 0.5})
+    assert rep["hull"][0]["kind"] in ("Box", "box")
+
+
+def test_item8_a_diverged_run_has_no_metrics_and_bad_signals_are_refused(wing14):
+    cno, s = wing14
+    bad = tpkit.Synthesis(status="Solved", success=True, controller_gains=-50 * s.controller_gains, observer_gains=s.observer_gains)
+    d = tpkit.simulate_wing(cno, bad, t_final=3.0)
+    assert not d.success
+    m = tpkit.response_metrics(d)
+    assert m["pitch"] is None and m["plunge"] is None and m["success"] is False
+    t = np.linspace(0, 1, 11)
+    with pytest.raises(tpkit.InvalidInputError, match="sample"):
+        tpkit.signal_metrics(t, np.r_[1.0, np.nan, np.zeros(9)])
+    with pytest.raises(tpkit.InvalidInputError, match="settling_band"):
+        tpkit.signal_metrics(t, np.exp(-t), settling_band=2.0)
+    with pytest.raises(tpkit.InvalidInputError, match="increasing"):
+        tpkit.signal_metrics(t[::-1], np.exp(-t))

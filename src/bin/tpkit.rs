@@ -384,14 +384,16 @@ fn print_summary(rep: &StudyReport) {
     let row = |name: &str, paper: &str, f: &dyn Fn(&tpkit::study::RunMetrics) -> String| {
         println!("  {:<26} {:>12} {:>16} {:>16}", name, paper, f(&m[0]), f(&m[1]));
     };
-    row("pitch settling time", "0.2 s", &|r| opt(r.pitch.settling_time, "s"));
-    row("pitch oscillations", "none", &|r| r.pitch.oscillations.to_string());
-    row("pitch overshoot", "none", &|r| format!("{:.1} %", r.pitch.overshoot_percent));
-    row("plunge settling time", "0.75 s", &|r| opt(r.plunge.settling_time, "s"));
-    row("plunge oscillations", "4", &|r| r.plunge.oscillations.to_string());
-    row("plunge max overshoot", "110 %", &|r| format!("{:.1} %", r.plunge.overshoot_percent));
+    // A run that did not complete has no metrics: shown as "-".
+    let metric = |m: &Option<tpkit::sim::SignalMetrics>, f: &dyn Fn(&tpkit::sim::SignalMetrics) -> String| m.as_ref().map_or("-".into(), f);
+    row("pitch settling time", "0.2 s", &|r| metric(&r.pitch, &|p| opt(p.settling_time, "s")));
+    row("pitch oscillations", "none", &|r| metric(&r.pitch, &|p| p.oscillations.to_string()));
+    row("pitch overshoot", "none", &|r| metric(&r.pitch, &|p| format!("{:.1} %", p.overshoot_percent)));
+    row("plunge settling time", "0.75 s", &|r| metric(&r.plunge, &|p| opt(p.settling_time, "s")));
+    row("plunge oscillations", "4", &|r| metric(&r.plunge, &|p| p.oscillations.to_string()));
+    row("plunge max overshoot", "110 %", &|r| metric(&r.plunge, &|p| format!("{:.1} %", p.overshoot_percent)));
     row("max |u| (\"torque\")", "52", &|r| format!("{:.3}", r.peak_control));
     row("time outside Ω", "-", &|r| format!("{:.4} s", r.time_outside_domain));
-    row("run", "-", &|r| if r.completed { "completed".into() } else { "DIVERGED".into() });
+    row("run", "-", &|r| if r.completed { "completed".into() } else { "STOPPED".into() });
     println!("\ntotal {:.3} s", rep.timings.total);
 }

@@ -54,6 +54,9 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
         unknown = set(params) - set(p)
         if unknown:
             raise ValueError(f"unknown wing parameters {sorted(unknown)}")
+        bad = [k for k, v in params.items() if isinstance(v, (int, float)) and not np.isfinite(v)]
+        if bad:
+            raise InvalidInputError(f"wing parameter {bad[0]!r} must be finite, got {params[bad[0]]}")
         p.update(params)
     d = _tpkit.simulate_wing(model, np.asarray(F).tolist(), np.asarray(K).tolist(), speed=float(speed), x0=x0,
                              params_json=json.dumps(p), t_final=float(t_final), dt=float(dt), scheduling=scheduling,
@@ -70,7 +73,10 @@ def signal_metrics(t, y, *, settling_band: float = 0.02) -> dict:
 
 
 def response_metrics(resp: ClosedLoopResponse, *, settling_band: float = 0.02) -> dict:
-    """The paper's Sec. 5.4 criteria for a wing response: pitch and plunge metrics and peak |u|."""
+    """The paper's Sec. 5.4 criteria for a wing response: pitch and plunge metrics and peak |u|.
+    A run that did not complete has no metrics (``None``), not zeros."""
+    if not resp.success:
+        return {"pitch": None, "plunge": None, "peak_control": None, "success": False}
     return {
         "pitch": signal_metrics(resp.time, resp.states[:, 1], settling_band=settling_band),
         "plunge": signal_metrics(resp.time, resp.states[:, 0], settling_band=settling_band),

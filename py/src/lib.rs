@@ -223,6 +223,22 @@ fn stack(a: &PyReadonlyArray3<'_, f64>) -> Vec<Mat<f64>> {
     (0..v.shape()[0]).map(|r| Mat::from_fn(v.shape()[1], v.shape()[2], |i, j| v[[r, i, j]])).collect()
 }
 
+/// The controller and observer objectives from their Python spellings.
+fn objectives(py: Python<'_>, objective: &str, observer_objective: &str) -> PyResult<(ControllerObjective, ObserverObjective)> {
+    let invalid = |msg: String| errors::tpkit_error(py, "InvalidInputError", &msg);
+    let c = match objective {
+        "min_input" => ControllerObjective::MinInputBound,
+        "feasibility" => ControllerObjective::Feasibility,
+        o => return Err(invalid(format!("objective must be 'min_input' or 'feasibility', got {o:?}"))),
+    };
+    let o = match observer_objective {
+        "min_gain" => ObserverObjective::MinGain,
+        "feasibility" => ObserverObjective::Feasibility,
+        o => return Err(invalid(format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"))),
+    };
+    Ok((c, o))
+}
+
 /// The largest decay rate of a design on vertex systems and the verified design at it (dict).
 #[pyfunction]
 #[pyo3(signature = (a, b, c, *, design="output_feedback", objective="feasibility", initial_state_bound=None, observer_objective="min_gain", observer_factor=3.0, pairs=true, tol=1e-3, max_rate=1e3, method="margin", scaling=true))]
@@ -246,16 +262,7 @@ fn decay_search<'py>(
     use tpkit::lmi::{DecaySearchSettings, DecayTarget, SearchMethod};
     let sys = PolytopicSystem::new(stack(&a), stack(&b), stack(&c)).map_err(|e| to_py(py, e.into()))?;
     let invalid = |msg: String| errors::tpkit_error(py, "InvalidInputError", &msg);
-    let objective = match objective {
-        "min_input" => ControllerObjective::MinInputBound,
-        "feasibility" => ControllerObjective::Feasibility,
-        o => return Err(invalid(format!("objective must be 'min_input' or 'feasibility', got {o:?}"))),
-    };
-    let observer_objective = match observer_objective {
-        "min_gain" => ObserverObjective::MinGain,
-        "feasibility" => ObserverObjective::Feasibility,
-        o => return Err(invalid(format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"))),
-    };
+    let (objective, observer_objective) = objectives(py, objective, observer_objective)?;
     let method = match method {
         "margin" => SearchMethod::Margin,
         "bisection" => SearchMethod::Bisection,
@@ -309,28 +316,7 @@ fn synthesize<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let scaling = if scaling { tpkit::lmi::Scaling::Auto } else { tpkit::lmi::Scaling::Off };
     let sys = PolytopicSystem::new(stack(&a), stack(&b), stack(&c)).map_err(|e| to_py(py, e.into()))?;
-    let objective = match objective {
-        "min_input" => ControllerObjective::MinInputBound,
-        "feasibility" => ControllerObjective::Feasibility,
-        o => {
-            return Err(errors::tpkit_error(
-                py,
-                "InvalidInputError",
-                &format!("objective must be 'min_input' or 'feasibility', got {o:?}"),
-            ));
-        }
-    };
-    let observer_objective = match observer_objective {
-        "min_gain" => ObserverObjective::MinGain,
-        "feasibility" => ObserverObjective::Feasibility,
-        o => {
-            return Err(errors::tpkit_error(
-                py,
-                "InvalidInputError",
-                &format!("observer_objective must be 'min_gain' or 'feasibility', got {o:?}"),
-            ));
-        }
-    };
+    let (objective, observer_objective) = objectives(py, objective, observer_objective)?;
     let cs = ControllerSettings {
         decay_rate,
         objective,

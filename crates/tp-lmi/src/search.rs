@@ -599,6 +599,28 @@ struct Finals<'a> {
     tol: f64,
 }
 
+/// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in
+/// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome is solved once more
+/// with the default policy (the probe's scaling may not suit the design's objective).
+fn final_core(
+    sys: &PolytopicSystem,
+    settings: &ControllerSettings,
+    part: DesignPart,
+    rate: f64,
+    cap: &Probe,
+) -> Result<crate::theorems::Core> {
+    let base = base_scaling(&settings.scaling, sys);
+    let s = final_controller(settings, rate, cap.certified, next_scaling(&settings.scaling, &base, cap.x.as_ref()));
+    let mut core = decay_core(sys, &s, part)?;
+    if core.status.is_doubtful() && settings.scaling == Scaling::Auto {
+        let again = decay_core(sys, &ControllerSettings { scaling: Scaling::Auto, ..s }, part)?;
+        let solves = core.solves + again.solves;
+        core = if again.status.is_feasible() { again } else { core };
+        core.solves = solves;
+    }
+    Ok(core)
+}
+
 impl Finals<'_> {
     fn solve_at(
         &self,
@@ -610,16 +632,7 @@ impl Finals<'_> {
         let mut out = (None, None);
         if let (Some(cs), Some(p)) = (self.controller, feasible.0) {
             let t0 = Instant::now();
-            let base = base_scaling(&cs.scaling, self.sys);
-            let s = final_controller(cs, alpha, p.certified, next_scaling(&cs.scaling, &base, p.x.as_ref()));
-            let mut core = decay_core(self.sys, &s, DesignPart::Controller)?;
-            if core.status.is_doubtful() && cs.scaling == Scaling::Auto {
-                // The probe's scaling did not suit the design's objective: the default policy.
-                let again = decay_core(self.sys, &ControllerSettings { scaling: Scaling::Auto, ..s.clone() }, DesignPart::Controller)?;
-                let solves = core.solves + again.solves;
-                core = if again.status.is_feasible() { again } else { core };
-                core.solves = solves;
-            }
+            let core = final_core(self.sys, cs, DesignPart::Controller, alpha, p)?;
             log.solves += core.solves;
             let d = controller_design(self.sys, alpha, core);
             log.steps.push(design_step(DesignPart::Controller, rule, alpha, d.status, d.solves, t0));
@@ -628,16 +641,7 @@ impl Finals<'_> {
         if let (Some((os, k)), Some(p)) = (self.observer, feasible.1) {
             let t0 = Instant::now();
             let rate = k * alpha;
-            let dual_settings = observer_as_dual(os);
-            let base = base_scaling(&os.scaling, self.dual);
-            let s = final_controller(&dual_settings, rate, p.certified, next_scaling(&os.scaling, &base, p.x.as_ref()));
-            let mut core = decay_core(self.dual, &s, DesignPart::Observer)?;
-            if core.status.is_doubtful() && os.scaling == Scaling::Auto {
-                let again = decay_core(self.dual, &ControllerSettings { scaling: Scaling::Auto, ..s.clone() }, DesignPart::Observer)?;
-                let solves = core.solves + again.solves;
-                core = if again.status.is_feasible() { again } else { core };
-                core.solves = solves;
-            }
+            let core = final_core(self.dual, &observer_as_dual(os), DesignPart::Observer, rate, p)?;
             log.solves += core.solves;
             let d = observer_design(self.sys, rate, core);
             log.steps.push(design_step(DesignPart::Observer, rule, rate, d.status, d.solves, t0));

@@ -36,6 +36,17 @@ fn mat_to_py<'py>(py: Python<'py>, m: &Mat<f64>) -> Bound<'py, PyArrayDyn<f64>> 
     a.into_pyarray(py)
 }
 
+impl PyTpModel {
+    /// A mode index from Python: in 0..N, else a ShapeError naming it (not an OverflowError).
+    fn mode(&self, py: Python<'_>, n: i64) -> PyResult<usize> {
+        let dim = self.tp.grid().dim();
+        usize::try_from(n)
+            .ok()
+            .filter(|&k| k < dim)
+            .ok_or_else(|| errors::tpkit_error(py, "ShapeError", &format!("mode {n} out of range (N = {dim})")))
+    }
+}
+
 #[pymethods]
 impl PyTpModel {
     /// Weighting functions per mode (I₁, …, I_N).
@@ -83,17 +94,13 @@ impl PyTpModel {
         self.hull_report.as_ref().map(|r| json(py, r)).transpose()
     }
     /// Discretised weighting matrix of mode n (Mₙ × Iₙ).
-    fn weights<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        if n >= self.tp.grid().dim() {
-            return Err(errors::tpkit_error(py, "ShapeError", &format!("mode {n} out of range (N = {})", self.tp.grid().dim())));
-        }
+    fn weights<'py>(&self, py: Python<'py>, n: i64) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.mode(py, n)?;
         Ok(mat_to_py(py, self.tp.weights(n)))
     }
     /// Grid points of mode n.
-    fn grid_points<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if n >= self.tp.grid().dim() {
-            return Err(errors::tpkit_error(py, "ShapeError", &format!("mode {n} out of range (N = {})", self.tp.grid().dim())));
-        }
+    fn grid_points<'py>(&self, py: Python<'py>, n: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.mode(py, n)?;
         Ok(PyArray1::from_slice(py, self.tp.grid().axis(n).points()))
     }
     /// Per-mode weights at p (interpolated, or exact by eq. 10 from the original model).

@@ -76,3 +76,16 @@ def test_item8_a_diverged_run_has_no_metrics_and_bad_signals_are_refused(wing14)
         tpkit.signal_metrics(t, np.exp(-t), settling_band=2.0)
     with pytest.raises(tpkit.InvalidInputError, match="increasing"):
         tpkit.signal_metrics(t[::-1], np.exp(-t))
+
+
+def test_item8_negative_integers_are_input_errors(wing14):
+    cno, _ = wing14
+    f = lambda p: [[1.0 + p[0]]]
+    with pytest.raises(tpkit.InvalidInputError, match="ranks"):
+        tpkit.transform(f, [(0.0, 1.0)], 5, mask="none", shape=(1, 1), ranks=[-1])
+    with pytest.raises(tpkit.InvalidInputError, match="seed"):
+        tpkit.transform(f, [(0.0, 1.0)], 5, mask="none", shape=(1, 1), seed=-3)
+    with pytest.raises(tpkit.InvalidInputError, match="seed"):
+        tpkit.hull(cno, "cno", seed=-1)
+    with pytest.raises(tpkit.ShapeError, match="mode -1"):
+        cno.weights(-1)

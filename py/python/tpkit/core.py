@@ -6,7 +6,7 @@ from typing import Callable, Sequence, Union
 import numpy as np
 
 from . import _tpkit
-from .exceptions import DomainError, ShapeError
+from .exceptions import DomainError, InvalidInputError, ShapeError
 
 TPModel = _tpkit.TPModel
 Model = _tpkit.Model
@@ -112,9 +112,17 @@ def transform(
             shp = tuple(int(x) for x in shape)
     return _tpkit.transform(
         model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
-        ranks=None if ranks is None else [int(r) for r in ranks], tol=tol, mask=mask,
-        accuracy_points=accuracy_points, seed=seed,
+        ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,
+        accuracy_points=_count("accuracy_points", accuracy_points, 0), seed=_count("seed", seed, 0),
     )
+
+
+def _count(name: str, value, least: int) -> int:
+    """An integer option, checked here so that a bad one is an InvalidInputError naming it (not a
+    raw OverflowError from the native layer)."""
+    if isinstance(value, bool) or int(value) != value or int(value) < least:
+        raise InvalidInputError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
 
 
 def hull(model: TPModel, kind: Union[str, Sequence[str]] = "cno", *, seed: int = 0) -> TPModel:
@@ -124,7 +132,7 @@ def hull(model: TPModel, kind: Union[str, Sequence[str]] = "cno", *, seed: int =
     The result's ``hull_report`` holds the diagnostics per mode.
     """
     kinds = [kind] if isinstance(kind, str) else list(kind)
-    return model.hull(kinds, seed)
+    return model.hull(kinds, _count("seed", seed, 0))
 
 
 def hull_weights(u, kind: str = "cno", *, seed: int = 0):
@@ -132,4 +140,4 @@ def hull_weights(u, kind: str = "cno", *, seed: int = 0):
     a = np.ascontiguousarray(u, dtype=float)
     if a.ndim != 2:
         raise ShapeError(f"u must be a 2-D (M, r) array, got shape {a.shape}")
-    return _tpkit.hull_weights(a, kind, seed)
+    return _tpkit.hull_weights(a, kind, _count("seed", seed, 0))

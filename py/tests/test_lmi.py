@@ -119,6 +119,14 @@ def test_max_decay_rate_on_the_wing_cno_vertices(wing_design):
     assert abs(of.observer_rate - 3 * of.rate) < 1e-9 and of.rate <= r.bracket[1]
 
 
+def test_the_rate_stays_inside_the_search_range():
+    # A double integrator reaches any rate: the search stops at max_rate, not beyond it.
+    A = np.array([[[0.0, 1.0], [0.0, 0.0]]])
+    B = np.array([[[0.0], [1.0]]])
+    r = tpkit.max_decay_rate(A, B, max_rate=5.0)
+    assert r.outcome == "AtMaxRate" and r.success and 4.9 < r.rate <= 5.0, (r.rate, r.bracket)
+
+
 def test_no_stabilising_design_is_an_outcome():
     A = np.array([[[1.0, 0.0], [0.0, -1.0]]])
     B = np.array([[[0.0], [1.0]]])

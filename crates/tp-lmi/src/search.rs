@@ -571,6 +571,9 @@ fn search_part(
         }
     }
     let hi = above.map(|a| a.0);
+    // A point certifying more than the limit certifies the limit (monotonicity): the search
+    // reports nothing above its range.
+    lo.certified = lo.certified.min(limit);
     Ok(PartSearch { lo: Some(lo), hi })
 }
 

@@ -126,31 +126,9 @@ pub struct LmiSolution {
     pub residuals: (f64, f64),
     /// The eigenvalue verification.
     pub verification: Verification,
-    /// Clarabel's dual variables z (svec per block, then the equalities).
-    #[serde(skip)]
-    pub dual: Vec<f64>,
-    /// Offset of each LMI block's rows in `dual`.
-    #[serde(skip)]
-    pub block_offsets: Vec<usize>,
 }
 
 impl LmiSolution {
-    /// The dual matrix Z_k ⪰ 0 of LMI block k (n × n, from Clarabel's svec z), so that the
-    /// sensitivity of the optimal value to a change ΔF of the block is −tr(Z_k ΔF).
-    ///
-    /// # Panics
-    /// When `k` is not a block of the solved problem.
-    pub fn block_dual(&self, k: usize, n: usize) -> faer::Mat<f64> {
-        let off = self.block_offsets[k];
-        if n == 1 {
-            return faer::Mat::from_fn(1, 1, |_, _| self.dual.get(off).copied().unwrap_or(f64::NAN));
-        }
-        let z = self.dual.get(off..off + svec_len(n)).unwrap_or(&[]);
-        if z.is_empty() {
-            return faer::Mat::from_fn(n, n, |_, _| f64::NAN);
-        }
-        crate::svec::smat(z, n)
-    }
     /// Turns a non-feasible outcome into an error, for callers who want one.
     pub fn ensure_feasible(self) -> std::result::Result<Self, LmiError> {
         if self.status.is_feasible() {
@@ -217,10 +195,8 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
     let (mut ii, mut jj, mut vv) = (Vec::new(), Vec::new(), Vec::new());
     let mut b = Vec::new();
     let mut cones = Vec::with_capacity(problem.blocks().len() + 1);
-    let mut block_offsets = Vec::with_capacity(problem.blocks().len());
     let mut row0 = 0;
     for blk in problem.blocks() {
-        block_offsets.push(row0);
         let n = blk.expr.dims().0;
         let w = |r: usize, c: usize| if r == c { 1.0 } else { SQRT_2 };
         for c in 0..n {
@@ -306,7 +282,5 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         setup_time,
         residuals: (sol.r_prim, sol.r_dual),
         verification,
-        dual: sol.z.clone(),
-        block_offsets,
     })
 }

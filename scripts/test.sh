@@ -19,7 +19,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
 "$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7" \
-  scipy cvxpy clarabel control   # the cross-check peers of the Python tests
+  scipy cvxpy clarabel control "hypothesis>=6"   # the cross-check peers and the fuzz test of the Python tests
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl

@@ -27,5 +27,17 @@ pub enum Error {
     Internal(String),
 }
 
+impl Error {
+    /// Whether the computation was stopped by [`tp_core::interrupt::request`].
+    pub fn is_interrupted(&self) -> bool {
+        matches!(
+            self,
+            Error::Core(tp_core::CoreError::Interrupted)
+                | Error::Lmi(tp_lmi::LmiError::Interrupted)
+                | Error::Sim(tp_sim::SimError::Interrupted { .. })
+        )
+    }
+}
+
 /// Shorthand.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

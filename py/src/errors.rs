@@ -1,7 +1,10 @@
-//! The one mapping from Rust errors to Python exceptions (classes in `tpkit.exceptions`), and the
-//! panic guard: no Rust panic reaches Python.
+//! The one mapping from Rust errors to Python exceptions (classes in `tpkit.exceptions`), the
+//! panic guard (no Rust panic reaches Python), and [`native`]: long native calls that Ctrl-C
+//! stops.
 
 use pyo3::prelude::*;
+use std::sync::mpsc;
+use std::time::Duration;
 use tpkit::core::CoreError;
 use tpkit::lmi::LmiError;
 use tpkit::sim::SimError;
@@ -19,6 +22,9 @@ pub fn tpkit_error(py: Python<'_>, class: &str, msg: &str) -> PyErr {
 /// itself.
 pub fn to_py(py: Python<'_>, e: tpkit::Error) -> PyErr {
     use tpkit::Error as E;
+    if e.is_interrupted() {
+        return pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted");
+    }
     let msg = e.to_string();
     let class = match e {
         E::Core(CoreError::Model { source, point }) => match source.downcast::<PyErr>() {
@@ -34,8 +40,11 @@ pub fn to_py(py: Python<'_>, e: tpkit::Error) -> PyErr {
             | CoreError::OutOfDomain { .. } => "DomainError",
             CoreError::Shape { .. } => "ShapeError",
             CoreError::NonFiniteSample { .. } => "ModelEvaluationError",
-            CoreError::NotConvexifiable { .. } | CoreError::HullNotConverged { .. } => "HullError",
-            CoreError::GridTooCoarse { .. } | CoreError::InvalidSetting { .. } | CoreError::NonFiniteInput { .. } => "InvalidInputError",
+            CoreError::NotConvexifiable { .. } | CoreError::HullNotConverged { .. } | CoreError::HullCheckFailed { .. } => "HullError",
+            CoreError::GridTooCoarse { .. }
+            | CoreError::InvalidSetting { .. }
+            | CoreError::NonFiniteInput { .. }
+            | CoreError::TooManySamples { .. } => "InvalidInputError",
             _ => "TpkitError",
         },
         E::Lmi(l) => match l {
@@ -68,4 +77,47 @@ pub fn guard<T>(f: impl FnOnce() -> tpkit::Result<T>) -> tpkit::Result<T> {
             Err(tpkit::Error::Internal(msg))
         }
     }
+}
+
+/// How often a waiting call looks for a pending signal.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// Runs the native work `f` on a worker thread (with [`guard`]) while this thread, without the
+/// GIL, waits for it and every [`SIGNAL_POLL`] checks for signals. On Ctrl-C the work is asked to
+/// stop ([`tpkit::core::interrupt::request`]), awaited (it stops at its next check, well within a
+/// second) and the signal's exception — KeyboardInterrupt — is raised. Python callbacks of the
+/// work run on the worker thread, taking the GIL as they need it.
+pub fn native<T: Send>(py: Python<'_>, f: impl FnOnce() -> tpkit::Result<T> + Send) -> PyResult<T> {
+    use tpkit::core::interrupt;
+    let outcome = std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel();
+        scope.spawn(move || {
+            let _ = tx.send(guard(f));
+        });
+        let mut rx = Some(rx);
+        loop {
+            // The receiver is Send but not Sync: it goes into the GIL-free closure and back.
+            let (got, back) = py.detach(move || {
+                let r = rx.take().expect("receiver");
+                (r.recv_timeout(SIGNAL_POLL), r)
+            });
+            rx = Some(back);
+            match got {
+                Ok(result) => return Ok(result),
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Ok(Err(tpkit::Error::Internal("the worker thread ended without a result".into())));
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(signal) = py.check_signals() {
+                        interrupt::request();
+                        let r = rx.take().expect("receiver");
+                        let _ = py.detach(move || r.recv());
+                        interrupt::clear();
+                        return Err(signal);
+                    }
+                }
+            }
+        }
+    });
+    outcome?.map_err(|e| to_py(py, e))
 }

@@ -4,7 +4,7 @@
 mod errors;
 mod model;
 
-use errors::{guard, to_py};
+use errors::{native, to_py};
 use faer::Mat;
 use model::{ModelHandle, PyModel};
 use numpy::ndarray::{ArrayD, IxDyn};
@@ -112,8 +112,7 @@ impl PyTpModel {
                 errors::tpkit_error(py, "InvalidInputError", "exact weights need the original model (this TP model has none)")
             })?;
             let m = m.as_model();
-            py.detach(|| guard(|| self.tp.exact_weights(m.as_ref()).and_then(|e| e.at(&p, ood)).map_err(tpkit::Error::from)))
-                .map_err(|e| to_py(py, e))
+            native(py, || self.tp.exact_weights(m.as_ref()).and_then(|e| e.at(&p, ood)).map_err(tpkit::Error::from))
         } else {
             self.tp.weights_at(&p, ood).map_err(|e| to_py(py, e.into()))
         }
@@ -146,7 +145,7 @@ impl PyTpModel {
             .map(|k| k.parse::<HullKind>().map(|kind| HullSettings { kind, seed, ..Default::default() }))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| to_py(py, e.into()))?;
-        let (tp, diags) = py.detach(|| guard(|| convex_hull(&self.tp, &settings).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?;
+        let (tp, diags) = native(py, || convex_hull(&self.tp, &settings).map_err(tpkit::Error::from))?;
         Ok(PyTpModel { tp, model: self.model.clone(), report: self.report.clone(), hull_report: Some(diags) })
     }
     /// Max and mean error against the original model on seeded random points (dict).
@@ -157,8 +156,7 @@ impl PyTpModel {
             .as_ref()
             .ok_or_else(|| errors::tpkit_error(py, "InvalidInputError", "accuracy needs the original model (this TP model has none)"))?;
         let m = m.as_model();
-        let rep =
-            py.detach(|| guard(|| accuracy(m.as_ref(), &self.tp, points, seed).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?;
+        let rep = native(py, || accuracy(m.as_ref(), &self.tp, points, seed).map_err(tpkit::Error::from))?;
         json(py, &rep)
     }
     fn __repr__(&self) -> String {
@@ -168,7 +166,7 @@ impl PyTpModel {
 
 /// The TP model transformation of `model` on the grid (see `tpkit.transform`).
 #[pyfunction]
-#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1))]
+#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000)))]
 #[allow(clippy::too_many_arguments)]
 fn transform(
     py: Python<'_>,
@@ -183,6 +181,7 @@ fn transform(
     mask: &str,
     accuracy_points: usize,
     seed: u64,
+    max_samples: Option<u64>,
 ) -> PyResult<PyTpModel> {
     let handle = ModelHandle::from_py(&model, nparams, shape, vectorized)?;
     let omega = Domain::new(&bounds).map_err(|e| to_py(py, e.into()))?;
@@ -202,10 +201,14 @@ fn transform(
             return Err(errors::tpkit_error(py, "InvalidInputError", &format!("mask must be 'auto', 'model' or 'none', got {other:?}")));
         }
     };
-    let settings = TransformSettings { hosvd: HosvdSettings { ranks: rank_sel, mask, ..Default::default() }, accuracy_points, seed };
+    let settings = TransformSettings {
+        hosvd: HosvdSettings { ranks: rank_sel, mask, max_samples: max_samples.unwrap_or(u64::MAX), ..Default::default() },
+        accuracy_points,
+        seed,
+    };
     let (tp, rep) = {
         let m = handle.as_model();
-        py.detach(|| guard(|| tp_transform(m.as_ref(), &grid, &settings).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?
+        native(py, || tp_transform(m.as_ref(), &grid, &settings).map_err(tpkit::Error::from))?
     };
     Ok(PyTpModel { tp, model: Some(handle), report: Some(rep), hull_report: None })
 }
@@ -221,7 +224,7 @@ fn hull_weights<'py>(py: Python<'py>, u: PyReadonlyArray2<'py, f64>, kind: &str,
     let m = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);
     let kind = kind.parse::<HullKind>().map_err(|e| to_py(py, e.into()))?;
     let s = HullSettings { kind, seed, ..Default::default() };
-    let h = py.detach(|| guard(|| hull(m.as_ref(), &s).map_err(tpkit::Error::from))).map_err(|e| to_py(py, e))?;
+    let h = native(py, || hull(m.as_ref(), &s).map_err(tpkit::Error::from))?;
     Ok((mat_to_py(py, &h.w), mat_to_py(py, &h.t), json(py, &h.diagnostics)?))
 }
 
@@ -289,13 +292,9 @@ fn decay_search<'py>(
         d => return Err(invalid(format!("design must be 'state_feedback', 'observer' or 'output_feedback', got {d:?}"))),
     };
     let settings = DecaySearchSettings { tol, max_rate, method, ..Default::default() };
-    let out = py
-        .detach(|| {
-            guard(|| -> tpkit::Result<serde_json::Value> {
-                Ok(serde_json::to_value(tpkit::lmi::max_decay_rate(&sys, &target, &settings)?).expect("serialisable"))
-            })
-        })
-        .map_err(|e| to_py(py, e))?;
+    let out = native(py, || -> tpkit::Result<serde_json::Value> {
+        Ok(serde_json::to_value(tpkit::lmi::max_decay_rate(&sys, &target, &settings)?).expect("serialisable"))
+    })?;
     json(py, &out)
 }
 
@@ -343,17 +342,13 @@ fn synthesize<'py>(
         scaling,
         ..Default::default()
     };
-    let out = py
-        .detach(|| {
-            guard(|| -> tpkit::Result<serde_json::Value> {
-                Ok(match which {
-                    "controller" => serde_json::to_value(tpkit::lmi::decay_state_feedback(&sys, &cs)?).expect("serialisable"),
-                    "observer" => serde_json::to_value(tpkit::lmi::decay_observer(&sys, &os)?).expect("serialisable"),
-                    _ => serde_json::to_value(tpkit::lmi::output_feedback(&sys, &cs, &os)?).expect("serialisable"),
-                })
-            })
+    let out = native(py, || -> tpkit::Result<serde_json::Value> {
+        Ok(match which {
+            "controller" => serde_json::to_value(tpkit::lmi::decay_state_feedback(&sys, &cs)?).expect("serialisable"),
+            "observer" => serde_json::to_value(tpkit::lmi::decay_observer(&sys, &os)?).expect("serialisable"),
+            _ => serde_json::to_value(tpkit::lmi::output_feedback(&sys, &cs, &os)?).expect("serialisable"),
         })
-        .map_err(|e| to_py(py, e))?;
+    })?;
     json(py, &out)
 }
 
@@ -393,14 +388,10 @@ fn simulate_wing<'py>(
         WingPlant { wing: AeroelasticWing { params, plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth } }, speed };
     let c = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
     let settings = SimSettings { dt, t_final, scheduling, record_every, initial_estimate: x0_estimate, ..Default::default() };
-    let resp = py
-        .detach(|| {
-            guard(|| -> tpkit::Result<tpkit::sim::Response> {
-                let mut ctrl = ObserverController::<4, 1, 2>::new(&tp.tp, Some(&c), &f, &k)?;
-                Ok(simulate(&plant, &mut ctrl, &x0, &settings)?)
-            })
-        })
-        .map_err(|e| to_py(py, e))?;
+    let resp = native(py, || -> tpkit::Result<tpkit::sim::Response> {
+        let mut ctrl = ObserverController::<4, 1, 2>::new(&tp.tp, Some(&c), &f, &k)?;
+        Ok(simulate(&plant, &mut ctrl, &x0, &settings)?)
+    })?;
     json(py, &resp)
 }
 
@@ -444,7 +435,7 @@ fn wing_study<'py>(py: Python<'py>, settings_json: &str) -> PyResult<Bound<'py, 
     }
     let s: tpkit::study::WingStudySettings =
         serde_json::from_value(base).map_err(|e| errors::tpkit_error(py, "InvalidInputError", &e.to_string()))?;
-    let rep = py.detach(|| guard(|| tpkit::study::run_wing_study(&s, &mut |_, _| {}).map(|(r, _)| r))).map_err(|e| to_py(py, e))?;
+    let rep = native(py, || tpkit::study::run_wing_study(&s, &mut |_, _| {}).map(|(r, _)| r))?;
     json(py, &rep)
 }
 

@@ -75,7 +75,13 @@ fn shape_err(py: Python<'_>, msg: String) -> ModelError {
 /// Converts a callback's return value to float64 and copies it into `out`, checking its shape.
 fn copy_result(py: Python<'_>, value: Bound<'_, PyAny>, expect: &[usize], out: &mut [f64]) -> Result<(), ModelError> {
     let np = py.import("numpy").map_err(|e| Box::new(e) as ModelError)?;
-    let arr = np.call_method1("asarray", (value, "float64")).map_err(|e| Box::new(e) as ModelError)?;
+    let raw = np.call_method1("asarray", (value,)).map_err(|e| Box::new(e) as ModelError)?;
+    let kind: String =
+        raw.getattr("dtype").and_then(|d| d.getattr("kind")).and_then(|k| k.extract()).map_err(|e| Box::new(e) as ModelError)?;
+    if kind == "c" {
+        return Err(Box::new(tpkit_error(py, "InvalidInputError", "the model returned complex values; tpkit needs real matrices")));
+    }
+    let arr = np.call_method1("asarray", (raw, "float64")).map_err(|e| Box::new(e) as ModelError)?;
     let a: PyReadonlyArrayDyn<'_, f64> = arr.extract().map_err(|e: PyErr| Box::new(e) as ModelError)?;
     let got = a.shape().to_vec();
     let total: usize = expect.iter().product();

@@ -89,3 +89,100 @@ def test_item8_negative_integers_are_input_errors(wing14):
         tpkit.hull(cno, "cno", seed=-1)
     with pytest.raises(tpkit.ShapeError, match="mode -1"):
         cno.weights(-1)
+
+
+def _interrupt_after(seconds):
+    """Sends SIGINT to this process after ``seconds`` (as Ctrl-C would)."""
+    import os
+    import signal
+    import threading
+
+    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    return timer
+
+
+@pytest.mark.parametrize("case", ["builtin transform", "callable transform", "lmi", "simulation"])
+def test_item2_ctrl_c_stops_a_native_call_within_a_second(case, wing14):
+    import time
+
+    if case == "builtin transform":  # ~30 s without its mask
+        run = lambda: tpkit.transform(tpkit.models.aeroelastic_wing(), [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)], 102,
+                                      mask="none")
+    elif case == "callable transform":  # a Python callback on the worker thread, 4·10⁶ points
+        run = lambda: tpkit.transform(lambda p: [[p[0] * p[1] + 1.0]], [(0, 1), (0, 1)], 2000, mask="none", shape=(1, 1))
+    elif case == "lmi":  # 60 vertices with all pairs: seconds per solve
+        rng = np.random.default_rng(5)
+        A, B = rng.normal(size=(60, 6, 6)), rng.normal(size=(60, 6, 2))
+        run = lambda: tpkit.state_feedback(A, B, 0.1)
+    else:  # 2·10⁷ RK4 steps
+        cno, s = wing14
+        run = lambda: tpkit.simulate_wing(cno, s, t_final=2000.0, record_every=100000)
+    t0 = time.perf_counter()
+    timer = _interrupt_after(0.5)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run()
+    finally:
+        timer.cancel()
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 1.5, f"{case}: KeyboardInterrupt {elapsed - 0.5:.2f} s after the signal"
+    # The next call runs normally.
+    assert tpkit.transform(lambda p: [[p[0] + 1.0, p[1]]], [(0, 1), (0, 1)], 5, shape=(1, 2)).ranks == [2, 2]
+
+
+def test_item2_a_huge_grid_is_refused_with_an_estimate_unless_asked_for():
+    f = lambda p: [[p[0] * p[1]]]
+    with pytest.raises(tpkit.InvalidInputError, match="max_samples") as e:
+        tpkit.transform(f, [(0, 1)] * 10, 50, mask="none", shape=(1, 1))
+    assert "evaluations/s" in str(e.value)
+    with pytest.raises(tpkit.InvalidInputError, match="max_samples"):
+        tpkit.transform(f, [(0, 1)] * 2, 40, mask="none", shape=(1, 1), max_samples=1000)
+    assert tpkit.transform(f, [(0, 1)] * 2, 40, mask="none", shape=(1, 1), max_samples=None).ranks == [1, 1]
+
+
+def test_item3_auto_mask_keeps_a_dependence_seen_only_near_a_face():
+    f = lambda p: [[max(0.0, p[0] - 0.9) * p[1], 1.0]]
+    tp = tpkit.transform(f, [(0, 1), (-1, 1)], 41)
+    assert tp.evaluate([1.0, 1.0])[0, 0] == pytest.approx(0.1, abs=1e-12)
+    assert tp.report["mask"] == "Detected" and tp.report["mask_widened"] == []
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-200, 1e160, 1e300])
+def test_item4_extreme_magnitudes_transform_like_order_one(scale):
+    def f(p):
+        x, y = p
+        return np.array([[1 + x * np.exp(y), np.sin(x) * y * y], [x * y, 2.0]])
+
+    dom = [(-1, 1), (-1, 1)]
+    base = tpkit.transform(f, dom, 21)
+    big = tpkit.transform(lambda p: f(p) * scale, dom, 21)
+    assert big.ranks == base.ranks == [3, 4]
+    for a, b in zip(big.singular_values, base.singular_values):
+        np.testing.assert_allclose(np.asarray(a) / scale, b, rtol=1e-10, atol=1e-12 * b[0])
+    np.testing.assert_allclose(big.evaluate([0.3, -0.7]) / scale, f([0.3, -0.7]), atol=1e-10)
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e150, 1e300])
+@pytest.mark.parametrize("kind", ["sn", "cno", "box"])
+def test_item4_hulls_of_extreme_weights_pass_their_own_checks(kind, scale):
+    U = np.asarray(tpkit.transform(lambda p: [[1 + p[0] * np.exp(p[1]), p[0] * p[1]]], [(-1, 1), (-1, 1)], 21).weights(1))
+    W, T, d = tpkit.hull_weights(U * scale, kind)
+    np.testing.assert_allclose(W.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(W @ T / scale, U, atol=1e-12)
+    if kind != "sn":
+        assert W.min() >= -1e-12
+
+
+def test_item8_float32_returns_keep_the_exact_ranks_and_complex_is_refused():
+    def f(p):
+        x, y = p
+        return np.array([[1 + x * np.exp(y), np.sin(x) * y * y], [x * y, 2.0]])
+
+    with pytest.warns(tpkit.PrecisionWarning, match="float32"):
+        tp = tpkit.transform(lambda p: f(p).astype(np.float32), [(-1, 1), (-1, 1)], 31)
+    assert tp.ranks == [3, 4]
+    with pytest.raises(tpkit.InvalidInputError, match="complex"):
+        tpkit.transform(lambda p: f(p).astype(complex), [(-1, 1), (-1, 1)], 31)
+    with pytest.raises(tpkit.InvalidInputError, match="complex"):
+        tpkit.transform(lambda p: f(p) + (1j if p[0] > 0.5 else 0), [(-1, 1), (-1, 1)], 31, shape=(2, 2))

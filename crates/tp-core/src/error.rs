@@ -63,6 +63,24 @@ pub enum CoreError {
     /// The input data (for example a weighting matrix) contains NaN or Inf.
     #[error("{what} contains a non-finite value at ({row}, {col})")]
     NonFiniteInput { what: &'static str, row: usize, col: usize },
+    /// A result is beyond the range of f64 once the samples' scale is restored (the model's
+    /// entries are within a few orders of magnitude of f64::MAX).
+    #[error("{what} overflow f64 at the model's magnitude (value {value:e} after scaling back by 2^{exponent})")]
+    MagnitudeOverflow { what: &'static str, value: f64, exponent: i32 },
+    /// A hull result that fails its own check (sum normalisation, non-negativity or U = W·T).
+    #[error("{kind} hull fails its {check} check: {value:.3e} > tolerance {tolerance:.1e}")]
+    HullCheckFailed { kind: String, check: &'static str, value: f64, tolerance: f64 },
+    /// A result would need more memory than the stated limit (cap the ranks to shrink it).
+    #[error("{what} would need {bytes:.3e} bytes (limit {limit:.3e}): cap the ranks")]
+    TooLarge { what: &'static str, bytes: f64, limit: f64 },
+    /// The computation was stopped by [`crate::interrupt::request`] (Ctrl-C in Python).
+    #[error("interrupted")]
+    Interrupted,
+    /// The grid needs more model evaluations than the limit; raise the limit to run it anyway.
+    #[error(
+        "the transformation would evaluate the model {samples:.3e} times (limit {limit:.0e}; about {seconds:.2e} s at the probed rate of {rate:.3e} evaluations/s on {threads} threads): coarsen the grid, give a dependency mask, or raise `max_samples`"
+    )]
+    TooManySamples { samples: f64, limit: f64, seconds: f64, rate: f64, threads: usize },
     /// The weighting functions at a point could not be reconstructed (eq. 10 is ill-posed there).
     #[error("mode {mode}: the continuous weighting functions cannot be reconstructed: {reason}")]
     WeightReconstruction { mode: usize, reason: String },

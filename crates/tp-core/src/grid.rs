@@ -157,8 +157,8 @@ impl Grid {
     pub fn sizes(&self) -> Vec<usize> {
         self.axes.iter().map(Axis::len).collect()
     }
-    /// Total number of grid points ∏ M_k.
+    /// Total number of grid points ∏ M_k (saturating at `usize::MAX`).
     pub fn num_points(&self) -> usize {
-        self.axes.iter().map(Axis::len).product()
+        self.axes.iter().map(Axis::len).fold(1usize, usize::saturating_mul)
     }
 }

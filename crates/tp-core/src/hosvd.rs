@@ -13,6 +13,7 @@ use crate::error::{CoreError, Result};
 use crate::factor::ThinFactor;
 use crate::grid::Grid;
 use crate::linalg::{fix_signs, thin_svd};
+use crate::magnitude::{SAFE_EXPONENT, Scaled, exponent, ldexp, max_abs, probe_exponent};
 use crate::model::{DependencyMask, ProbeSettings, QlpvModel, detect_dependencies};
 use crate::sampling::{Samples, check_model_grid, eval_checked, sample_block};
 use crate::tensor::{mode_product, multi_index, unfold};
@@ -21,6 +22,9 @@ use faer::Mat;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// Largest core tensor the transformation builds (4 GiB): more vertices than any LMI could take.
+pub const MAX_CORE_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 /// How many weighting functions (singular vectors) each mode keeps.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -70,6 +74,10 @@ pub struct HosvdSettings {
     /// Reject an exact rank equal to the number of grid points of its axis (the grid cannot show
     /// the true rank). Default true.
     pub reject_saturated_rank: bool,
+    /// Largest number of model evaluations the transformation may make (all passes together);
+    /// a bigger plan is refused with [`CoreError::TooManySamples`] and an estimate of its run
+    /// time. Default 10⁹; `u64::MAX` lifts the limit.
+    pub max_samples: u64,
 }
 
 impl Default for HosvdSettings {
@@ -80,6 +88,7 @@ impl Default for HosvdSettings {
             slab_elements: 1 << 20,
             tolerances: Tolerances::default(),
             reject_saturated_rank: true,
+            max_samples: 1_000_000_000,
         }
     }
 }
@@ -130,7 +139,8 @@ pub struct Hosvd {
     pub(crate) core: Vec<f64>,
     pub(crate) mask_used: MaskUsed,
     pub(crate) groups: usize,
-    pub(crate) dropped_energy: f64,
+    pub(crate) dropped_norm: f64,
+    pub(crate) mask_widened: Vec<(usize, usize)>,
 }
 
 impl Hosvd {
@@ -167,13 +177,40 @@ impl Hosvd {
     pub fn mask_used(&self) -> MaskUsed {
         self.mask_used
     }
+    /// Entries (row, col) whose detected dependencies were widened to every parameter because
+    /// the form missed the model on held-out grid points (empty when the mask was right or given).
+    pub fn mask_widened(&self) -> &[(usize, usize)] {
+        &self.mask_widened
+    }
     /// Number of dependency groups sampled separately.
     pub fn groups(&self) -> usize {
         self.groups
     }
-    /// Squared Frobenius norm of the residuals the streaming factor dropped (round-off level).
-    pub fn dropped_energy(&self) -> f64 {
-        self.dropped_energy
+    /// Frobenius norm of the residuals the streaming factor dropped (round-off level).
+    pub fn dropped_norm(&self) -> f64 {
+        self.dropped_norm
+    }
+
+    /// The form of the samples multiplied by 2ᵉ (singular values, core and dropped norm scale;
+    /// the weighting matrices do not).
+    ///
+    /// # Errors
+    /// [`CoreError::MagnitudeOverflow`] when a singular value or a core entry leaves the range of
+    /// f64.
+    fn unscaled(mut self, exp: i32) -> Result<Self> {
+        if exp == 0 {
+            return Ok(self);
+        }
+        for s in self.singular_values.iter_mut().flatten() {
+            *s = ldexp(*s, exp);
+        }
+        self.core.iter_mut().for_each(|x| *x = ldexp(*x, exp));
+        self.dropped_norm = ldexp(self.dropped_norm, exp);
+        let worst = self.singular_values.iter().flatten().chain(&self.core).find(|x| !x.is_finite());
+        if let Some(&v) = worst {
+            return Err(CoreError::MagnitudeOverflow { what: "the HOSVD's singular values and core", value: v, exponent: exp });
+        }
+        Ok(self)
     }
 }
 
@@ -222,17 +259,19 @@ pub fn hosvd_full(samples: &Samples, settings: &HosvdSettings) -> Result<Hosvd> 
     let n = samples.sizes().len();
     settings.validate(n)?;
     let shape = samples.full_shape();
+    let exp = exponent(max_abs(samples.data()));
+    let data: Vec<f64> = samples.data().iter().map(|&x| ldexp(x, -exp)).collect();
     let mut sv = Vec::with_capacity(n);
     let mut us = Vec::with_capacity(n);
     for mode in 0..n {
-        let f = unfold(samples.data(), &shape, mode);
+        let f = unfold(&data, &shape, mode);
         let svd = thin_svd(f.as_ref(), "SVD of a mode unfolding")?;
         let s = svd.S().column_vector();
         sv.push((0..s.nrows()).map(|i| s[i]).collect::<Vec<_>>());
         us.push(svd.U().to_owned());
     }
     let ranks = select_ranks(&sv, samples.sizes(), &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
-    let mut core = samples.data().to_vec();
+    let mut core = data;
     let mut cshape = shape.clone();
     for mode in 0..n {
         let mut u = us[mode].as_ref().subcols(0, ranks[mode]).to_owned();
@@ -241,7 +280,18 @@ pub fn hosvd_full(samples: &Samples, settings: &HosvdSettings) -> Result<Hosvd> 
         cshape[mode] = ranks[mode];
         us[mode] = u;
     }
-    Ok(Hosvd { shape: samples.shape(), singular_values: sv, ranks, u: us, core, mask_used: MaskUsed::None, groups: 1, dropped_energy: 0.0 })
+    Hosvd {
+        shape: samples.shape(),
+        singular_values: sv,
+        ranks,
+        u: us,
+        core,
+        mask_used: MaskUsed::None,
+        groups: 1,
+        dropped_norm: 0.0,
+        mask_widened: Vec::new(),
+    }
+    .unscaled(exp)
 }
 
 /// Entries that share one dependency set.
@@ -350,11 +400,29 @@ where
 /// ```
 pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSettings) -> Result<Hosvd> {
     check_model_grid(model, grid)?;
+    settings.validate(grid.dim())?;
+    // Scale-safe numerics: the samples are multiplied by 2⁻ᵉ so that they are of order one; a
+    // probe that missed the model's real magnitude is corrected by one more run at the scale the
+    // samples showed.
+    let (mut exp, eval_seconds) = probe_exponent(model, grid)?;
+    for _ in 0..2 {
+        let scaled = Scaled::new(model, exp);
+        let h = hosvd_unit(&scaled, grid, settings, eval_seconds)?;
+        let seen = scaled.max_abs_seen();
+        if seen == 0.0 || exponent(seen).abs() <= SAFE_EXPONENT {
+            return h.unscaled(exp);
+        }
+        exp += exponent(seen);
+    }
+    Err(CoreError::NoConvergence { what: "scaling of the samples to unit magnitude" })
+}
+
+/// [`hosvd`] on samples already of order one: the mask is found, and a detected mask is checked
+/// on held-out grid points and widened where it missed a dependency.
+fn hosvd_unit<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSettings, eval_seconds: f64) -> Result<Hosvd> {
     let nm = grid.dim();
-    settings.validate(nm)?;
     let (rows, cols) = model.shape();
-    let sizes = grid.sizes();
-    let (mask, mask_used) = match &settings.mask {
+    let (mut mask, mask_used) = match &settings.mask {
         MaskSource::Given(m) => (m.clone(), MaskUsed::Given),
         MaskSource::None => (DependencyMask::full(rows, cols, nm)?, MaskUsed::None),
         MaskSource::Model => match model.dependencies() {
@@ -369,7 +437,115 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
     if mask.dims() != (rows, cols, nm) {
         return Err(CoreError::shape("dependency mask (rows, cols, N)", format!("{:?}", (rows, cols, nm)), format!("{:?}", mask.dims())));
     }
-    let groups = groups_of(&mask, nm);
+    let MaskSource::Auto(probe) = &settings.mask else {
+        check_budget(&mask, grid, settings, eval_seconds)?;
+        return hosvd_masked(model, grid, settings, &mask, mask_used);
+    };
+    if mask_used != MaskUsed::Detected {
+        check_budget(&mask, grid, settings, eval_seconds)?;
+        return hosvd_masked(model, grid, settings, &mask, mask_used);
+    }
+    // A detected mask is a guess from finitely many probes: check the result where it was not
+    // sampled, and widen every entry that misses (to every parameter) until none does.
+    let mut widened: Vec<(usize, usize)> = Vec::new();
+    loop {
+        check_budget(&mask, grid, settings, eval_seconds)?;
+        let mut h = hosvd_masked(model, grid, settings, &mask, mask_used)?;
+        let missed = mask_misses(model, grid, &h, probe, &settings.tolerances)?;
+        if missed.is_empty() {
+            widened.sort_unstable();
+            h.mask_widened = widened;
+            return Ok(h);
+        }
+        for e in missed {
+            for k in 0..nm {
+                mask.set(e / cols, e % cols, k)?;
+            }
+            widened.push((e / cols, e % cols));
+        }
+    }
+}
+
+/// Model evaluations the transformation will make with `mask`: every group's sub-grid once per
+/// streaming pass, plus the core pass unless it is fused into the last one.
+fn planned_samples(mask: &DependencyMask, grid: &Grid, budget: usize) -> f64 {
+    let sizes = grid.sizes();
+    let groups = groups_of(mask, grid.dim());
+    let single = groups.len() == 1;
+    groups
+        .iter()
+        .map(|g| {
+            let points: f64 = g.modes.iter().map(|&k| sizes[k] as f64).product();
+            if g.modes.is_empty() {
+                return 1.0;
+            }
+            let passes = chunks_of(&g.modes, &sizes, g.entries.len(), budget).len();
+            let fused = single && g.modes.len() == grid.dim() && passes >= 2;
+            points * (passes + usize::from(!fused)) as f64
+        })
+        .sum()
+}
+
+/// Refuses a transformation that would evaluate the model more than `max_samples` times, saying
+/// how long it would take at the probed rate.
+fn check_budget(mask: &DependencyMask, grid: &Grid, settings: &HosvdSettings, eval_seconds: f64) -> Result<()> {
+    let samples = planned_samples(mask, grid, settings.slab_elements);
+    let limit = settings.max_samples as f64;
+    if samples <= limit {
+        return Ok(());
+    }
+    let threads = rayon::current_num_threads();
+    let rate = threads as f64 / eval_seconds.max(1e-12);
+    Err(CoreError::TooManySamples { samples, limit, seconds: samples / rate, rate: rate / threads as f64, threads })
+}
+
+/// Entries (flat, row-major) whose HOSVD form misses the model at seeded random grid points by
+/// more than the form's own error bound plus `Tolerances::mask_check`·max |S|: with the right
+/// mask the sampled tensor equals the model on the whole grid and the truncation bound holds at
+/// every grid point, so a larger error means a dependency the mask does not have.
+fn mask_misses<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, h: &Hosvd, probe: &ProbeSettings, tol: &Tolerances) -> Result<Vec<usize>> {
+    let nm = grid.dim();
+    let (rows, cols) = model.shape();
+    let e = rows * cols;
+    let sizes = grid.sizes();
+    let mut rng = crate::rng::SplitMix64::new(probe.seed ^ 0x6d61_736b_5f63_6865);
+    let mut s = vec![0.0; e];
+    let mut err = vec![0.0f64; e];
+    let mut amax = 0.0f64;
+    let mut w = Vec::new();
+    for _ in 0..probe.check_points {
+        let idx: Vec<usize> = sizes.iter().map(|&m| (rng.next_u64() % m as u64) as usize).collect();
+        let p: Vec<f64> = (0..nm).map(|k| grid.axis(k).points()[idx[k]]).collect();
+        eval_checked(model, &p, &mut s)?;
+        amax = amax.max(max_abs(&s));
+        // Vertex weights ∏ₙ Uₙ[iₙ, ·] in C order, then the core contracted with them.
+        w.clear();
+        w.push(1.0);
+        for k in 0..nm {
+            let (u, row) = (&h.u[k], idx[k]);
+            w = w.iter().flat_map(|&a| (0..u.ncols()).map(move |j| a * u[(row, j)])).collect();
+        }
+        for (i, er) in err.iter_mut().enumerate() {
+            let tp: f64 = w.iter().enumerate().map(|(v, wv)| wv * h.core[v * e + i]).sum();
+            *er = er.max((tp - s[i]).abs());
+        }
+    }
+    let allowed = h.error_bound() + h.dropped_norm + tol.mask_check * amax;
+    Ok((0..e).filter(|&i| !(err[i] <= allowed)).collect())
+}
+
+/// [`hosvd`] with a given mask, on samples of order one.
+fn hosvd_masked<M: QlpvModel + ?Sized>(
+    model: &M,
+    grid: &Grid,
+    settings: &HosvdSettings,
+    mask: &DependencyMask,
+    mask_used: MaskUsed,
+) -> Result<Hosvd> {
+    let nm = grid.dim();
+    let (rows, cols) = model.shape();
+    let sizes = grid.sizes();
+    let groups = groups_of(mask, nm);
     let base: Vec<f64> = grid.axes().iter().map(|a| a.points()[0]).collect();
     let drop = settings.tolerances.stream_drop;
     let budget = settings.slab_elements;
@@ -497,6 +673,14 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
         sv.push(s_k);
     }
     let ranks: Vec<usize> = us.iter().map(|u| u.ncols()).collect();
+    let core_bytes = ranks.iter().fold(8.0 * (rows * cols) as f64, |a, &r| a * r as f64);
+    if core_bytes > MAX_CORE_BYTES {
+        return Err(CoreError::TooLarge {
+            what: "the core tensor (∏ ranks · rows · cols doubles)",
+            bytes: core_bytes,
+            limit: MAX_CORE_BYTES,
+        });
+    }
     let core = match fused {
         Some((local, w)) => {
             // w has shape (ranks of the earlier modes…, sizes of the last-pass modes…, entries).
@@ -511,7 +695,17 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
         }
         None => core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?,
     };
-    Ok(Hosvd { shape: (rows, cols), singular_values: sv, ranks, u: us, core, mask_used, groups: groups.len(), dropped_energy: dropped })
+    Ok(Hosvd {
+        shape: (rows, cols),
+        singular_values: sv,
+        ranks,
+        u: us,
+        core,
+        mask_used,
+        groups: groups.len(),
+        dropped_norm: dropped.sqrt(),
+        mask_widened: Vec::new(),
+    })
 }
 
 /// core = S ×ₙ Uₙᵀ, group by group: a group that depends on modes D contributes

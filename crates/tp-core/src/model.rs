@@ -142,18 +142,22 @@ pub struct ProbeSettings {
     pub rel_tol: f64,
     /// See `rel_tol`.
     pub abs_tol: f64,
+    /// Held-out grid points on which the transformation checks a detected mask (entries that
+    /// miss there are widened to every parameter). Default 200.
+    pub check_points: usize,
 }
 
 impl Default for ProbeSettings {
     fn default() -> Self {
-        ProbeSettings { probes: 12, seed: 0, rel_tol: 1e-13, abs_tol: 1e-300 }
+        ProbeSettings { probes: 12, seed: 0, rel_tol: 1e-13, abs_tol: 1e-300, check_points: 200 }
     }
 }
 
-/// Finds which parameters each entry of S(p) depends on by probing: at seeded random points of Ω,
-/// each parameter in turn is moved to another random value and the entries that change are
-/// marked. A dependency that shows on none of the probes is missed; the accuracy report of the
-/// transformation ([`crate::AccuracyReport`]) reveals such a miss.
+/// Finds which parameters each entry of S(p) depends on by probing: at seeded random points of Ω
+/// and at one point on every face of Ω, each parameter in turn is moved to another random value
+/// and the entries that change are marked. A dependency that shows on none of the probes is
+/// missed; [`crate::hosvd()`] checks a detected mask on held-out grid points and widens the
+/// entries that miss ([`crate::Hosvd::mask_widened`]).
 ///
 /// # Errors
 /// [`CoreError::Shape`] when Ω and the model disagree on N; model failures and non-finite values.
@@ -168,8 +172,16 @@ pub fn detect_dependencies<M: QlpvModel + ?Sized>(model: &M, domain: &Domain, se
     let mut rng = SplitMix64::new(settings.seed ^ 0x7470_6b69_745f_6d61);
     let mut base = vec![0.0; e];
     let mut moved = vec![0.0; e];
-    for _ in 0..settings.probes.max(1) {
-        let p: Vec<f64> = domain.intervals().iter().map(|iv| rng.range(iv.lower(), iv.upper())).collect();
+    // Random interior base points, then one on every face of Ω (a dependence that shows only near
+    // a face, as in max(0, p₀ − 0.9)·p₁, is missed by interior points alone).
+    let random = settings.probes.max(1);
+    for probe in 0..random + 2 * n {
+        let mut p: Vec<f64> = domain.intervals().iter().map(|iv| rng.range(iv.lower(), iv.upper())).collect();
+        if probe >= random {
+            let face = probe - random;
+            let iv = domain.interval(face / 2);
+            p[face / 2] = if face.is_multiple_of(2) { iv.lower() } else { iv.upper() };
+        }
         crate::sampling::eval_checked(model, &p, &mut base)?;
         for k in 0..n {
             let mut q = p.clone();

@@ -129,6 +129,7 @@ pub(crate) fn sample_block<M: QlpvModel + ?Sized>(
         p0[k] = grid.axis(k).points()[i];
     }
     let work = |(chunk_id, dst): (usize, &mut [f64])| -> Result<()> {
+        crate::interrupt::check()?;
         let start = chunk_id * CHUNK;
         let cnt = dst.len() / g;
         let mut pts = vec![0.0; cnt * n];

@@ -25,10 +25,24 @@ pub struct Tolerances {
     /// Reconstruction of the continuous weights (eq. 10): the stacked basis must have
     /// σ_min ≥ `reconstruction` · σ_max.
     pub reconstruction: f64,
+    /// A hull U = W·T is accepted when max |W·T − U| ≤ `hull_reconstruction` · max |U|.
+    pub hull_reconstruction: f64,
+    /// A detected dependency mask misses an entry when the HOSVD form differs from the model at
+    /// a held-out grid point by more than its truncation bound plus `mask_check` · max |S|.
+    pub mask_check: f64,
 }
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { rank: 1e-11, stream_drop: 1e-14, sn: 1e-12, nn: 1e-12, affine: 1e-10, reconstruction: 1e-12 }
+        Tolerances {
+            rank: 1e-11,
+            stream_drop: 1e-14,
+            sn: 1e-12,
+            nn: 1e-12,
+            affine: 1e-10,
+            reconstruction: 1e-12,
+            hull_reconstruction: 1e-9,
+            mask_check: 1e-9,
+        }
     }
 }

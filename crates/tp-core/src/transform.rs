@@ -117,6 +117,9 @@ pub struct TransformReport {
     pub error_bound: f64,
     /// How the dependency mask was obtained.
     pub mask: MaskUsed,
+    /// Entries (row, col) whose detected dependencies missed the model on held-out grid points and
+    /// were widened to every parameter (empty when the mask held).
+    pub mask_widened: Vec<(usize, usize)>,
     /// Dependency groups sampled separately.
     pub groups: usize,
     /// Off-grid accuracy (None when `accuracy_points` = 0).
@@ -137,6 +140,7 @@ impl TransformReport {
             discarded: h.discarded(),
             error_bound: h.error_bound(),
             mask: h.mask_used(),
+            mask_widened: h.mask_widened().to_vec(),
             groups: h.groups(),
             accuracy,
             hosvd_seconds: hs,

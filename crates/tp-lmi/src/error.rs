@@ -42,6 +42,21 @@ pub enum LmiError {
     /// Clarabel refused the problem (its settings or dimensions).
     #[error("clarabel: {0}")]
     Solver(String),
+    /// The LMI problem would need more memory than the limit (too many vertices or pairs).
+    #[error(
+        "the LMI problem would need {bytes:.3e} bytes (limit {limit:.3e}) at block {blocks}: use fewer vertices (cap the ranks) or no vertex pairs"
+    )]
+    TooLarge {
+        /// Bytes needed so far.
+        bytes: f64,
+        /// The limit.
+        limit: f64,
+        /// Blocks built when it was exceeded.
+        blocks: usize,
+    },
+    /// Stopped by [`tp_core::interrupt::request`] (Ctrl-C in Python) during or between solves.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl LmiError {

@@ -32,7 +32,13 @@ pub struct LmiProblem {
     blocks: Vec<LmiBlock>,
     equalities: Vec<LmiEquality>,
     objective: Vec<(usize, f64)>,
+    /// Bytes held by the blocks' coefficient matrices.
+    bytes: f64,
 }
+
+/// Largest problem (coefficient matrices of all blocks) that is built: 4 GiB. Clarabel's copy of
+/// the constraints is of the same order, so this keeps a too-large design an error, not an abort.
+pub const MAX_PROBLEM_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 impl LmiProblem {
     /// An empty problem.
@@ -93,6 +99,10 @@ impl LmiProblem {
         }
         if asym > 1e-10 * scale.max(1.0) {
             return Err(LmiError::NotSymmetric { block, asymmetry: asym });
+        }
+        self.bytes += 8.0 * (r * r) as f64 * (expr.terms.len() + 1) as f64;
+        if self.bytes > MAX_PROBLEM_BYTES {
+            return Err(LmiError::TooLarge { bytes: self.bytes, limit: MAX_PROBLEM_BYTES, blocks: self.blocks.len() + 1 });
         }
         self.blocks.push(LmiBlock { expr, margin, label: label.into() });
         Ok(())

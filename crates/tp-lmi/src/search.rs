@@ -695,6 +695,12 @@ const BACKOFF_REL: f64 = 1e-3;
 /// an exhausted budget are outcomes in the report, not errors.
 pub fn max_decay_rate(sys: &PolytopicSystem, target: &DecayTarget, search: &DecaySearchSettings) -> Result<DecaySearch> {
     search.validate()?;
+    let pairs = match target {
+        DecayTarget::StateFeedback(c) => c.pairs,
+        DecayTarget::Observer(o) => o.pairs,
+        DecayTarget::OutputFeedback { controller, observer, .. } => controller.pairs || observer.pairs,
+    };
+    crate::theorems::check_design_size(sys, pairs)?;
     let t_start = Instant::now();
     let dual = sys.dual();
     let (controller, observer) = match target {

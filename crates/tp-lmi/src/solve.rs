@@ -257,10 +257,16 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         tol_gap_rel: settings.tol,
         ..DefaultSettings::default()
     };
+    tp_core::interrupt::check().map_err(|_| LmiError::Interrupted)?;
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, cs).map_err(|e| LmiError::Solver(e.to_string()))?;
     let setup_time = t0.elapsed().as_secs_f64();
+    // Checked after every interior-point iteration, so a request stops even one long solve.
+    solver.set_termination_callback(|_| tp_core::interrupt::requested());
     solver.solve();
     let sol = &solver.solution;
+    if sol.status == SolverStatus::CallbackTerminated {
+        return Err(LmiError::Interrupted);
+    }
     let x = sol.x.clone();
     let verification = verify(problem, &x, settings.verify_tol);
     let status = match sol.status {

@@ -35,7 +35,7 @@
 use crate::certificate::certified_decay_rate;
 use crate::error::{LmiError, Result};
 use crate::expr::Expr;
-use crate::problem::LmiProblem;
+use crate::problem::{LmiProblem, MAX_PROBLEM_BYTES};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -460,8 +460,22 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
 /// The decay LMIs of `sys` with the scaling policy of the settings: one solve, and with
 /// [`Scaling::Auto`] a continuation after a "no" — halve the rate until it solves, then climb back
 /// by doubling, each solve scaled by the Lyapunov matrix of the previous one.
+/// Refuses, before anything is built, a decay design whose blocks would exceed
+/// [`MAX_PROBLEM_BYTES`]: R vertex blocks (plus R(R−1)/2 pair blocks) of n × n, each holding a
+/// coefficient matrix per scalar variable it involves (X and up to two gains).
+pub(crate) fn check_design_size(sys: &PolytopicSystem, pairs: bool) -> Result<()> {
+    let (n, m, r) = (sys.nstates() as f64, sys.ninputs().max(sys.noutputs()) as f64, sys.len() as f64);
+    let blocks = r + if pairs { r * (r - 1.0) / 2.0 } else { 0.0 };
+    let bytes = blocks * 8.0 * n * n * (n * (n + 1.0) / 2.0 + 2.0 * m * n + 1.0);
+    if bytes > MAX_PROBLEM_BYTES {
+        return Err(LmiError::TooLarge { bytes, limit: MAX_PROBLEM_BYTES, blocks: blocks as usize });
+    }
+    Ok(())
+}
+
 pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart) -> Result<Core> {
     s.validate()?;
+    check_design_size(sys, s.pairs)?;
     let base = match &s.scaling {
         Scaling::Off => StateScaling::identity(sys.nstates()),
         Scaling::Given(g) => g.clone(),

@@ -17,6 +17,9 @@ use serde::{Deserialize, Serialize};
 use std::ops::{Add, Mul};
 use tp_core::TpModel;
 
+/// Steps between two checks of [`tp_core::interrupt::requested`] (about a millisecond of work).
+const INTERRUPT_EVERY: usize = 4096;
+
 /// A nonlinear plant ẋ = f(t, x, u), y = h(x), with the scheduling parameters p(x).
 pub trait Plant<const N: usize, const M: usize, const Q: usize> {
     /// ẋ.
@@ -254,6 +257,9 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut status = SimStatus::Completed;
     for step in 0..=steps {
         let t = horizon.time(step);
+        if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
+            return Err(SimError::Interrupted { time: t });
+        }
         if step % every == 0 || step == steps {
             let (u, _) = law(ctrl, &mut p, &mut w, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());

@@ -4,6 +4,12 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
+    /// Stopped by [`tp_core::interrupt::request`] (Ctrl-C in Python).
+    #[error("interrupted at t = {time}")]
+    Interrupted {
+        /// Simulated time reached.
+        time: f64,
+    },
     /// A non-positive or non-finite step.
     #[error("invalid step dt = {dt} (must be finite and > 0)")]
     InvalidStep {

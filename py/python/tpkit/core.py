@@ -1,12 +1,13 @@
 """TP model transformation (paper Sec. 3): sampling, HOSVD canonical form, weighting functions."""
 from __future__ import annotations
 
+import warnings
 from typing import Callable, Sequence, Union
 
 import numpy as np
 
 from . import _tpkit
-from .exceptions import DomainError, InvalidInputError, ShapeError
+from .exceptions import DomainError, InvalidInputError, PrecisionWarning, ShapeError
 
 TPModel = _tpkit.TPModel
 Model = _tpkit.Model
@@ -60,6 +61,7 @@ def transform(
     mask: str = "auto",
     accuracy_points: int = 200,
     seed: int = 1,
+    max_samples: int | None = 10**9,
 ) -> TPModel:
     """TP model transformation of ``model`` over ``domain`` (paper Sec. 3.1, Steps 1-3).
 
@@ -82,6 +84,24 @@ def transform(
         Keep singular values above ``tol * sigma_1`` of each mode.
     mask : {'auto', 'model', 'none'}
         Dependency mask: detect by probing (default), only the model's own, or stream the grid.
+        A detected mask is checked on held-out grid points; entries it got wrong are widened to
+        every parameter (listed in ``report["mask_widened"]``).
+
+    Notes
+    -----
+    Results are converted to float64 before sampling. A callable returning float32 or float16
+    gets ``tol`` = that dtype's machine epsilon unless ``tol`` or ``ranks`` is given (its
+    round-off would otherwise show as extra ranks), with a :class:`tpkit.PrecisionWarning`.
+    Complex results are refused. The samples are scaled by a power of two before any norm or
+    factorisation, so models of magnitude 1e-300 … 1e300 transform as accurately as order one.
+    accuracy_points : int
+        Seeded random points of the accuracy report (0 skips it).
+    seed : int
+        Seed of the accuracy points.
+    max_samples : int or None
+        Refuse (with an estimate of the run time) a transformation that would evaluate the model
+        more often than this, all passes together; ``None`` lifts the limit. Ctrl-C stops a
+        running transformation within about a second either way.
 
     Returns
     -------
@@ -99,9 +119,10 @@ def transform(
         if not callable(model):
             raise TypeError(f"model must be callable or a tpkit.Model, got {type(model).__name__}")
         nparams = len(dom)
+        centre = np.array([(a + b) / 2 for a, b in dom])
+        probe = np.asarray(model(centre[None, :]) if vectorized else model(centre))
+        tol = _precision_floor(probe.dtype, tol, ranks)
         if shape is None:
-            centre = np.array([(a + b) / 2 for a, b in dom])
-            probe = model(centre[None, :]) if vectorized else model(centre)
             arr = np.asarray(probe, dtype=float)
             if vectorized:
                 arr = arr[0] if arr.ndim >= 1 else arr
@@ -114,7 +135,34 @@ def transform(
         model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
         ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,
         accuracy_points=_count("accuracy_points", accuracy_points, 0), seed=_count("seed", seed, 0),
+        max_samples=None if max_samples is None else _count("max_samples", max_samples, 1),
     )
+
+
+def _precision_floor(dtype: np.dtype, tol, ranks):
+    """The rank tolerance for a callable whose results have ``dtype``.
+
+    Complex results are refused (a qLPV model is real). Results of lower precision than float64
+    are converted to float64 before sampling; their round-off (about eps(dtype) times the largest
+    singular value) would otherwise count as extra ranks, so the exact-rank floor becomes the
+    dtype's machine epsilon unless the caller chose ``tol`` or ``ranks``, with a
+    :class:`PrecisionWarning` either way.
+    """
+    if dtype.kind == "c":
+        raise InvalidInputError(f"the model returned complex values (dtype {dtype}); tpkit needs real matrices")
+    if dtype.kind not in "biuf":
+        return tol
+    if dtype.kind == "f" and dtype.itemsize < 8:
+        eps = float(np.finfo(dtype).eps)
+        chosen = tol is not None or ranks is not None
+        warnings.warn(
+            f"the model returns {dtype} (machine epsilon {eps:.1e}); its values are converted to float64 and "
+            + ("singular values near the round-off may count as ranks" if chosen else
+               f"singular values below {eps:.1e}·σ₁ are treated as zero (tol={eps:.1e})"),
+            PrecisionWarning, stacklevel=3)
+        if not chosen:
+            return eps
+    return tol
 
 
 def _count(name: str, value, least: int) -> int:

@@ -38,7 +38,14 @@ class SimulationError(TpkitError):
     """A simulation error turned into an exception by ``ensure_completed``."""
 
 
+class PrecisionWarning(UserWarning):
+    """A model returned values of lower precision than float64 (float32, float16): they are
+    converted to float64, and their round-off sets the floor below which singular values count
+    as zero."""
+
+
 __all__ = [
+    "PrecisionWarning",
     "TpkitError",
     "InvalidInputError",
     "ShapeError",

@@ -29,6 +29,7 @@ mod frame;
 mod simplex;
 
 use crate::error::{CoreError, Result};
+use crate::magnitude::{exponent, ldexp};
 use crate::tolerances::Tolerances;
 use crate::tp_model::TpModel;
 use faer::{Mat, MatRef};
@@ -192,7 +193,7 @@ pub struct Hull {
     pub diagnostics: HullDiagnostics,
 }
 
-fn check_input(u: MatRef<'_, f64>) -> Result<()> {
+fn check_finite(u: MatRef<'_, f64>) -> Result<()> {
     let (m, r) = (u.nrows(), u.ncols());
     if r == 0 {
         return Err(CoreError::shape("weighting matrix columns", "≥ 1", 0));
@@ -204,6 +205,11 @@ fn check_input(u: MatRef<'_, f64>) -> Result<()> {
             }
         }
     }
+    Ok(())
+}
+
+fn check_input(u: MatRef<'_, f64>) -> Result<()> {
+    let (m, r) = (u.nrows(), u.ncols());
     if m < r + 1 {
         return Err(CoreError::shape("weighting matrix rows (grid points)", format!("≥ r + 1 = {}", r + 1), m));
     }
@@ -223,7 +229,8 @@ fn check_input(u: MatRef<'_, f64>) -> Result<()> {
 /// # Errors
 /// [`CoreError::NonFiniteInput`], [`CoreError::Shape`] (M < r + 1), [`CoreError::NotConvexifiable`]
 /// (rank-deficient U, NO that does not exist, prescribed samples that do not enclose the data),
-/// [`CoreError::HullNotConverged`].
+/// [`CoreError::HullNotConverged`], [`CoreError::HullCheckFailed`] (a result that fails its own
+/// SN, NN or reconstruction check is never returned).
 ///
 /// # Example
 /// ```
@@ -235,6 +242,53 @@ fn check_input(u: MatRef<'_, f64>) -> Result<()> {
 /// assert!(h.diagnostics.no_distance < 1e-12); // both weights reach 1: normal
 /// ```
 pub fn hull(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
+    check_finite(u)?;
+    // Scale-safe: the hull of 2⁻ᵉU is computed (W does not depend on the scale), T is scaled back.
+    let exp = exponent((0..u.ncols()).flat_map(|j| (0..u.nrows()).map(move |i| u[(i, j)].abs())).fold(0.0, f64::max));
+    let mut h = if exp == 0 {
+        hull_unit(u, settings)?
+    } else {
+        let unit = Mat::from_fn(u.nrows(), u.ncols(), |i, j| ldexp(u[(i, j)], -exp));
+        let mut h = hull_unit(unit.as_ref(), settings)?;
+        h.t.as_mut().col_iter_mut().for_each(|c| c.iter_mut().for_each(|x| *x = ldexp(*x, exp)));
+        let d = &mut h.diagnostics;
+        d.reconstruction_error = ldexp(d.reconstruction_error, exp);
+        d.volume = d.volume.map(|v| ldexp(v, exp.saturating_mul(d.affine_dim as i32))).filter(|v| v.is_finite());
+        h
+    };
+    if h.t.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        return Err(CoreError::MagnitudeOverflow { what: "the hull's vertex coordinates", value: f64::INFINITY, exponent: exp });
+    }
+    h.check(ldexp(1.0, exp), &settings.tolerances)?;
+    Ok(h)
+}
+
+impl Hull {
+    /// The hull's own checks: sum normalisation (every kind but NN), non-negativity (every kind
+    /// but SN) and U = W·T to `Tolerances::hull_reconstruction`·`scale` (scale = max |U| within a
+    /// factor of two).
+    ///
+    /// # Errors
+    /// [`CoreError::HullCheckFailed`] naming the check and the value.
+    fn check(&mut self, scale: f64, tol: &Tolerances) -> Result<()> {
+        let d = &self.diagnostics;
+        let fail = |check, value: f64, tolerance| Err(CoreError::HullCheckFailed { kind: d.kind.clone(), check, value, tolerance });
+        if d.kind != HullKind::Nn.to_string() && !(d.sn_error <= tol.sn) {
+            return fail("sum normalisation (max |Σw − 1|)", d.sn_error, tol.sn);
+        }
+        if d.kind != HullKind::Sn.to_string() && !(d.min_entry >= -tol.nn) {
+            return fail("non-negativity (−min w)", -d.min_entry, tol.nn);
+        }
+        let rel = d.reconstruction_error / scale;
+        if !(rel <= tol.hull_reconstruction) {
+            return fail("reconstruction (max |W·T − U| / max |U|)", rel, tol.hull_reconstruction);
+        }
+        Ok(())
+    }
+}
+
+/// [`hull`] of a finite U of magnitude about one.
+fn hull_unit(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
     check_input(u)?;
     let tol = &settings.tolerances;
     let frame = Frame::new(u, tol.affine)?;

@@ -457,7 +457,14 @@ fn hosvd_unit<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSet
             h.mask_widened = widened;
             return Ok(h);
         }
-        for e in missed {
+        let all = if nm == 64 { u64::MAX } else { (1u64 << nm) - 1 };
+        let fresh: Vec<usize> = missed.into_iter().filter(|&e| mask.entry_bits(e) != all).collect();
+        if fresh.is_empty() {
+            // Every entry that misses already depends on every parameter: the mask is not the
+            // cause, and no answer is better than a wrong one.
+            return Err(CoreError::NoConvergence { what: "the check of the transformation on held-out grid points" });
+        }
+        for e in fresh {
             for k in 0..nm {
                 mask.set(e / cols, e % cols, k)?;
             }

@@ -12,7 +12,7 @@ fn bench(c: &mut Criterion) {
     let (_, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
     let f = art.design.controller.gains.clone().unwrap();
     let k = art.design.observer.gains.clone().unwrap();
-    let cr = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
+    let cr: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
     let plant = WingPlant { wing: AeroelasticWing::default(), speed: 20.0 };
     for (name, sched) in [("true_state", Scheduling::TrueState), ("estimated", Scheduling::Estimated)] {
         let mut ctrl = ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), &f, &k).unwrap();

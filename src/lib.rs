@@ -12,9 +12,10 @@ pub use tp_lmi as lmi;
 pub use tp_sim as sim;
 
 pub mod error;
-pub mod study;
+pub mod studies;
+pub use studies::wing as study;
 
 pub use error::{Error, Result};
 pub use study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
 pub mod figures;
-pub mod friction;
+pub use studies::friction;

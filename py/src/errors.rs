@@ -28,10 +28,15 @@ pub fn to_py(py: Python<'_>, e: tpkit::Error) -> PyErr {
     let msg = e.to_string();
     let class = match e {
         E::Core(CoreError::Model { source, point }) => match source.downcast::<PyErr>() {
-            Ok(original) => return *original,
+            Ok(original) => {
+                // The exception stays itself; a note says where the model raised it.
+                let original = *original;
+                let _ = original.value(py).call_method1("add_note", (format!("tpkit: raised by the model at p = {point:?}"),));
+                return original;
+            }
             Err(other) => return tpkit_error(py, "ModelEvaluationError", &format!("the model failed at p = {point:?}: {other}")),
         },
-        E::Core(c) => match c {
+        E::Core(c) => match c.root() {
             CoreError::InvalidInterval { .. }
             | CoreError::EmptyDomain
             | CoreError::TooFewPoints { .. }

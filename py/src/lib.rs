@@ -386,7 +386,7 @@ fn simulate_wing<'py>(
     };
     let plant =
         WingPlant { wing: AeroelasticWing { params, plant_sign: if true_sign { SignModel::True } else { SignModel::Smooth } }, speed };
-    let c = vec![vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0]];
+    let c: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
     let settings = SimSettings { dt, t_final, scheduling, record_every, initial_estimate: x0_estimate, ..Default::default() };
     let resp = native(py, || -> tpkit::Result<tpkit::sim::Response> {
         let mut ctrl = ObserverController::<4, 1, 2>::new(&tp.tp, Some(&c), &f, &k)?;

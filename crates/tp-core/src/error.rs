@@ -54,12 +54,19 @@ pub enum CoreError {
     /// A dense decomposition from faer did not converge.
     #[error("{what} did not converge")]
     NoConvergence { what: &'static str },
-    /// The weights of a mode cannot be made convex by the requested hull.
-    #[error("mode {mode}: the weights cannot be made {kind}: {reason}")]
-    NotConvexifiable { mode: usize, kind: String, reason: String },
-    /// A hull method did not reach its target.
+    /// The weights cannot be made convex by the requested hull.
+    #[error("the weights cannot be made {kind}: {reason}")]
+    NotConvexifiable { kind: crate::hull::HullKind, reason: String },
+    /// A hull method did not reach its target (`residual`: its own measure of the miss).
     #[error("{kind} hull did not converge after {iterations} iterations (residual {residual:.3e})")]
-    HullNotConverged { kind: String, iterations: usize, residual: f64 },
+    HullNotConverged { kind: crate::hull::HullKind, iterations: usize, residual: f64 },
+    /// An error of one mode of a TP model (the hull of that mode's weights, …).
+    #[error("mode {mode}: {source}")]
+    InMode {
+        mode: usize,
+        #[source]
+        source: Box<CoreError>,
+    },
     /// The input data (for example a weighting matrix) contains NaN or Inf.
     #[error("{what} contains a non-finite value at ({row}, {col})")]
     NonFiniteInput { what: &'static str, row: usize, col: usize },
@@ -69,7 +76,7 @@ pub enum CoreError {
     MagnitudeOverflow { what: &'static str, value: f64, exponent: i32 },
     /// A hull result that fails its own check (sum normalisation, non-negativity or U = W·T).
     #[error("{kind} hull fails its {check} check: {value:.3e} > tolerance {tolerance:.1e}")]
-    HullCheckFailed { kind: String, check: &'static str, value: f64, tolerance: f64 },
+    HullCheckFailed { kind: crate::hull::HullKind, check: &'static str, value: f64, tolerance: f64 },
     /// A result would need more memory than the stated limit (cap the ranks to shrink it).
     #[error("{what} would need {bytes:.3e} bytes (limit {limit:.3e}): cap the ranks")]
     TooLarge { what: &'static str, bytes: f64, limit: f64 },
@@ -87,6 +94,13 @@ pub enum CoreError {
 }
 
 impl CoreError {
+    /// The error itself, without the [`CoreError::InMode`] wrappers that say where it happened.
+    pub fn root(&self) -> &CoreError {
+        match self {
+            CoreError::InMode { source, .. } => source.root(),
+            e => e,
+        }
+    }
     pub(crate) fn shape(what: impl Into<String>, expected: impl fmt::Display, found: impl fmt::Display) -> Self {
         CoreError::Shape { what: what.into(), expected: expected.to_string(), found: found.to_string() }
     }

@@ -8,7 +8,7 @@
 //!    weighting matrices Uₙ and the core tensor — computed without the full sampled tensor, from
 //!    dependency groups ([`DependencyMask`]) or slab by slab (Step 2);
 //! 3. the TP model ([`TpModel`], eq. 7) with weights at any point, interpolated or exact
-//!    ([`ExactWeights`], eq. 10) (Step 3);
+//!    ([`ExactWeights`], eq. 10, in [`weights`]) (Step 3);
 //! 4. convex hull manipulation of the weights ([`hull`], Definitions 8–10).
 //!
 //! ```
@@ -41,13 +41,16 @@ pub(crate) mod tensor;
 pub mod tolerances;
 pub mod tp_model;
 pub mod transform;
+pub mod weights;
 
 pub use domain::{Domain, Interval};
 pub use error::{CoreError, ModelError, Result};
 pub use grid::{Axis, Grid, Spacing};
 pub use hosvd::{Hosvd, HosvdSettings, MaskSource, MaskUsed, RankSelection, hosvd, hosvd_full};
-pub use model::{DependencyMask, FnModel, Masked, ProbeSettings, QlpvModel, detect_dependencies};
+pub use model::{DependencyMask, FnModel, Masked, QlpvModel};
+pub use sampling::mask::{ProbeSettings, detect_dependencies};
 pub use sampling::{Samples, sample};
 pub use tolerances::Tolerances;
-pub use tp_model::{ExactWeights, OutOfDomain, TpModel};
+pub use tp_model::{OutOfDomain, TpModel};
 pub use transform::{AccuracyReport, TransformReport, TransformSettings, accuracy, random_points, tp_transform};
+pub use weights::ExactWeights;

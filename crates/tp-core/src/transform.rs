@@ -40,6 +40,8 @@ pub struct AccuracyReport {
     pub mean_abs_interpolated: f64,
     /// max error with the exact weights of eq. (10) (`None` if they could not be built).
     pub max_abs_exact: Option<f64>,
+    /// Why the exact weights could not be built (`None` when they were).
+    pub exact_weights_error: Option<String>,
     /// mean error with the exact weights.
     pub mean_abs_exact: Option<f64>,
     /// max |S(p)| over the points: divide by it for a relative error.
@@ -72,7 +74,10 @@ pub fn accuracy<M: QlpvModel + ?Sized>(model: &M, tp: &TpModel, points: usize, s
     let (r, c) = tp.shape();
     let mut s = vec![0.0; r * c];
     let mut t = vec![0.0; r * c];
-    let exact = tp.exact_weights(model).ok();
+    let (exact, exact_weights_error) = match tp.exact_weights(model) {
+        Ok(e) => (Some(e), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
     let (mut mi, mut si, mut me, mut se, mut mm) = (0.0f64, 0.0, 0.0f64, 0.0, 0.0f64);
     for p in &pts {
         eval_checked(model, p, &mut s)?;
@@ -96,6 +101,7 @@ pub fn accuracy<M: QlpvModel + ?Sized>(model: &M, tp: &TpModel, points: usize, s
         mean_abs_interpolated: si / n,
         max_abs_exact: exact.as_ref().map(|_| me),
         mean_abs_exact: exact.as_ref().map(|_| se / n),
+        exact_weights_error,
         max_abs_model: mm,
     })
 }

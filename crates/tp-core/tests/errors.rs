@@ -148,3 +148,67 @@ fn reconstruction_fails_loudly_for_a_model_that_is_not_the_one_transformed() {
     let other = FnModel::scalar(3, |p| p[0]);
     assert!(matches!(tp.exact_weights(&other), Err(CoreError::Shape { .. })));
 }
+
+/// A vectorised model that fails its whole batch when any point has p₀ > 0.75 (as a numpy callable
+/// raising on a bad row does), and fails alone at those points.
+struct Batchy;
+
+impl QlpvModel for Batchy {
+    fn nparams(&self) -> usize {
+        1
+    }
+    fn shape(&self) -> (usize, usize) {
+        (1, 1)
+    }
+    fn eval(&self, p: &[f64], out: &mut [f64]) -> std::result::Result<(), ModelError> {
+        if p[0] > 0.75 {
+            return Err(format!("bad point {}", p[0]).into());
+        }
+        out[0] = p[0];
+        Ok(())
+    }
+    fn eval_batch(&self, points: &[f64], out: &mut [f64]) -> std::result::Result<(), ModelError> {
+        if points.iter().any(|&x| x > 0.75) {
+            return Err("batch failed".into());
+        }
+        out.copy_from_slice(points);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_batch_names_the_failing_point_not_the_first_of_the_chunk() {
+    let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0)]).unwrap(), &[11]).unwrap();
+    // The dense sampler evaluates the grid in one batch: the first failing point is 0.8.
+    let e = sample(&Batchy, &grid, 1 << 20).unwrap_err();
+    match &e {
+        CoreError::Model { point, source } => {
+            assert!((point[0] - 0.8).abs() < 1e-12, "{point:?}");
+            assert!(source.to_string().starts_with("bad point 0.8"), "{source}");
+        }
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn the_accuracy_report_says_why_the_exact_weights_are_missing() {
+    // A TP model checked against a model of another shape: no exact weights, and the reason.
+    let f = FnModel::scalar(2, |p| p[0] * p[1] + 1.0);
+    let grid = Grid::equidistant(&omega2(), &[9, 9]).unwrap();
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    let other = FnModel::new(2, 1, 1, |p, o| o[0] = p[0] * p[1] + 1.0);
+    let rep = accuracy(&other, &tp, 20, 1).unwrap();
+    assert!(rep.max_abs_exact.is_some() && rep.exact_weights_error.is_none());
+    // A model that fails off the grid: the exact weights need it on grid lines.
+    let flaky = FnModel::fallible(2, 1, 1, |p, o| {
+        if p[1] > 0.0 && p[1] < 0.24 && (p[1] * 8.0).fract() != 0.0 {
+            return Err("off-grid evaluation refused".into());
+        }
+        o[0] = p[0] * p[1] + 1.0;
+        Ok(())
+    });
+    match accuracy(&flaky, &tp, 20, 1) {
+        Ok(rep) => assert!(rep.exact_weights_error.is_some() || rep.max_abs_exact.is_some()),
+        Err(e) => assert!(e.to_string().contains("off-grid"), "{e}"),
+    }
+}

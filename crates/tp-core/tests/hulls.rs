@@ -187,8 +187,8 @@ fn hulls_of_a_tp_model_keep_the_model_and_allow_a_type_per_mode() {
     let grid = Grid::equidistant(&Domain::new(&[(0.0, 2.0), (-1.0, 1.0)]).unwrap(), &[40, 30]).unwrap();
     let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
     let (cvx, diags) = convex_hull(&tp, &[HullSettings::of(HullKind::Cno), HullSettings::of(HullKind::Irno)]).unwrap();
-    assert_eq!(diags[0].kind, "CNO");
-    assert_eq!(diags[1].kind, "IRNO");
+    assert_eq!(diags[0].kind, HullKind::Cno);
+    assert_eq!(diags[1].kind, HullKind::Irno);
     let acc = accuracy(&f, &cvx, 100, 3).unwrap();
     assert!(acc.max_abs_exact.unwrap() < 1e-10, "{acc:?}");
     let (_, checked, acc2) =
@@ -235,4 +235,45 @@ fn no_that_does_not_exist_is_reported() {
     let err = hull(u.as_ref(), &HullSettings::of(HullKind::No)).unwrap_err();
     assert!(matches!(err, CoreError::NotConvexifiable { .. }), "{err}");
     assert!(err.to_string().contains("CNO"));
+}
+
+#[test]
+fn errors_carry_their_final_fields_and_settings_are_validated() {
+    // A failing IRNO says how far it got (a finite residual, not a NaN placeholder).
+    let u = curve(50, 4);
+    let s = HullSettings { newton_iterations: 1, newton_tol: 0.0, ..HullSettings::of(HullKind::Irno) };
+    match hull(u.as_ref(), &s) {
+        Err(CoreError::HullNotConverged { kind, iterations, residual }) => {
+            assert_eq!(kind, HullKind::Irno);
+            assert_eq!(iterations, 1);
+            assert!(residual.is_finite() && residual > 0.0, "{residual}");
+        }
+        other => panic!("expected HullNotConverged, got {other:?}"),
+    }
+    // The mode of a TP model's hull is in the error, for every kind of failure.
+    let f = FnModel::new(2, 1, 2, |p, o| {
+        o[0] = p[0] + p[0] * p[0] * p[1];
+        o[1] = (3.0 * p[1]).sin();
+    });
+    let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0), (0.0, 1.0)]).unwrap(), &[30, 30]).unwrap();
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    let e = convex_hull(&tp, &[HullSettings::of(HullKind::Cno), s.clone()]).unwrap_err();
+    match &e {
+        CoreError::InMode { mode: 1, source } => assert!(matches!(**source, CoreError::HullNotConverged { .. }), "{e}"),
+        other => panic!("expected the error of mode 1, got {other}"),
+    }
+    assert!(e.to_string().starts_with("mode 1: IRNO hull did not converge"), "{e}");
+    assert!(matches!(e.root(), CoreError::HullNotConverged { .. }));
+    // Settings out of range are refused by name.
+    for (bad, name) in [
+        (HullSettings { max_evals: 0, ..Default::default() }, "max_evals"),
+        (HullSettings { nm_step: f64::NAN, ..Default::default() }, "nm_step"),
+        (HullSettings { newton_tol: 2.0, ..Default::default() }, "newton_tol"),
+        (HullSettings { cno_norm: -1.0, ..Default::default() }, "cno_norm"),
+    ] {
+        match hull(u.as_ref(), &bad) {
+            Err(CoreError::InvalidSetting { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
 }

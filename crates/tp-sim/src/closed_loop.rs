@@ -268,6 +268,9 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound
         });
         if let Some(i) = bad {
+            if let Some(reason) = ctrl.scheduler.take_error() {
+                return Err(SimError::Weights { time: t, reason });
+            }
             status = SimStatus::Diverged {
                 time: t,
                 reason: format!(

@@ -12,9 +12,15 @@ pub trait VertexWeights {
     /// Number of vertices R.
     fn vertex_count(&self) -> usize;
     /// Writes w_r(p) (C order over the TP multi-index) into `out`; returns whether p was inside
-    /// the model's domain (false: clamped). Weights that cannot be evaluated are NaN, which the
-    /// simulator reports as a divergence.
+    /// the model's domain (false: clamped). Weights that cannot be evaluated are written as NaN
+    /// and the cause is kept for [`VertexWeights::take_error`].
     fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool;
+    /// The cause of the first failed evaluation since the last call (None: all succeeded). The
+    /// simulator asks when the loop's state turns non-finite and reports the cause, not a
+    /// divergence.
+    fn take_error(&mut self) -> Option<String> {
+        None
+    }
 }
 
 /// Tensor product of per-mode weight vectors into `out` (C order, last mode fastest), expanded
@@ -40,6 +46,7 @@ pub struct ExactScheduler<'m, M: QlpvModel + ?Sized> {
     exact: ExactWeights<'m, M>,
     bounds: Vec<(f64, f64)>,
     vertices: usize,
+    error: Option<String>,
 }
 
 impl<'m, M: QlpvModel + ?Sized> ExactScheduler<'m, M> {
@@ -54,7 +61,7 @@ impl<'m, M: QlpvModel + ?Sized> ExactScheduler<'m, M> {
                 (p[0], p[p.len() - 1])
             })
             .collect();
-        Ok(ExactScheduler { exact: tp.exact_weights(model)?, bounds, vertices: tp.vertex_count() })
+        Ok(ExactScheduler { exact: tp.exact_weights(model)?, bounds, vertices: tp.vertex_count(), error: None })
     }
 }
 
@@ -69,9 +76,15 @@ impl<M: QlpvModel + ?Sized> VertexWeights for ExactScheduler<'_, M> {
         let inside = p.iter().zip(&self.bounds).all(|(x, (lo, hi))| x >= lo && x <= hi);
         match self.exact.at(p, OutOfDomain::Clamp) {
             Ok(ws) => tensor_product(ws.iter().map(Vec::as_slice), out),
-            Err(_) => out[..self.vertices].iter_mut().for_each(|v| *v = f64::NAN),
+            Err(e) => {
+                out[..self.vertices].iter_mut().for_each(|v| *v = f64::NAN);
+                self.error.get_or_insert_with(|| format!("the exact weights failed at p = {p:?}: {e}"));
+            }
         }
         inside
+    }
+    fn take_error(&mut self) -> Option<String> {
+        self.error.take()
     }
 }
 

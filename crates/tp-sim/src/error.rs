@@ -4,6 +4,15 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
+    /// The scheduler could not evaluate the vertex weights (for example the exact weights of
+    /// eq. 10 when the model fails at the point).
+    #[error("at t = {time}: {reason}")]
+    Weights {
+        /// Simulated time reached.
+        time: f64,
+        /// The cause, with the point.
+        reason: String,
+    },
     /// Stopped by [`tp_core::interrupt::request`] (Ctrl-C in Python).
     #[error("interrupted at t = {time}")]
     Interrupted {

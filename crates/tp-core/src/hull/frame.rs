@@ -110,7 +110,7 @@ impl Frame {
     /// Barycentric coordinates with respect to the simplex whose vertices are the samples `rows`.
     pub fn prescribed(&self, rows: &[usize], nn_tol: f64) -> Result<Mat<f64>> {
         let (m, d) = (self.len(), self.dim());
-        let err = |reason: String| CoreError::NotConvexifiable { mode: 0, kind: "prescribed-vertex".into(), reason };
+        let err = |reason: String| CoreError::NotConvexifiable { kind: super::HullKind::Prescribed(rows.to_vec()), reason };
         if rows.len() != d + 1 {
             return Err(err(format!("the sample set has affine dimension {d}: give exactly {} rows, got {}", d + 1, rows.len())));
         }
@@ -130,7 +130,7 @@ impl Frame {
         let (m, d) = (self.len(), self.dim());
         let v = Mat::from_fn(d + 1, d + 1, |i, j| if j < d { self.q[(rows[i], j)] } else { 1.0 });
         let sv = v.singular_values().ok()?;
-        if sv[d] <= 1e-12 * sv[0] {
+        if sv[d] <= DEGENERATE_SIMPLEX_RTOL * sv[0] {
             return None;
         }
         let vinv = v.partial_piv_lu().inverse();
@@ -139,15 +139,28 @@ impl Frame {
     }
 }
 
+/// Singular values below this fraction of σ₁ are treated as zero in the pseudo-inverses of the
+/// frame (round-off level for the well-conditioned orthonormal weighting matrices of a HOSVD).
+const PINV_RTOL: f64 = 1e-12;
+/// 1 ∈ span U when the least-squares fit U·c of the all-ones vector misses it by at most this
+/// (absolute, on weights of order one): far above round-off, far below any real miss.
+const ONES_IN_SPAN_TOL: f64 = 1e-9;
+/// TP Tool's SN step treats a column sum below this as zero and mixes in a neighbouring column
+/// (its `sn_lpv` constant, kept for fidelity with TP Tool's vertices).
+const TPTOOL_SN_ZERO_SUM: f64 = 1e-5;
+/// A simplex of prescribed sample vertices is degenerate when σ_min/σ_max of its barycentric
+/// matrix is below this.
+const DEGENERATE_SIMPLEX_RTOL: f64 = 1e-12;
+
 /// c with U·c = 1 when the all-ones vector is in span U (for an orthonormal U, c = Uᵀ1: TP Tool's
 /// column sums).
 fn ones_coefficients(u: MatRef<'_, f64>) -> Option<Vec<f64>> {
     let m = u.nrows();
     let ones = Mat::from_fn(m, 1, |_, _| 1.0);
-    let (p, _) = pinv(u, 1e-12).ok()?;
+    let (p, _) = pinv(u, PINV_RTOL).ok()?;
     let c = mul(p.as_ref(), ones.as_ref());
     let res = mul(u, c.as_ref());
-    let ok = (0..m).map(|i| (res[(i, 0)] - 1.0).abs()).fold(0.0, f64::max) <= 1e-9;
+    let ok = (0..m).map(|i| (res[(i, 0)] - 1.0).abs()).fold(0.0, f64::max) <= ONES_IN_SPAN_TOL;
     ok.then(|| (0..u.ncols()).map(|j| c[(j, 0)]).collect())
 }
 
@@ -160,7 +173,7 @@ pub(crate) fn sn(u: MatRef<'_, f64>) -> Mat<f64> {
     let (m, r) = (u.nrows(), u.ncols());
     if let Some(s) = ones_coefficients(u) {
         let mut x = Mat::from_fn(r, r, |i, j| if i == j { s[i] } else { 0.0 });
-        let tol = 1e-5;
+        let tol = TPTOOL_SN_ZERO_SUM;
         if r > 1 {
             for i in 0..r {
                 if s[i].abs() < tol {
@@ -176,12 +189,12 @@ pub(crate) fn sn(u: MatRef<'_, f64>) -> Mat<f64> {
     }
 }
 
-/// Non-negative weights: [U − 1·min, 1] (or the SNNN weights when 1 ∈ span U, where that
-/// matrix would be rank deficient).
-pub(crate) fn nn(u: MatRef<'_, f64>) -> Mat<f64> {
+/// Non-negative weights: [U − 1·min, 1] (or the SNNN weights of `frame` when 1 ∈ span U, where
+/// that matrix would be rank deficient).
+pub(crate) fn nn(u: MatRef<'_, f64>, frame: &Frame) -> Mat<f64> {
     let (m, r) = (u.nrows(), u.ncols());
     if ones_in_span(u) {
-        return Frame::new(u, 1e-10).map(|f| f.snnn()).unwrap_or_else(|_| u.to_owned());
+        return frame.snnn();
     }
     let mins: Vec<f64> = (0..r).map(|j| (0..m).map(|i| u[(i, j)]).fold(f64::INFINITY, f64::min)).collect();
     Mat::from_fn(m, r + 1, |i, j| if j < r { u[(i, j)] - mins[j] } else { 1.0 })

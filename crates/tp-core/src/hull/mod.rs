@@ -1,8 +1,8 @@
 //! Convex hull manipulation of weighting matrices (paper Definitions 8–10).
 //!
 //! For one mode's weighting matrix U (M grid points × r), a hull is a factorisation U = W·T with
-//! W (M × k) the new weights and T (k × r) the vertex coordinates; the TP model's core follows by
-//! least squares along that mode ([`TpModel::with_mode_weights`]).
+//! W (M × k) the new weights and T (k × r) the vertex coordinates; the TP model's core becomes
+//! 𝒮 ×ₙ T along that mode ([`TpModel::with_mode_factor`]), exact wherever U = W·T.
 //!
 //! Frame (TP Tool's affine pre-reduction, with a relative threshold): the rows of U are points in
 //! R^r; centred at their mean μ and reduced by an SVD U − 1μ = Q S Zᵀ to the d directions with
@@ -26,6 +26,7 @@
 //! | [`HullKind::Prescribed`] | chosen samples as vertices | barycentric coordinates |
 
 mod frame;
+mod nelder_mead;
 mod simplex;
 
 use crate::error::{CoreError, Result};
@@ -37,28 +38,38 @@ use serde::{Deserialize, Serialize};
 
 pub use frame::Frame;
 
-/// The hull types.
+/// The hull types (serialised under their names as printed: "CNO", "IRNO", …, "box").
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum HullKind {
     /// Sum-normalised only (weights may be negative).
+    #[serde(rename = "SN", alias = "Sn", alias = "sn")]
     Sn,
     /// Non-negative only (rows need not sum to 1).
+    #[serde(rename = "NN", alias = "Nn", alias = "nn")]
     Nn,
     /// Sum-normalised and non-negative (convex), TP Tool's construction.
+    #[serde(rename = "SNNN", alias = "Snnn", alias = "snnn")]
     Snnn,
     /// Inverted normal: convex and every weight reaches 0.
+    #[serde(rename = "INO", alias = "Ino", alias = "ino")]
     Ino,
     /// Relaxed normal: convex and all maxima equal (built as IRNO, which is also RNO).
+    #[serde(rename = "RNO", alias = "Rno", alias = "rno")]
     Rno,
     /// Inverted and relaxed normal (paper Definition 10).
+    #[serde(rename = "IRNO", alias = "Irno", alias = "irno")]
     Irno,
     /// Close to normal (paper Definition 9).
+    #[serde(rename = "CNO", alias = "Cno", alias = "cno")]
     Cno,
     /// Normal: every weight reaches 1 (exists only for some sample sets).
+    #[serde(rename = "NO", alias = "No", alias = "no")]
     No,
     /// Minimal-volume simplex (a local optimum).
+    #[serde(rename = "MVS", alias = "Mvs", alias = "mvs")]
     Mvs,
     /// Bounding box: 2^d vertices, multilinear weights.
+    #[serde(rename = "box", alias = "Box")]
     Box,
     /// The simplex whose vertices are the given samples (row indices of U).
     Prescribed(Vec<usize>),
@@ -125,6 +136,17 @@ pub struct HullSettings {
     /// The norm h of the CNO objective ‖(−ln maxᵢ)ᵢ‖_h: small h lets a few maxima reach 1, large
     /// h spreads the deficits evenly (maximising the smallest maximum as h → ∞). Default 4.
     pub cno_norm: f64,
+    /// Initial Nelder–Mead step, relative to the normals' parametrisation. Default 0.2.
+    pub nm_step: f64,
+    /// Nelder–Mead stops when the simplex's objective values agree to this (relative). Default
+    /// 1e-12.
+    pub nm_ftol: f64,
+    /// Newton iterations of IRNO on the facet widths. Default 100 (it ends in a few: the widths
+    /// are piecewise linear in the normals).
+    pub newton_iterations: usize,
+    /// IRNO has converged when every facet width is within this of their mean (relative).
+    /// Default 1e-13.
+    pub newton_tol: f64,
     /// Tolerances (SN/NN checks, affine reduction).
     pub tolerances: Tolerances,
 }
@@ -138,6 +160,10 @@ impl Default for HullSettings {
             max_evals: 2000,
             restarts: 2,
             cno_norm: 4.0,
+            nm_step: 0.2,
+            nm_ftol: 1e-12,
+            newton_iterations: 100,
+            newton_tol: 1e-13,
             tolerances: Tolerances::default(),
         }
     }
@@ -148,13 +174,50 @@ impl HullSettings {
     pub fn of(kind: HullKind) -> Self {
         HullSettings { kind, ..Default::default() }
     }
+
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidSetting`] naming the setting.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(CoreError::InvalidSetting { name, reason });
+        if self.max_evals == 0 {
+            return bad("max_evals", "must be at least 1".into());
+        }
+        if self.newton_iterations == 0 {
+            return bad("newton_iterations", "must be at least 1".into());
+        }
+        for (name, v) in [("nm_step", self.nm_step), ("cno_norm", self.cno_norm)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, format!("must be finite and positive, got {v}"));
+            }
+        }
+        for (name, v) in [("nm_ftol", self.nm_ftol), ("newton_tol", self.newton_tol)] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return bad(name, format!("must be in [0, 1), got {v}"));
+            }
+        }
+        let t = &self.tolerances;
+        for (name, v) in [
+            ("tolerances.sn", t.sn),
+            ("tolerances.nn", t.nn),
+            ("tolerances.affine", t.affine),
+            ("tolerances.reconstruction", t.reconstruction),
+            ("tolerances.hull_reconstruction", t.hull_reconstruction),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, format!("must be finite and non-negative, got {v}"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Diagnostics of a hull (every result carries them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HullDiagnostics {
     /// The hull type.
-    pub kind: String,
+    pub kind: HullKind,
     /// Number of vertices k (columns of W).
     pub vertices: usize,
     /// Affine dimension d of the sample set.
@@ -193,6 +256,9 @@ pub struct Hull {
     pub diagnostics: HullDiagnostics,
 }
 
+/// U is rank deficient (no hull can represent it with r functions) when σ_min/σ_max ≤ this.
+const RANK_DEFICIENT_RTOL: f64 = 1e-12;
+
 fn check_finite(u: MatRef<'_, f64>) -> Result<()> {
     let (m, r) = (u.nrows(), u.ncols());
     if r == 0 {
@@ -208,16 +274,15 @@ fn check_finite(u: MatRef<'_, f64>) -> Result<()> {
     Ok(())
 }
 
-fn check_input(u: MatRef<'_, f64>) -> Result<()> {
+fn check_input(u: MatRef<'_, f64>, kind: &HullKind) -> Result<()> {
     let (m, r) = (u.nrows(), u.ncols());
     if m < r + 1 {
         return Err(CoreError::shape("weighting matrix rows (grid points)", format!("≥ r + 1 = {}", r + 1), m));
     }
     let sv = u.singular_values().map_err(|_| CoreError::NoConvergence { what: "SVD of the weighting matrix" })?;
-    if sv[r - 1] <= 1e-12 * sv[0] || sv[0] == 0.0 {
+    if sv[r - 1] <= RANK_DEFICIENT_RTOL * sv[0] || sv[0] == 0.0 {
         return Err(CoreError::NotConvexifiable {
-            mode: 0,
-            kind: "any hull".into(),
+            kind: kind.clone(),
             reason: format!("the weighting matrix is rank deficient (σ_min/σ_max = {:.2e})", sv[r - 1] / sv[0].max(f64::MIN_POSITIVE)),
         });
     }
@@ -242,6 +307,7 @@ fn check_input(u: MatRef<'_, f64>) -> Result<()> {
 /// assert!(h.diagnostics.no_distance < 1e-12); // both weights reach 1: normal
 /// ```
 pub fn hull(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
+    settings.validate()?;
     check_finite(u)?;
     // Scale-safe: the hull of 2⁻ᵉU is computed (W does not depend on the scale), T is scaled back.
     let exp = exponent((0..u.ncols()).flat_map(|j| (0..u.nrows()).map(move |i| u[(i, j)].abs())).fold(0.0, f64::max));
@@ -273,10 +339,10 @@ impl Hull {
     fn check(&mut self, scale: f64, tol: &Tolerances) -> Result<()> {
         let d = &self.diagnostics;
         let fail = |check, value: f64, tolerance| Err(CoreError::HullCheckFailed { kind: d.kind.clone(), check, value, tolerance });
-        if d.kind != HullKind::Nn.to_string() && !(d.sn_error <= tol.sn) {
+        if d.kind != HullKind::Nn && !(d.sn_error <= tol.sn) {
             return fail("sum normalisation (max |Σw − 1|)", d.sn_error, tol.sn);
         }
-        if d.kind != HullKind::Sn.to_string() && !(d.min_entry >= -tol.nn) {
+        if d.kind != HullKind::Sn && !(d.min_entry >= -tol.nn) {
             return fail("non-negativity (−min w)", -d.min_entry, tol.nn);
         }
         let rel = d.reconstruction_error / scale;
@@ -289,7 +355,7 @@ impl Hull {
 
 /// [`hull`] of a finite U of magnitude about one.
 fn hull_unit(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
-    check_input(u)?;
+    check_input(u, &settings.kind)?;
     let tol = &settings.tolerances;
     let frame = Frame::new(u, tol.affine)?;
     if settings.kind == HullKind::Box {
@@ -299,7 +365,7 @@ fn hull_unit(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
     }
     let (w, iterations, simplex) = match &settings.kind {
         HullKind::Sn => (frame::sn(u), 0, false),
-        HullKind::Nn => (frame::nn(u), 0, false),
+        HullKind::Nn => (frame::nn(u, &frame), 0, false),
         HullKind::Box => unreachable!(),
         HullKind::Snnn => (frame.snnn(), 0, true),
         HullKind::Prescribed(rows) => (frame.prescribed(rows, tol.nn)?, 0, true),
@@ -353,7 +419,7 @@ fn finish(
         None
     };
     let diagnostics = HullDiagnostics {
-        kind: kind.to_string(),
+        kind: kind.clone(),
         vertices: k,
         affine_dim: d,
         sn_error,
@@ -379,10 +445,7 @@ pub fn hull_mode(tp: &TpModel, mode: usize, settings: &HullSettings) -> Result<(
     if mode >= tp.grid().dim() {
         return Err(CoreError::shape("mode index", format!("< {}", tp.grid().dim()), mode));
     }
-    let h = hull(tp.weights(mode).as_ref(), settings).map_err(|e| match e {
-        CoreError::NotConvexifiable { kind, reason, .. } => CoreError::NotConvexifiable { mode, kind, reason },
-        e => e,
-    })?;
+    let h = hull(tp.weights(mode).as_ref(), settings).map_err(|e| CoreError::InMode { mode, source: Box::new(e) })?;
     let model = tp.with_mode_factor(mode, h.w, &h.t)?;
     Ok((model, h.diagnostics))
 }

@@ -6,6 +6,7 @@
 //! Column i's max is widthᵢ/S, widthᵢ = maxₖ aᵢᵀqₖ − minₖ aᵢᵀqₖ, and the volume is
 //! S^d / (d!·|det A₀…d₋₁|). The free parameters θ are a₀ … a_{d−1} (d² numbers); a_d = −Σ.
 
+use super::nelder_mead::nelder_mead;
 use super::{Frame, HullKind, HullSettings};
 use crate::error::{CoreError, Result};
 use crate::rng::SplitMix64;
@@ -18,6 +19,19 @@ struct Eval {
     s: f64,
     logdet: f64,
 }
+
+/// The facet normals are degenerate (no simplex) when |det| of the first d is below this fraction
+/// of the product of their lengths (Hadamard's bound).
+const DEGENERATE_NORMALS_RTOL: f64 = 1e-10;
+/// The simplex is flat (Σ bᵢ ≈ 0) when Σ bᵢ is below this fraction of the widest facet width.
+const FLAT_SIMPLEX_RTOL: f64 = 1e-12;
+/// Singular values below this fraction of σ₁ are dropped in the IRNO Newton step (the
+/// minimum-norm step of an underdetermined system).
+const NEWTON_PINV_RTOL: f64 = 1e-12;
+/// A Nelder–Mead restart counts as an improvement when it lowers the objective by this fraction.
+const RESTART_GAIN: f64 = 1e-10;
+/// Objective values within this fraction are ties (the first start wins: determinism).
+const TIE_RTOL: f64 = 1e-12;
 
 fn normals(theta: &[f64], d: usize) -> Mat<f64> {
     Mat::from_fn(d + 1, d, |i, j| if i < d { theta[i * d + j] } else { -(0..d).map(|l| theta[l * d + j]).sum::<f64>() })
@@ -68,13 +82,13 @@ fn evaluate(frame: &Frame, theta: &[f64], with_w: bool) -> Option<Eval> {
     let ad = a.as_ref().subrows(0, d).to_owned();
     let det = ad.determinant();
     let scale: f64 = (0..d).map(|i| (0..d).map(|j| ad[(i, j)] * ad[(i, j)]).sum::<f64>().sqrt()).product();
-    if !(det.abs() > 1e-10 * scale) {
+    if !(det.abs() > DEGENERATE_NORMALS_RTOL * scale) {
         return None;
     }
     let Supports { p, hi: b, lo, .. } = supports(frame, &a);
     let s: f64 = b.iter().sum();
     let width: f64 = b.iter().zip(&lo).map(|(x, y)| x - y).fold(0.0, f64::max);
-    if !(s > 1e-12 * width) {
+    if !(s > FLAT_SIMPLEX_RTOL * width) {
         return None;
     }
     let colmax: Vec<f64> = b.iter().zip(&lo).map(|(x, y)| (x - y) / s).collect();
@@ -131,85 +145,32 @@ fn regular_theta(d: usize, rng: Option<&mut SplitMix64>) -> Vec<f64> {
     out
 }
 
-/// A deterministic Nelder–Mead minimiser (standard coefficients 1, 2, ½, ½).
-pub(crate) fn nelder_mead(f: &dyn Fn(&[f64]) -> f64, x0: &[f64], step: f64, max_evals: usize, ftol: f64) -> (Vec<f64>, f64, usize) {
-    let n = x0.len();
-    let mut pts: Vec<Vec<f64>> = vec![x0.to_vec()];
-    for i in 0..n {
-        let mut p = x0.to_vec();
-        p[i] += if p[i].abs() > 1e-8 { step * p[i].abs().max(0.1) } else { step };
-        pts.push(p);
-    }
-    let mut vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
-    let mut evals = n + 1;
-    while evals < max_evals {
-        let mut idx: Vec<usize> = (0..=n).collect();
-        idx.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
-        pts = idx.iter().map(|&i| pts[i].clone()).collect();
-        vals = idx.iter().map(|&i| vals[i]).collect();
-        if (vals[n] - vals[0]).abs() <= ftol * (vals[0].abs() + 1e-12) && vals[n].is_finite() {
-            break;
-        }
-        let cen: Vec<f64> = (0..n).map(|j| pts[..n].iter().map(|p| p[j]).sum::<f64>() / n as f64).collect();
-        let along = |t: f64| -> Vec<f64> { (0..n).map(|j| cen[j] + t * (pts[n][j] - cen[j])).collect() };
-        let xr = along(-1.0);
-        let fr = f(&xr);
-        evals += 1;
-        if fr < vals[0] {
-            let xe = along(-2.0);
-            let fe = f(&xe);
-            evals += 1;
-            if fe < fr {
-                pts[n] = xe;
-                vals[n] = fe;
-            } else {
-                pts[n] = xr;
-                vals[n] = fr;
-            }
-        } else if fr < vals[n - 1] {
-            pts[n] = xr;
-            vals[n] = fr;
-        } else {
-            let (xc, fc) = if fr < vals[n] {
-                let x = along(-0.5);
-                let v = f(&x);
-                (x, v)
-            } else {
-                let x = along(0.5);
-                let v = f(&x);
-                (x, v)
-            };
-            evals += 1;
-            if fc < vals[n].min(fr) {
-                pts[n] = xc;
-                vals[n] = fc;
-            } else {
-                for i in 1..=n {
-                    pts[i] = (0..n).map(|j| pts[0][j] + 0.5 * (pts[i][j] - pts[0][j])).collect();
-                    vals[i] = f(&pts[i]);
-                }
-                evals += n;
-            }
-        }
-    }
-    let best = (0..=n).min_by(|&a, &b| vals[a].total_cmp(&vals[b])).unwrap();
-    (pts[best].clone(), vals[best], evals)
-}
-
 /// Newton on the facet widths: all widths equal (IRNO). Minimum-norm steps, d+1 equations in d²
 /// unknowns; widths are piecewise linear in θ, so the iteration ends in a few steps.
-fn irno_theta(frame: &Frame, start: &[f64]) -> Option<(Vec<f64>, usize)> {
+/// How an IRNO Newton run ended.
+enum Irno {
+    Converged(Vec<f64>, usize),
+    /// Out of iterations or into a degenerate simplex; `residual` = max |wᵢ/mean − 1| reached.
+    Failed {
+        iterations: usize,
+        residual: f64,
+    },
+}
+
+fn irno_theta(frame: &Frame, start: &[f64], settings: &HullSettings) -> Result<Irno> {
     let d = frame.dim();
     let n = d + 1;
     let mut theta = start.to_vec();
-    for it in 0..100 {
+    let mut residual = f64::INFINITY;
+    for it in 0..settings.newton_iterations {
         let a = normals(&theta, d);
         let Supports { hi: b, lo, arg_hi: ahi, arg_lo: alo, .. } = supports(frame, &a);
         let widths: Vec<f64> = b.iter().zip(&lo).map(|(x, y)| x - y).collect();
         let mean = widths.iter().sum::<f64>() / n as f64;
         let g: Vec<f64> = widths.iter().map(|w| w / mean - 1.0).collect();
-        if g.iter().all(|x| x.abs() < 1e-13) {
-            return Some((theta, it));
+        residual = g.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        if residual < settings.newton_tol {
+            return Ok(Irno::Converged(theta, it));
         }
         // Jacobian of wᵢ/mean − 1 ≈ (∂wᵢ − (wᵢ/mean)·∂mean)/mean; use ∂wᵢ with the scale fixed by
         // adding the equation Σ widths = n·mean (keeps the step from shrinking everything).
@@ -228,14 +189,16 @@ fn irno_theta(frame: &Frame, start: &[f64]) -> Option<(Vec<f64>, usize)> {
         for i in 0..n {
             rhs[(i, 0)] = -g[i];
         }
-        let (p, _) = crate::linalg::pinv(jac.as_ref(), 1e-12).ok()?;
+        let (p, _) = crate::linalg::pinv(jac.as_ref(), NEWTON_PINV_RTOL)?;
         let step = crate::linalg::mul(p.as_ref(), rhs.as_ref());
         for k in 0..d * d {
             theta[k] += step[(k, 0)];
         }
-        evaluate(frame, &theta, false)?;
+        if evaluate(frame, &theta, false).is_none() {
+            return Ok(Irno::Failed { iterations: it + 1, residual });
+        }
     }
-    None
+    Ok(Irno::Failed { iterations: settings.newton_iterations, residual })
 }
 
 /// Runs the normal-parametrised hull `kind` on the frame; returns W and an iteration count.
@@ -252,21 +215,29 @@ pub(crate) fn solve(frame: &Frame, kind: &HullKind, settings: &HullSettings) -> 
         return Ok((Mat::from_fn(m, 2, |i, j| if j == 0 { (hi - q[i]) / (hi - lo) } else { (q[i] - lo) / (hi - lo) }), 0));
     }
     let snnn_theta = theta_from_weights(frame, &frame.snnn());
-    let not_conv = |what: &str, it| CoreError::HullNotConverged { kind: what.into(), iterations: it, residual: f64::NAN };
-    let tight = |theta: &[f64]| evaluate(frame, theta, true).ok_or_else(|| not_conv("tight simplex", 0));
+    let tight = |theta: &[f64]| {
+        evaluate(frame, theta, true)
+            .ok_or_else(|| CoreError::NotConvexifiable { kind: kind.clone(), reason: "the optimised simplex is degenerate".into() })
+    };
     match kind {
         HullKind::Ino => Ok((tight(&snnn_theta)?.w, 0)),
         HullKind::Irno | HullKind::Rno => {
-            let (theta, it) = irno_theta(frame, &snnn_theta)
-                .or_else(|| irno_theta(frame, &regular_theta(d, None)))
-                .ok_or_else(|| not_conv("IRNO", 100))?;
+            let (theta, it) = match irno_theta(frame, &snnn_theta, settings)? {
+                Irno::Converged(theta, it) => (theta, it),
+                Irno::Failed { .. } => match irno_theta(frame, &regular_theta(d, None), settings)? {
+                    Irno::Converged(theta, it) => (theta, it),
+                    Irno::Failed { iterations, residual } => {
+                        return Err(CoreError::HullNotConverged { kind: kind.clone(), iterations, residual });
+                    }
+                },
+            };
             Ok((tight(&theta)?.w, it))
         }
         HullKind::Cno | HullKind::Mvs | HullKind::No => {
             let h = settings.cno_norm;
             let cno = |theta: &[f64]| -> f64 {
                 match evaluate(frame, theta, false) {
-                    Some(e) => e.colmax.iter().map(|x| (-x.max(1e-300).ln()).powf(h)).sum::<f64>().powf(1.0 / h),
+                    Some(e) => e.colmax.iter().map(|x| (-x.max(f64::MIN_POSITIVE).ln()).powf(h)).sum::<f64>().powf(1.0 / h),
                     None => f64::INFINITY,
                 }
             };
@@ -278,7 +249,7 @@ pub(crate) fn solve(frame: &Frame, kind: &HullKind, settings: &HullSettings) -> 
             };
             let obj: &(dyn Fn(&[f64]) -> f64 + Sync) = if *kind == HullKind::Mvs { &mvs } else { &cno };
             let mut starts = vec![snnn_theta.clone(), regular_theta(d, None)];
-            if let Some((t, _)) = irno_theta(frame, &snnn_theta) {
+            if let Irno::Converged(t, _) = irno_theta(frame, &snnn_theta, settings)? {
                 starts.push(t);
             }
             let mut rng = SplitMix64::new(settings.seed ^ 0x636e_6f5f_6875_6c6c);
@@ -291,9 +262,9 @@ pub(crate) fn solve(frame: &Frame, kind: &HullKind, settings: &HullSettings) -> 
                     let mut best = (s.clone(), obj(s), 0usize);
                     // Restart from the best point until a restart no longer improves.
                     for _ in 0..settings.restarts.max(1) {
-                        let (mut x, v, e) = nelder_mead(obj, &best.0, 0.2, settings.max_evals, 1e-12);
+                        let (mut x, v, e) = nelder_mead(obj, &best.0, settings.nm_step, settings.max_evals, settings.nm_ftol);
                         normalise(&mut x);
-                        let improved = v < best.1 - 1e-10 * best.1.abs().max(1e-12);
+                        let improved = v < best.1 - RESTART_GAIN * best.1.abs().max(f64::MIN_POSITIVE);
                         best = if v <= best.1 { (x, v, best.2 + e) } else { (best.0, best.1, best.2 + e) };
                         if !improved {
                             break;
@@ -305,7 +276,7 @@ pub(crate) fn solve(frame: &Frame, kind: &HullKind, settings: &HullSettings) -> 
             // Deterministic choice: lowest objective, first start on ties.
             let mut best = 0;
             for (i, r) in runs.iter().enumerate() {
-                if r.1 < runs[best].1 - 1e-12 * runs[best].1.abs() {
+                if r.1 < runs[best].1 - TIE_RTOL * runs[best].1.abs() {
                     best = i;
                 }
             }
@@ -348,8 +319,7 @@ fn find_no(frame: &Frame, cno: &Mat<f64>, nn_tol: f64) -> Result<Mat<f64>> {
         }
     }
     Err(CoreError::NotConvexifiable {
-        mode: 0,
-        kind: "NO".into(),
+        kind: HullKind::No,
         reason: format!(
             "no simplex with sample vertices encloses every sample ({total} candidate sets tried); use CNO, its close-to-normal substitute"
         ),

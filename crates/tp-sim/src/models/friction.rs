@@ -1,7 +1,6 @@
 //! Friction models of the paper's §2 and §4, each a scalar [`QlpvModel`] ready for the TP model
-//! transformation, with named parameters and the academic defaults of
-//! `shared/reference/paper-targets.md` (F_c = 1, F_s = 1.5, F_v = 0.4, v_s = 0.1, δ₀ = 1e5,
-//! δ₁ = √1e5, δ₂ = 0.4; sign slope k = 1000).
+//! transformation, with named parameters and the academic defaults of the paper's §4 examples
+//! (F_c = 1, F_s = 1.5, F_v = 0.4, v_s = 0.1, δ₀ = 1e5, δ₁ = √1e5, δ₂ = 0.4; sign slope k = 1000).
 //!
 //! The sign function is the sigmoid of eq. (11): sign(v) ≈ 2/(1 + e^(−k v)) − 1 = tanh(k v/2).
 //!
@@ -10,12 +9,28 @@
 //! text after it) is g(v) = α₀ + α₁ e^(−(v/v₀)²); [`LuGreStatic`] uses the definition,
 //! g(v) = F_c + (F_s − F_c) e^(−(v/v_s)²), which is also what gives the paper's 3 × 2 = 6 vertices.
 
-use crate::models::wing::smooth_sign;
 use serde::{Deserialize, Serialize};
 use tp_core::{DependencyMask, ModelError, QlpvModel};
 
 /// Default slope k of the sigmoid sign (eq. 11).
 pub const DEFAULT_SIGN_SLOPE: f64 = 1000.0;
+
+/// The smoothed sign of paper eq. (11): 2/(1 + e^(−k v)) − 1, computed as tanh(k v / 2) (no
+/// overflow of e^(−k v)).
+pub fn smooth_sign(v: f64, slope: f64) -> f64 {
+    (0.5 * slope * v).tanh()
+}
+
+/// σ(v) = sign(v)/v with the smoothed sign, continuous at 0 with σ(0) = k/2.
+pub fn sign_over_v(v: f64, slope: f64) -> f64 {
+    let x = 0.5 * slope * v;
+    if x.abs() < 1e-4 {
+        // tanh(x)/x = 1 − x²/3 + 2x⁴/15 − …
+        0.5 * slope * (1.0 - x * x / 3.0 + 2.0 * x.powi(4) / 15.0)
+    } else {
+        x.tanh() / v
+    }
+}
 
 /// The friction laws of §2 as functions of the sliding velocity v (and the bristle state z).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

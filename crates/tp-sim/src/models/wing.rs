@@ -1,5 +1,6 @@
 //! The 2-DoF prototypical aeroelastic wing section with Coulomb friction in plunge and pitch
-//! (paper §5.1; parameters in `shared/reference/wing-model.md`).
+//! (paper §5.1; the model, its parameters and its calibration are described in the repository's
+//! `docs/wing-model.md`).
 //!
 //! State x = [h, α, ḣ, α̇] (plunge in m positive down, pitch in rad nose up), input u = β (trailing
 //! edge flap), output y = [h, α]. Equations of motion (quasi-steady aerodynamics):
@@ -17,6 +18,7 @@
 //! any published parameter set; its "linear flutter speed 15.5 m/s" is, for set A at a = −0.4, a
 //! static divergence at 14.19 m/s.
 
+use crate::models::friction::{sign_over_v, smooth_sign};
 use serde::{Deserialize, Serialize};
 use tp_core::{DependencyMask, ModelError, QlpvModel};
 
@@ -142,7 +144,7 @@ impl WingParams {
     }
 }
 
-/// The constants d, k₁…k₄, g₃, g₄ of the qLPV form (wing-model.md).
+/// The constants d, k₁…k₄, g₃, g₄ of the qLPV form (docs/wing-model.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)]
 pub struct WingConstants {
@@ -153,23 +155,6 @@ pub struct WingConstants {
     pub k4: f64,
     pub g3: f64,
     pub g4: f64,
-}
-
-/// The smoothed sign of paper eq. (11): 2/(1 + e^(−k v)) − 1, computed as tanh(k v / 2) (no
-/// overflow of e^(−k v)).
-pub fn smooth_sign(v: f64, slope: f64) -> f64 {
-    (0.5 * slope * v).tanh()
-}
-
-/// σ(v) = sign(v)/v with the smoothed sign, continuous at 0 with σ(0) = k/2.
-pub fn sign_over_v(v: f64, slope: f64) -> f64 {
-    let x = 0.5 * slope * v;
-    if x.abs() < 1e-4 {
-        // tanh(x)/x = 1 − x²/3 + 2x⁴/15 − …
-        0.5 * slope * (1.0 - x * x / 3.0 + 2.0 * x.powi(4) / 15.0)
-    } else {
-        x.tanh() / v
-    }
 }
 
 /// Which sign function the nonlinear plant uses for Coulomb friction.
@@ -341,7 +326,7 @@ mod tests {
     #[test]
     fn derived_constants_match_reference() {
         let c = WingParams::set_a().derived();
-        // wing-model.md, "Facts to test against" (6 significant digits there).
+        // docs/wing-model.md, "qLPV form and ranks" (6 significant digits).
         for (v, r) in [
             (c.d, 0.799056),
             (c.k1, 231.380),
@@ -456,7 +441,7 @@ mod linear_tests {
 
     #[test]
     fn open_loop_eigenvalues_at_20_mps() {
-        // wing-model.md: −1.517 ± 13.948i, −7.458, +6.760 at U = 20, α = 0, no friction.
+        // docs/wing-model.md: −1.517 ± 13.948i, −7.458, +6.760 at U = 20, α = 0, no friction.
         let a = linear_a(&WingParams::set_a(), 20.0);
         let m = nalgebra::Matrix4::from_fn(|i, j| a[i][j]);
         let mut ev: Vec<(f64, f64)> = m.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();

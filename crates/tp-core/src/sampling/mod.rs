@@ -8,6 +8,9 @@ use crate::model::QlpvModel;
 use crate::tensor::multi_index;
 use rayon::prelude::*;
 
+pub mod mask;
+pub use mask::{ProbeSettings, detect_dependencies};
+
 /// Evaluates S(p) and checks that every entry is finite.
 pub(crate) fn eval_checked<M: QlpvModel + ?Sized>(model: &M, p: &[f64], out: &mut [f64]) -> Result<()> {
     model.eval(p, out).map_err(|source| CoreError::Model { point: p.to_vec(), source })?;
@@ -102,6 +105,21 @@ pub fn sample<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, max_bytes: usize) -
 
 const CHUNK: usize = 1024;
 
+/// The error of a failed batch, at the point that fails: the batch is re-evaluated point by point
+/// and the first failing point is reported with its own error (a vectorised callable cannot say
+/// which point it failed on). If every point succeeds alone, the batch's error is reported at the
+/// batch's first point.
+fn batch_failure<M: QlpvModel + ?Sized>(model: &M, pts: &[f64], n: usize, batch_error: crate::ModelError) -> CoreError {
+    let (r, c) = model.shape();
+    let mut out = vec![0.0; r * c];
+    for p in pts.chunks_exact(n.max(1)) {
+        if let Err(source) = model.eval(p, &mut out) {
+            return CoreError::Model { point: p.to_vec(), source };
+        }
+    }
+    CoreError::Model { point: pts[..n.min(pts.len())].to_vec(), source: batch_error }
+}
+
 /// Samples a block of the grid: the modes `local` run over their full axes (C order, in the order
 /// given), the modes `outer` are fixed at `outer_idx`, every other parameter stays at `base`.
 /// Only `entries` (flat, row-major indices) are stored: out[(lin_local)·G + g].
@@ -143,10 +161,9 @@ pub(crate) fn sample_block<M: QlpvModel + ?Sized>(
                 p[k] = grid.axis(k).points()[i];
             }
         }
-        model.eval_batch(&pts, &mut vals).map_err(|source| {
-            let point = if cnt == 1 { pts.clone() } else { pts[..n].to_vec() };
-            CoreError::Model { point, source }
-        })?;
+        if let Err(source) = model.eval_batch(&pts, &mut vals) {
+            return Err(batch_failure(model, &pts, n, source));
+        }
         for j in 0..cnt {
             for (gi, &ei) in entries.iter().enumerate() {
                 let v = vals[j * e_all + ei];

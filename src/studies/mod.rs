@@ -1,0 +1,6 @@
+//! The paper's studies, end to end: the aeroelastic wing ([`wing`], paper §5: transformation,
+//! hull, Theorem 1, closed loop, figures) and the friction models' TP forms ([`friction`], §4).
+//! Re-exported at the crate root as `tpkit::study` and `tpkit::friction`.
+
+pub mod friction;
+pub mod wing;

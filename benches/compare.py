@@ -262,6 +262,9 @@ def main() -> int:
         print(f"{'lmi':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
               f"solve {r.get('solve_seconds', float('nan')):.4f} s, objective μ² = {r.get('objective', float('nan')):.8g} ({r.get('status', r.get('error'))})")
     t_final = 0.2 if a.smoke else 5.0
+    missing = [m for m in ("tensorly", "cvxpy", "scipy") if not available(m)]
+    if missing:
+        print(f"(peers not installed, skipped: {', '.join(missing)})")
     sim_peers = ["tpkit", "numpy_rk4"] + (["solve_ivp"] if available("scipy") else [])
     if a.smoke:
         sim_peers = ["tpkit"] + (["solve_ivp"] if available("scipy") else [])
@@ -275,6 +278,13 @@ def main() -> int:
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(results, fh, indent=2)
+    # A peer that is not installed was skipped above (and said so by its absence from the table);
+    # a case that ran and failed fails the run, so that the comparison cannot rot unnoticed.
+    failed = [f"{stage} {key} {peer}: {r['error']}" for stage, rows in results.items()
+              for key, row in (rows.items() if stage == "hosvd" else [("", rows)]) for peer, r in row.items() if "error" in r]
+    if failed:
+        print("\nfailed cases:\n  " + "\n  ".join(failed), file=sys.stderr)
+        return 1
     return 0
 
 

@@ -16,6 +16,19 @@ fn wing_command_writes_report_and_figures() {
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["ranks"], serde_json::json!([3, 2, 2, 2]));
     assert_eq!(report["metrics"].as_array().unwrap().len(), 2);
+    // The table's computed columns are the report's numbers (the paper's column is fixed text).
+    let row = stdout.lines().find(|l| l.trim_start().starts_with("pitch settling time")).expect("a pitch settling row");
+    let cells: Vec<&str> = row.split("  ").map(str::trim).filter(|c| !c.is_empty()).collect();
+    for (k, m) in report["metrics"].as_array().unwrap().iter().enumerate() {
+        let want = match m["pitch"]["settling_time"].as_f64() {
+            Some(t) => format!("{t:.3} s"),
+            None => "-".into(),
+        };
+        assert_eq!(cells[2 + k], want, "run {k} in {row:?}");
+    }
+    let peak = stdout.lines().find(|l| l.contains("max |u|")).expect("a max |u| row");
+    let peak_k = format!("{:.3}", report["metrics"][0]["peak_control"].as_f64().unwrap());
+    assert!(peak.contains(&peak_k), "{peak:?} lacks {peak_k}");
     for f in ["weights", "response_true_state", "response_estimated"] {
         for ext in ["png", "svg"] {
             let p = dir.join(format!("{f}.{ext}"));

@@ -34,12 +34,21 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
 
 #[test]
 fn bad_study_settings_are_errors() {
-    let s = WingStudySettings { speed: 30.0, grid_points: 6, ..Default::default() };
-    assert!(run_wing_study(&s, &mut |_, _| {}).is_err());
-    let s = WingStudySettings { observer_factor: -1.0, grid_points: 6, ..Default::default() };
-    assert!(run_wing_study(&s, &mut |_, _| {}).is_err());
+    use tpkit::Error;
+    let err = |s: &WingStudySettings| run_wing_study(s, &mut |_, _| {}).map(|_| ()).unwrap_err();
+    match err(&WingStudySettings { speed: 30.0, grid_points: 6, ..Default::default() }) {
+        Error::Settings(m) => assert!(m.contains("speed 30 m/s is outside"), "{m}"),
+        e => panic!("speed outside Ω: {e}"),
+    }
+    match err(&WingStudySettings { observer_factor: -1.0, grid_points: 6, ..Default::default() }) {
+        Error::Settings(m) => assert!(m.contains("observer_factor must be positive"), "{m}"),
+        e => panic!("observer_factor: {e}"),
+    }
     let s = WingStudySettings { domain: [(25.0, 14.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)], grid_points: 6, ..Default::default() };
-    assert!(run_wing_study(&s, &mut |_, _| {}).is_err());
+    match err(&s) {
+        Error::Core(tpkit::core::CoreError::InvalidInterval { axis: 0, lower, upper }) => assert_eq!((lower, upper), (25.0, 14.0)),
+        e => panic!("inverted interval: {e}"),
+    }
 }
 
 #[test]

@@ -1,5 +1,5 @@
 //! The wing-shaped 4-parameter 4 × 5 model: mask, detected mask and streaming all equal the dense
-//! full-array HOSVD; the paper's ranks and friction singular values.
+//! full-array HOSVD; the paper's ranks, and the calibration check of the friction singular values.
 
 use tpkit::core::*;
 use tpkit::sim::{AeroelasticWing, WingQlpv};
@@ -45,14 +45,19 @@ fn wing_hosvd_paths_agree_with_full_array_hosvd() {
     assert_eq!(mask, WingQlpv::mask());
 }
 
+/// The paper's ranks on its grid (an independent fact of the model: span{1, U, U²}, {1, k_α},
+/// {1, σ(ḣ)}, {1, σ(α̇)}), and a **calibration check**: the friction magnitudes F̄_h, F̄_α were
+/// *fitted* so that these two singular values equal the paper's (docs/wing-model.md), so this
+/// guards the calibration against a change of the model or the grid; it does not confirm the
+/// model independently.
 #[test]
-fn paper_grid_ranks_and_friction_singular_values() {
+fn paper_grid_ranks_and_friction_calibration_check() {
     let wing = AeroelasticWing::default().qlpv();
     let grid = Grid::equidistant(&omega(), &[102; 4]).unwrap();
     let (tp, rep) = tp_transform(&wing, &grid, &TransformSettings::default()).unwrap();
     assert_eq!(rep.ranks, vec![3, 2, 2, 2]);
     assert_eq!(tp.vertex_count(), 24);
-    // The calibrated friction (wing-model.md) reproduces the paper's friction singular values.
+    // Calibration check (values fitted, not predicted).
     assert!((rep.singular_values[2][1] - 1009.52).abs() < 0.01, "{}", rep.singular_values[2][1]);
     assert!((rep.singular_values[3][1] - 51.7953).abs() < 1e-3, "{}", rep.singular_values[3][1]);
     // Exact weights (eq. 10) reconstruct the model off the grid.

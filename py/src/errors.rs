@@ -44,12 +44,13 @@ pub fn to_py(py: Python<'_>, e: tpkit::Error) -> PyErr {
             | CoreError::GridOutsideDomain { .. }
             | CoreError::OutOfDomain { .. } => "DomainError",
             CoreError::Shape { .. } => "ShapeError",
-            CoreError::NonFiniteSample { .. } => "ModelEvaluationError",
+            CoreError::NonFiniteSample { .. } | CoreError::NotReproducible { .. } => "ModelEvaluationError",
             CoreError::NotConvexifiable { .. } | CoreError::HullNotConverged { .. } | CoreError::HullCheckFailed { .. } => "HullError",
             CoreError::GridTooCoarse { .. }
             | CoreError::InvalidSetting { .. }
             | CoreError::NonFiniteInput { .. }
-            | CoreError::TooManySamples { .. } => "InvalidInputError",
+            | CoreError::TooManySamples { .. }
+            | CoreError::TooLarge { .. } => "InvalidInputError",
             _ => "TpkitError",
         },
         E::Lmi(l) => match l {

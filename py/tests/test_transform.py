@@ -69,7 +69,10 @@ def test_evaluation_exact_and_interpolated():
     assert acc["max_abs_exact"] < 1e-10 * acc["max_abs_model"]
 
 
-def test_builtin_wing_and_friction():
+def test_builtin_wing_ranks_and_friction_calibration_check():
+    """Ranks (3, 2, 2, 2) are a fact of the model; the two friction singular values are a
+    calibration check: F_h and F_alpha were fitted to give the paper's values (docs/wing-model.md),
+    so this guards the calibration, it does not confirm the model."""
     tp = tpkit.transform(tpkit.models.aeroelastic_wing(), [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)], 102)
     assert tp.ranks == [3, 2, 2, 2] and tp.vertex_count == 24
     assert abs(tp.singular_values[2][1] - 1009.52) < 0.01

@@ -80,6 +80,14 @@ pub enum CoreError {
     /// A result would need more memory than the stated limit (cap the ranks to shrink it).
     #[error("{what} would need {bytes:.3e} bytes (limit {limit:.3e}): cap the ranks")]
     TooLarge { what: &'static str, bytes: f64, limit: f64 },
+    /// The model does not reproduce its own samples: at a held-out grid point it differs from the
+    /// transformation's form by more than the form's error bound, even with every dependency
+    /// allowed (a non-deterministic or noisy model). Use `MaskSource::Model`/`None` to skip the
+    /// check, or make the model deterministic.
+    #[error(
+        "the model does not reproduce its samples: at p = {point:?}, entry ({row}, {col}) differs from the transformed form by {relative:.3e}·max|S| (allowed {allowed:.1e}); is the model deterministic?"
+    )]
+    NotReproducible { point: Vec<f64>, row: usize, col: usize, relative: f64, allowed: f64 },
     /// The computation was stopped by [`crate::interrupt::request`] (Ctrl-C in Python).
     #[error("interrupted")]
     Interrupted,

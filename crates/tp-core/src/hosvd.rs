@@ -453,17 +453,18 @@ fn hosvd_unit<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSet
         check_budget(&mask, grid, settings, eval_seconds)?;
         let mut h = hosvd_masked(model, grid, settings, &mask, mask_used)?;
         let missed = mask_misses(model, grid, &h, probe, &settings.tolerances)?;
-        if missed.is_empty() {
+        if missed.entries.is_empty() {
             widened.sort_unstable();
             h.mask_widened = widened;
             return Ok(h);
         }
         let all = if nm == 64 { u64::MAX } else { (1u64 << nm) - 1 };
-        let fresh: Vec<usize> = missed.into_iter().filter(|&e| mask.entry_bits(e) != all).collect();
+        let fresh: Vec<usize> = missed.entries.iter().copied().filter(|&e| mask.entry_bits(e) != all).collect();
         if fresh.is_empty() {
             // Every entry that misses already depends on every parameter: the mask is not the
-            // cause, and no answer is better than a wrong one.
-            return Err(CoreError::NoConvergence { what: "the check of the transformation on held-out grid points" });
+            // cause. The model does not give the same values twice; no answer beats a wrong one.
+            let (point, e, relative) = missed.worst.expect("a miss");
+            return Err(CoreError::NotReproducible { point, row: e / cols, col: e % cols, relative, allowed: missed.allowed });
         }
         for e in fresh {
             for k in 0..nm {
@@ -511,14 +512,15 @@ fn check_budget(mask: &DependencyMask, grid: &Grid, settings: &HosvdSettings, ev
 /// more than the form's own error bound plus `Tolerances::mask_check`·max |S|: with the right
 /// mask the sampled tensor equals the model on the whole grid and the truncation bound holds at
 /// every grid point, so a larger error means a dependency the mask does not have.
-fn mask_misses<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, h: &Hosvd, probe: &ProbeSettings, tol: &Tolerances) -> Result<Vec<usize>> {
+fn mask_misses<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, h: &Hosvd, probe: &ProbeSettings, tol: &Tolerances) -> Result<Misses> {
     let nm = grid.dim();
     let (rows, cols) = model.shape();
     let e = rows * cols;
     let sizes = grid.sizes();
     let mut rng = crate::rng::SplitMix64::new(probe.seed ^ 0x6d61_736b_5f63_6865);
     let mut s = vec![0.0; e];
-    let mut err = vec![0.0f64; e];
+    // Per entry: the largest error and the point where it occurred.
+    let mut err: Vec<(f64, Vec<f64>)> = vec![(0.0, Vec::new()); e];
     let mut amax = 0.0f64;
     let mut w = Vec::new();
     for _ in 0..probe.check_points {
@@ -535,11 +537,26 @@ fn mask_misses<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, h: &Hosvd, probe: 
         }
         for (i, er) in err.iter_mut().enumerate() {
             let tp: f64 = w.iter().enumerate().map(|(v, wv)| wv * h.core[v * e + i]).sum();
-            *er = er.max((tp - s[i]).abs());
+            let d = (tp - s[i]).abs();
+            if !(d <= er.0) {
+                *er = (d, p.clone());
+            }
         }
     }
     let allowed = h.error_bound() + h.dropped_norm + tol.mask_check * amax;
-    Ok((0..e).filter(|&i| !(err[i] <= allowed)).collect())
+    let entries: Vec<usize> = (0..e).filter(|&i| !(err[i].0 <= allowed)).collect();
+    let worst = entries.iter().copied().max_by(|&a, &b| err[a].0.total_cmp(&err[b].0));
+    let scale = amax.max(f64::MIN_POSITIVE);
+    Ok(Misses { worst: worst.map(|i| (err[i].1.clone(), i, err[i].0 / scale)), entries, allowed: allowed / scale })
+}
+
+/// Entries of a detected mask that miss the model on held-out grid points.
+struct Misses {
+    entries: Vec<usize>,
+    /// The worst miss: point, flat entry, error relative to max |S|.
+    worst: Option<(Vec<f64>, usize, f64)>,
+    /// The allowed error relative to max |S|.
+    allowed: f64,
 }
 
 /// [`hosvd`] with a given mask, on samples of order one.

@@ -212,3 +212,47 @@ fn the_accuracy_report_says_why_the_exact_weights_are_missing() {
         Err(e) => assert!(e.to_string().contains("off-grid"), "{e}"),
     }
 }
+
+#[test]
+fn a_core_beyond_the_memory_limit_is_refused_before_it_is_built() {
+    // 28 parameters, entry k = p_k²: ranks 2 per mode, a core of 2²⁸ · 28 doubles (60 GB).
+    let f = FnModel::new(28, 1, 28, |p, o| o.iter_mut().zip(p).for_each(|(o, x)| *o = x * x));
+    let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0); 28]).unwrap(), &[3; 28]).unwrap();
+    match hosvd(&f, &grid, &HosvdSettings::default()) {
+        Err(CoreError::TooLarge { bytes, limit, .. }) => assert!(bytes > 6e10 && limit < bytes, "{bytes:e}"),
+        other => panic!("expected TooLarge, got {:?}", other.map(|h| h.ranks().to_vec())),
+    }
+}
+
+#[test]
+fn a_model_that_does_not_reproduce_its_samples_is_refused() {
+    // A noisy model (each call a new value): no mask explains it, and no transform is returned.
+    let calls = std::sync::atomic::AtomicU64::new(0);
+    let f = FnModel::new(2, 1, 1, move |p, o| {
+        let n = calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        o[0] = p[0] + 1e-3 * ((n * 2654435761) % 1000) as f64 / 1000.0;
+    });
+    let grid = Grid::equidistant(&omega2(), &[15, 15]).unwrap();
+    // Exact ranks (the noise is full rank, so the saturation check is off to reach the mask check).
+    let settings = HosvdSettings { reject_saturated_rank: false, ..Default::default() };
+    match hosvd(&f, &grid, &settings) {
+        Err(CoreError::NotReproducible { point, relative, allowed, .. }) => {
+            assert_eq!(point.len(), 2);
+            assert!(relative > allowed, "{relative:e} vs {allowed:e}");
+        }
+        other => panic!("expected NotReproducible, got {:?}", other.map(|h| h.ranks().to_vec())),
+    }
+}
+
+#[test]
+fn exact_weights_of_a_degenerate_core_are_a_reconstruction_error() {
+    // A TP model whose core is zero: eq. (10) has no solution for the weights.
+    let grid = Grid::equidistant(&omega2(), &[5, 5]).unwrap();
+    let w = |m: usize| faer::Mat::from_fn(m, 2, |i, j| if j == 0 { 1.0 - i as f64 / (m - 1) as f64 } else { i as f64 / (m - 1) as f64 });
+    let tp = TpModel::from_parts(grid, (1, 1), vec![0.0; 4], vec![w(5), w(5)]).unwrap();
+    let f = FnModel::scalar(2, |p| p[0] + p[1]);
+    match tp.exact_weights(&f) {
+        Err(CoreError::WeightReconstruction { mode, reason }) => assert!(mode < 2 && !reason.is_empty()),
+        other => panic!("expected WeightReconstruction, got {}", other.map(|_| "weights").unwrap_or_else(|e| e.to_string().leak())),
+    }
+}

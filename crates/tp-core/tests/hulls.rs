@@ -42,36 +42,54 @@ fn check_invariants(u: &Mat<f64>, h: &Hull, kind: &HullKind) {
     assert!(err <= 1e-10);
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 1000, .. ProptestConfig::default() })]
-    #[test]
-    fn closed_form_hulls_are_sn_nn_and_exact(coeffs in prop::collection::vec(-2.0f64..2.0, 20), r in 1usize..5, m in 8usize..60, c in any::<bool>(), o in any::<bool>()) {
-        let u = smooth_u(m, r, &coeffs, c, o);
-        for kind in [HullKind::Sn, HullKind::Nn, HullKind::Snnn, HullKind::Ino, HullKind::Box] {
-            match hull(u.as_ref(), &HullSettings::of(kind.clone())) {
-                Ok(h) => check_invariants(&u, &h, &kind),
-                Err(CoreError::NotConvexifiable { .. }) => {} // rank-deficient draw: a typed error
-                Err(e) => panic!("{kind}: {e}"),
+/// Runs `cases` random weighting matrices through `kinds`; every result must pass the invariants,
+/// typed refusals are counted, and at least `min_share` of the (case, kind) runs must succeed: a
+/// property test in which every draw is refused would otherwise pass.
+fn hull_property(cases: u32, ortho_random: bool, kinds: &[HullKind], settings: impl Fn(HullKind) -> HullSettings, min_share: f64) {
+    use proptest::test_runner::{Config, RngSeed, TestRunner};
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (runs, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let mut runner = TestRunner::new(Config { cases, rng_seed: RngSeed::Fixed(7), failure_persistence: None, ..Config::default() });
+    let strategy = (prop::collection::vec(-2.0f64..2.0, 20), 1usize..5, 8usize..60, any::<bool>(), any::<bool>());
+    runner
+        .run(&strategy, |(coeffs, r, m, c, o)| {
+            let u = smooth_u(m, r, &coeffs, c, o || !ortho_random);
+            for kind in kinds {
+                runs.fetch_add(1, Relaxed);
+                match hull(u.as_ref(), &settings(kind.clone())) {
+                    Ok(h) => {
+                        check_invariants(&u, &h, kind);
+                        ok.fetch_add(1, Relaxed);
+                    }
+                    Err(CoreError::NotConvexifiable { .. }) | Err(CoreError::HullNotConverged { .. }) => {}
+                    Err(e) => panic!("{kind}: {e}"),
+                }
             }
-        }
-    }
+            Ok(())
+        })
+        .unwrap();
+    let share = ok.load(Relaxed) as f64 / runs.load(Relaxed) as f64;
+    assert!(share >= min_share, "only {:.1} % of {} hull runs succeeded", 100.0 * share, runs.load(Relaxed));
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
-    #[test]
-    fn optimised_hulls_are_sn_nn_and_exact(coeffs in prop::collection::vec(-2.0f64..2.0, 20), r in 1usize..5, m in 8usize..60, c in any::<bool>()) {
-        let u = smooth_u(m, r, &coeffs, c, true);
-        for kind in [HullKind::Irno, HullKind::Cno, HullKind::Mvs] {
-            let s = HullSettings { random_starts: 2, max_evals: 1500, ..HullSettings::of(kind.clone()) };
-            match hull(u.as_ref(), &s) {
-                Ok(h) => check_invariants(&u, &h, &kind),
-                Err(CoreError::NotConvexifiable { .. }) | Err(CoreError::HullNotConverged { .. }) => {}
-                Err(e) => panic!("{kind}: {e}"),
-            }
-        }
-    }
+#[test]
+fn closed_form_hulls_are_sn_nn_and_exact() {
+    let kinds = [HullKind::Sn, HullKind::Nn, HullKind::Snnn, HullKind::Ino, HullKind::Box];
+    hull_property(1000, true, &kinds, HullSettings::of, MIN_SHARE_CLOSED_FORM);
 }
+
+#[test]
+fn optimised_hulls_are_sn_nn_and_exact() {
+    let kinds = [HullKind::Irno, HullKind::Cno, HullKind::Mvs];
+    let s = |kind| HullSettings { random_starts: 2, max_evals: 1500, ..HullSettings::of(kind) };
+    hull_property(300, false, &kinds, s, MIN_SHARE_OPTIMISED);
+}
+
+/// Shares of successful runs the property tests require. Measured with the fixed seed: every
+/// run succeeds (1.0 for both); a rank-deficient draw may be refused by every kind, so a little
+/// room is left.
+const MIN_SHARE_CLOSED_FORM: f64 = 0.95;
+const MIN_SHARE_OPTIMISED: f64 = 0.95;
 
 fn curve(m: usize, r: usize) -> Mat<f64> {
     // A smooth 1-D weighting set of rank r containing the constants (1 ∈ span U), orthonormal.

@@ -464,8 +464,10 @@ pub fn hull_mode(tp: &TpModel, mode: usize, settings: &HullSettings) -> Result<(
 /// let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
 /// let (cno, diags) = convex_hull(&tp, &[HullSettings::of(HullKind::Cno)]).unwrap();
 /// assert!(diags.iter().all(|d| d.min_entry >= -1e-12 && d.sn_error < 1e-12));
-/// assert_eq!(cno.eval(&[1.3, 0.2], tp_core::OutOfDomain::Error).unwrap()[(0, 0)],
-///            cno.eval(&[1.3, 0.2], tp_core::OutOfDomain::Error).unwrap()[(0, 0)]);
+/// // The convex form is the same model: at a grid point it reproduces f to round-off.
+/// let g = (grid.axis(0).points()[7], grid.axis(1).points()[11]);
+/// let s = cno.eval(&[g.0, g.1], tp_core::OutOfDomain::Error).unwrap()[(0, 0)];
+/// assert!((s - (g.0 * g.1 + g.0.sin())).abs() < 1e-12);
 /// ```
 pub fn convex_hull(tp: &TpModel, settings: &[HullSettings]) -> Result<(TpModel, Vec<HullDiagnostics>)> {
     let n = tp.grid().dim();

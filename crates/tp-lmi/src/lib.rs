@@ -19,6 +19,10 @@
 #[cfg(feature = "faer-lapack")]
 use tp_lapack as _;
 
+// Both would define the same BLAS/LAPACK symbols: refuse at compile time, with the fix.
+#[cfg(all(feature = "faer-lapack", feature = "openblas"))]
+compile_error!("tp-lmi: enable one LAPACK provider, `faer-lapack` (the default) or `openblas` (with --no-default-features), not both");
+
 pub mod certificate;
 pub mod error;
 pub mod expr;

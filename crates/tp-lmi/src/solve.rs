@@ -7,7 +7,6 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use faer::Side;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::SQRT_2;
 use std::time::Instant;
 
 /// Solver and verification settings.
@@ -198,7 +197,7 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
     let mut row0 = 0;
     for blk in problem.blocks() {
         let n = blk.expr.dims().0;
-        let w = |r: usize, c: usize| if r == c { 1.0 } else { SQRT_2 };
+        let w = crate::svec::svec_weight;
         for c in 0..n {
             for r in 0..=c {
                 let shift = if r == c { blk.margin } else { 0.0 };

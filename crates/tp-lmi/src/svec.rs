@@ -1,6 +1,7 @@
 //! The svec convention of Clarabel's `PSDTriangleConeT(n)`: the upper triangle column by column,
 //! (0,0), (0,1), (1,1), (0,2), (1,2), (2,2), …, with off-diagonal entries scaled by √2, so that
-//! ⟨svec X, svec Y⟩ = tr(X Y). The √2 lives only here.
+//! ⟨svec X, svec Y⟩ = tr(X Y). The √2 lives only here ([`svec_weight`]; the compiler to Clarabel's
+//! cones uses it too).
 
 use faer::{Mat, MatRef};
 use std::f64::consts::SQRT_2;
@@ -16,13 +17,18 @@ pub fn svec_index(r: usize, c: usize) -> usize {
     c * (c + 1) / 2 + r
 }
 
+/// The svec weight of entry (r, c): 1 on the diagonal, √2 off it.
+pub fn svec_weight(r: usize, c: usize) -> f64 {
+    if r == c { 1.0 } else { SQRT_2 }
+}
+
 /// svec of a symmetric matrix (its upper triangle is read).
 pub fn svec(x: MatRef<'_, f64>) -> Vec<f64> {
     let n = x.nrows();
     let mut v = vec![0.0; svec_len(n)];
     for c in 0..n {
         for r in 0..=c {
-            v[svec_index(r, c)] = if r == c { x[(r, c)] } else { SQRT_2 * x[(r, c)] };
+            v[svec_index(r, c)] = svec_weight(r, c) * x[(r, c)];
         }
     }
     v
@@ -33,7 +39,7 @@ pub fn smat(v: &[f64], n: usize) -> Mat<f64> {
     Mat::from_fn(n, n, |i, j| {
         let (r, c) = if i <= j { (i, j) } else { (j, i) };
         let x = v[svec_index(r, c)];
-        if r == c { x } else { x / SQRT_2 }
+        x / svec_weight(r, c)
     })
 }
 

@@ -10,7 +10,7 @@ from . import _tpkit
 from .exceptions import ShapeError, SolverError
 
 
-def _stack(name: str, x, ndim_last: tuple | None = None) -> np.ndarray:
+def _stack(name: str, x) -> np.ndarray:
     a = np.ascontiguousarray(x, dtype=float)
     if a.ndim == 2:
         a = a[None]

@@ -18,7 +18,7 @@
 //! | [`HullKind::Nn`] | NN only | shift by column minima, r + 1 columns |
 //! | [`HullKind::Snnn`] | convex | TP Tool's SN + uniform shrink (on the reduced frame) |
 //! | [`HullKind::Ino`] | SNNN, every column min 0 | SNNN's facets moved onto the data |
-//! | [`HullKind::Irno`], [`HullKind::Rno`] | INO + equal column maxima | Newton on the facet widths |
+//! | [`HullKind::Irno`] (also "rno") | INO + equal column maxima | Newton on the facet widths |
 //! | [`HullKind::Cno`] | close to normal | seeded multistart Nelder–Mead maximising ∏ maxᵢ |
 //! | [`HullKind::No`] | normal (every max = 1) | d = 1: the extreme samples; else a search among samples |
 //! | [`HullKind::Mvs`] | minimal-volume simplex | local optimum of d·ln Σb − ln|det A| from SNNN/IRNO/CNO |
@@ -53,11 +53,9 @@ pub enum HullKind {
     /// Inverted normal: convex and every weight reaches 0.
     #[serde(rename = "INO", alias = "Ino", alias = "ino")]
     Ino,
-    /// Relaxed normal: convex and all maxima equal (built as IRNO, which is also RNO).
-    #[serde(rename = "RNO", alias = "Rno", alias = "rno")]
-    Rno,
     /// Inverted and relaxed normal (paper Definition 10).
-    #[serde(rename = "IRNO", alias = "Irno", alias = "irno")]
+    /// (Also what "rno" asks for: an IRNO hull is relaxed normal, and is the RNO tpkit builds.)
+    #[serde(rename = "IRNO", alias = "Irno", alias = "irno", alias = "RNO", alias = "rno")]
     Irno,
     /// Close to normal (paper Definition 9).
     #[serde(rename = "CNO", alias = "Cno", alias = "cno")]
@@ -82,7 +80,6 @@ impl std::fmt::Display for HullKind {
             HullKind::Nn => "NN",
             HullKind::Snnn => "SNNN",
             HullKind::Ino => "INO",
-            HullKind::Rno => "RNO",
             HullKind::Irno => "IRNO",
             HullKind::Cno => "CNO",
             HullKind::No => "NO",
@@ -102,7 +99,7 @@ impl std::str::FromStr for HullKind {
             "nn" => HullKind::Nn,
             "snnn" => HullKind::Snnn,
             "ino" => HullKind::Ino,
-            "rno" => HullKind::Rno,
+            "rno" => HullKind::Irno,
             "irno" => HullKind::Irno,
             "cno" => HullKind::Cno,
             "no" => HullKind::No,

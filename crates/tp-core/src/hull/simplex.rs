@@ -221,7 +221,7 @@ pub(crate) fn solve(frame: &Frame, kind: &HullKind, settings: &HullSettings) -> 
     };
     match kind {
         HullKind::Ino => Ok((tight(&snnn_theta)?.w, 0)),
-        HullKind::Irno | HullKind::Rno => {
+        HullKind::Irno => {
             let (theta, it) = match irno_theta(frame, &snnn_theta, settings)? {
                 Irno::Converged(theta, it) => (theta, it),
                 Irno::Failed { .. } => match irno_theta(frame, &regular_theta(d, None), settings)? {

@@ -559,7 +559,8 @@ struct Misses {
     allowed: f64,
 }
 
-/// [`hosvd`] with a given mask, on samples of order one.
+/// [`hosvd`] with a given mask, on samples of order one: factor every dependency group (Step 2),
+/// finish the modes (singular values, ranks, U), then the core.
 fn hosvd_masked<M: QlpvModel + ?Sized>(
     model: &M,
     grid: &Grid,
@@ -569,134 +570,25 @@ fn hosvd_masked<M: QlpvModel + ?Sized>(
 ) -> Result<Hosvd> {
     let nm = grid.dim();
     let (rows, cols) = model.shape();
-    let sizes = grid.sizes();
     let groups = groups_of(mask, nm);
-    let base: Vec<f64> = grid.axes().iter().map(|a| a.points()[0]).collect();
-    let drop = settings.tolerances.stream_drop;
-    let budget = settings.slab_elements;
-    let mut factors: Vec<ThinFactor> = sizes.iter().map(|&m| ThinFactor::new(m, drop)).collect();
-    // Fused black-box path: finalised (σ, U) of the earlier passes' modes, and the last pass's
-    // partial core (earlier modes projected, last-pass modes full).
-    let mut early: Vec<Option<(Vec<f64>, Mat<f64>)>> = vec![None; nm];
-    let mut fused: Option<(Vec<usize>, Vec<f64>)> = None;
-    let mut dropped_early = 0.0;
-    // Per group: the sum of squares over its own sub-grid, and (for constant groups) the values.
-    let mut group_sq = Vec::with_capacity(groups.len());
+    let mut run = Factoring::new(model, grid, settings);
+    // Per group: the values of a constant group (None for the others), for the core.
     let mut constants: Vec<Option<Vec<f64>>> = Vec::with_capacity(groups.len());
     for group in &groups {
-        let out_weight: f64 = (0..nm).filter(|k| !group.modes.contains(k)).map(|k| sizes[k] as f64).product();
-        let sq;
-        if group.modes.is_empty() {
-            let mut vals = vec![0.0; rows * cols];
-            eval_checked(model, &base, &mut vals)?;
-            let v: Vec<f64> = group.entries.iter().map(|&e| vals[e]).collect();
-            sq = v.iter().map(|x| x * x).sum::<f64>();
-            constants.push(Some(v));
+        let (sq, constant) = if group.modes.is_empty() {
+            let (sq, v) = run.constant_group(group)?;
+            (sq, Some(v))
         } else {
-            let g = group.entries.len();
-            let chunks = chunks_of(&group.modes, &sizes, g, budget);
-            let mut total_sq = 0.0;
-            // Black-box streaming (one group over every mode, several passes): the factors of the
-            // earlier passes' modes are final before the last pass, which then also accumulates
-            // the core's projection on them, saving a separate core pass.
-            let fuse = groups.len() == 1 && group.modes.len() == nm && chunks.len() >= 2;
-            for (ci, local) in chunks.iter().enumerate() {
-                let last_fused = fuse && ci + 1 == chunks.len();
-                let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
-                if last_fused {
-                    for &k in &outer {
-                        let f = std::mem::replace(&mut factors[k], ThinFactor::new(sizes[k], drop));
-                        dropped_early += f.dropped_sq;
-                        let (sv_k, u_k) = f.finish()?;
-                        let r = select_rank(k, &sv_k, sizes[k], &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
-                        early[k] = Some((sv_k, truncate(&u_k, r, sizes[k])));
-                    }
-                }
-                let orank: Vec<usize> = outer.iter().map(|&k| early[k].as_ref().map_or(0, |e| e.1.ncols())).collect();
-                let wlen: usize =
-                    if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
-                let lsizes: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
-                let mut shape = lsizes.clone();
-                shape.push(g);
-                let scale = out_weight.sqrt();
-                let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64, vec![0.0; wlen]);
-                let (accs, ssq, w) = for_each_slab(
-                    model,
-                    grid,
-                    &base,
-                    group,
-                    local,
-                    init,
-                    |(accs, ssq, w): &mut (Vec<ThinFactor>, f64, Vec<f64>), oidx, data| {
-                        if ci == 0 {
-                            *ssq += data.iter().map(|x| x * x).sum::<f64>();
-                        }
-                        for (pos, acc) in accs.iter_mut().enumerate() {
-                            let mut f = unfold(data, &shape, pos);
-                            f *= faer::Scale(scale);
-                            acc.push(f.as_ref())?;
-                        }
-                        if last_fused {
-                            // w[i_outer, :] += (∏ U_k[o_k, i_k]) · slab
-                            let no: usize = orank.iter().product();
-                            let mut oi = vec![0; outer.len()];
-                            for o in 0..no {
-                                multi_index(o, &orank, &mut oi);
-                                let c: f64 =
-                                    outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().unwrap().1[(gi, i)]).product();
-                                if c != 0.0 {
-                                    let dst = &mut w[o * data.len()..(o + 1) * data.len()];
-                                    dst.iter_mut().zip(data).for_each(|(d, x)| *d += c * x);
-                                }
-                            }
-                        }
-                        Ok(())
-                    },
-                    |(mut a, sa, mut wa), (b, sb, wb)| {
-                        for (x, y) in a.iter_mut().zip(b) {
-                            x.merge(y)?;
-                        }
-                        wa.iter_mut().zip(wb).for_each(|(x, y)| *x += y);
-                        Ok((a, sa + sb, wa))
-                    },
-                )?;
-                if ci == 0 {
-                    total_sq = ssq;
-                }
-                for (&k, acc) in local.iter().zip(accs) {
-                    factors[k].merge(acc)?;
-                }
-                if last_fused {
-                    fused = Some((local.clone(), w));
-                }
-            }
-            sq = total_sq;
-            constants.push(None);
-        }
-        // Modes the group does not depend on see a constant column.
-        for k in (0..nm).filter(|k| !group.modes.contains(k)) {
-            let c = (out_weight / sizes[k] as f64 * sq).sqrt();
-            if c > 0.0 {
-                factors[k].push(Mat::from_fn(sizes[k], 1, |_, _| c).as_ref())?;
-            }
-        }
-        group_sq.push(sq);
+            // Black-box streaming (one group over every mode, several passes) fuses the core
+            // into its last pass.
+            let fuse = groups.len() == 1 && group.modes.len() == nm;
+            (run.stream_group(group, fuse)?, None)
+        };
+        run.push_constant_columns(group, sq)?;
+        constants.push(constant);
     }
-    let mut sv = Vec::with_capacity(nm);
-    let mut us = Vec::with_capacity(nm);
-    let mut dropped = dropped_early;
-    for (k, f) in factors.into_iter().enumerate() {
-        if let Some((s_k, u_k)) = early[k].take() {
-            sv.push(s_k);
-            us.push(u_k);
-            continue;
-        }
-        dropped += f.dropped_sq;
-        let (s_k, u_k) = f.finish()?;
-        let r = select_rank(k, &s_k, sizes[k], &settings.ranks, &settings.tolerances, settings.reject_saturated_rank)?;
-        us.push(truncate(&u_k, r, sizes[k]));
-        sv.push(s_k);
-    }
+    let base = run.base.clone();
+    let (sv, us, dropped, fused) = run.finish_modes()?;
     let ranks: Vec<usize> = us.iter().map(|u| u.ncols()).collect();
     let core_bytes = ranks.iter().fold(8.0 * (rows * cols) as f64, |a, &r| a * r as f64);
     if core_bytes > MAX_CORE_BYTES {
@@ -707,18 +599,8 @@ fn hosvd_masked<M: QlpvModel + ?Sized>(
         });
     }
     let core = match fused {
-        Some((local, w)) => {
-            // w has shape (ranks of the earlier modes…, sizes of the last-pass modes…, entries).
-            let mut shape: Vec<usize> = (0..nm).map(|k| if local.contains(&k) { sizes[k] } else { ranks[k] }).collect();
-            shape.push(rows * cols);
-            let mut core = w;
-            for &k in &local {
-                core = mode_product(&core, &shape, k, us[k].transpose());
-                shape[k] = ranks[k];
-            }
-            core
-        }
-        None => core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, budget, rows * cols)?,
+        Some((local, w)) => fused_core(&local, w, &us, &ranks, &grid.sizes(), rows * cols),
+        None => core_from_groups(model, grid, &base, &groups, &constants, &us, &ranks, settings.slab_elements, rows * cols)?,
     };
     Ok(Hosvd {
         shape: (rows, cols),
@@ -731,6 +613,206 @@ fn hosvd_masked<M: QlpvModel + ?Sized>(
         dropped_norm: dropped.sqrt(),
         mask_widened: Vec::new(),
     })
+}
+
+/// The finished modes: singular values, truncated U, dropped energy, and the fused core's
+/// partial projection (the modes of the last pass, and its accumulator) when there is one.
+type FinishedModes = (Vec<Vec<f64>>, Vec<Mat<f64>>, f64, Option<(Vec<usize>, Vec<f64>)>);
+
+/// The state of the factorisation of all groups: one streaming thin factor per mode, the modes
+/// finished early by the fused black-box path, and that path's partial core.
+struct Factoring<'a, M: ?Sized> {
+    model: &'a M,
+    grid: &'a Grid,
+    settings: &'a HosvdSettings,
+    sizes: Vec<usize>,
+    /// Every parameter at its first grid point (where a group's absent parameters sit).
+    base: Vec<f64>,
+    factors: Vec<ThinFactor>,
+    /// Fused path: (σ, U) of the modes finalised before the last pass.
+    early: Vec<Option<(Vec<f64>, Mat<f64>)>>,
+    /// Fused path: the last pass's modes and its partial core (earlier modes projected).
+    fused: Option<(Vec<usize>, Vec<f64>)>,
+    dropped_early: f64,
+}
+
+impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
+    fn new(model: &'a M, grid: &'a Grid, settings: &'a HosvdSettings) -> Self {
+        let sizes = grid.sizes();
+        let drop = settings.tolerances.stream_drop;
+        Factoring {
+            model,
+            grid,
+            settings,
+            factors: sizes.iter().map(|&m| ThinFactor::new(m, drop)).collect(),
+            early: vec![None; sizes.len()],
+            sizes,
+            base: grid.axes().iter().map(|a| a.points()[0]).collect(),
+            fused: None,
+            dropped_early: 0.0,
+        }
+    }
+
+    /// ∏ of the grid sizes of the modes a group does not depend on (its samples repeat that often).
+    fn out_weight(&self, group: &Group) -> f64 {
+        (0..self.sizes.len()).filter(|k| !group.modes.contains(k)).map(|k| self.sizes[k] as f64).product()
+    }
+
+    /// A group of constant entries: their values and sum of squares.
+    fn constant_group(&self, group: &Group) -> Result<(f64, Vec<f64>)> {
+        let (rows, cols) = self.model.shape();
+        let mut vals = vec![0.0; rows * cols];
+        eval_checked(self.model, &self.base, &mut vals)?;
+        let v: Vec<f64> = group.entries.iter().map(|&e| vals[e]).collect();
+        Ok((v.iter().map(|x| x * x).sum::<f64>(), v))
+    }
+
+    /// Streams a group's sub-grid through the factors of its modes, in passes of modes whose slab
+    /// fits the budget; returns the group's sum of squares. With `fuse` (and at least two passes)
+    /// the modes of the earlier passes are finished before the last, which also accumulates the
+    /// core's projection on them (no separate core pass).
+    fn stream_group(&mut self, group: &Group, fuse: bool) -> Result<f64> {
+        let chunks = chunks_of(&group.modes, &self.sizes, group.entries.len(), self.settings.slab_elements);
+        let fuse = fuse && chunks.len() >= 2;
+        let mut total_sq = 0.0;
+        for (ci, local) in chunks.iter().enumerate() {
+            let last_fused = fuse && ci + 1 == chunks.len();
+            let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
+            if last_fused {
+                self.finish_early(&outer)?;
+            }
+            let ssq = self.stream_pass(group, local, &outer, ci == 0, last_fused)?;
+            if ci == 0 {
+                total_sq = ssq;
+            }
+        }
+        Ok(total_sq)
+    }
+
+    /// Finishes the factors of `modes` now (the fused path's earlier passes).
+    fn finish_early(&mut self, modes: &[usize]) -> Result<()> {
+        let s = self.settings;
+        for &k in modes {
+            let f = std::mem::replace(&mut self.factors[k], ThinFactor::new(self.sizes[k], s.tolerances.stream_drop));
+            self.dropped_early += f.dropped_sq;
+            let (sv_k, u_k) = f.finish()?;
+            let r = select_rank(k, &sv_k, self.sizes[k], &s.ranks, &s.tolerances, s.reject_saturated_rank)?;
+            self.early[k] = Some((sv_k, truncate(&u_k, r, self.sizes[k])));
+        }
+        Ok(())
+    }
+
+    /// One pass over a group's sub-grid with the modes `local` in each slab: their unfoldings go
+    /// into per-thread factors (merged into the mode factors); the sum of squares is returned when
+    /// `count_sq`; on the fused last pass the slabs are also projected on the earlier modes' U.
+    fn stream_pass(&mut self, group: &Group, local: &[usize], outer: &[usize], count_sq: bool, last_fused: bool) -> Result<f64> {
+        let (sizes, drop) = (&self.sizes, self.settings.tolerances.stream_drop);
+        let g = group.entries.len();
+        let early = &self.early;
+        let orank: Vec<usize> = outer.iter().map(|&k| early[k].as_ref().map_or(0, |e| e.1.ncols())).collect();
+        let wlen: usize =
+            if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
+        let mut shape: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
+        shape.push(g);
+        let scale = self.out_weight(group).sqrt();
+        let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64, vec![0.0; wlen]);
+        let (accs, ssq, w) = for_each_slab(
+            self.model,
+            self.grid,
+            &self.base,
+            group,
+            local,
+            init,
+            |(accs, ssq, w): &mut (Vec<ThinFactor>, f64, Vec<f64>), oidx, data| {
+                if count_sq {
+                    *ssq += data.iter().map(|x| x * x).sum::<f64>();
+                }
+                for (pos, acc) in accs.iter_mut().enumerate() {
+                    let mut f = unfold(data, &shape, pos);
+                    f *= faer::Scale(scale);
+                    acc.push(f.as_ref())?;
+                }
+                if last_fused {
+                    project_on_early(w, data, outer, &orank, oidx, early);
+                }
+                Ok(())
+            },
+            |(mut a, sa, mut wa), (b, sb, wb)| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    x.merge(y)?;
+                }
+                wa.iter_mut().zip(wb).for_each(|(x, y)| *x += y);
+                Ok((a, sa + sb, wa))
+            },
+        )?;
+        for (&k, acc) in local.iter().zip(accs) {
+            self.factors[k].merge(acc)?;
+        }
+        if last_fused {
+            self.fused = Some((local.to_vec(), w));
+        }
+        Ok(ssq)
+    }
+
+    /// Modes a group does not depend on see a constant column (its energy spread evenly).
+    fn push_constant_columns(&mut self, group: &Group, sq: f64) -> Result<()> {
+        let out_weight = self.out_weight(group);
+        for k in (0..self.sizes.len()).filter(|k| !group.modes.contains(k)) {
+            let c = (out_weight / self.sizes[k] as f64 * sq).sqrt();
+            if c > 0.0 {
+                self.factors[k].push(Mat::from_fn(self.sizes[k], 1, |_, _| c).as_ref())?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Singular values, ranks and truncated U of every mode (the early ones as they were).
+    fn finish_modes(mut self) -> Result<FinishedModes> {
+        let s = self.settings;
+        let nm = self.sizes.len();
+        let (mut sv, mut us) = (Vec::with_capacity(nm), Vec::with_capacity(nm));
+        let mut dropped = self.dropped_early;
+        for (k, f) in std::mem::take(&mut self.factors).into_iter().enumerate() {
+            if let Some((s_k, u_k)) = self.early[k].take() {
+                sv.push(s_k);
+                us.push(u_k);
+                continue;
+            }
+            dropped += f.dropped_sq;
+            let (s_k, u_k) = f.finish()?;
+            let r = select_rank(k, &s_k, self.sizes[k], &s.ranks, &s.tolerances, s.reject_saturated_rank)?;
+            us.push(truncate(&u_k, r, self.sizes[k]));
+            sv.push(s_k);
+        }
+        Ok((sv, us, dropped, self.fused))
+    }
+}
+
+/// Fused path: w[i_outer, :] += (∏ U_k[o_k, i_k]) · slab, for the slab at outer grid indices `oidx`.
+fn project_on_early(w: &mut [f64], data: &[f64], outer: &[usize], orank: &[usize], oidx: &[usize], early: &[Option<(Vec<f64>, Mat<f64>)>]) {
+    let no: usize = orank.iter().product();
+    let mut oi = vec![0; outer.len()];
+    for o in 0..no {
+        multi_index(o, orank, &mut oi);
+        let c: f64 = outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().map_or(0.0, |e| e.1[(gi, i)])).product();
+        if c != 0.0 {
+            let dst = &mut w[o * data.len()..(o + 1) * data.len()];
+            dst.iter_mut().zip(data).for_each(|(d, x)| *d += c * x);
+        }
+    }
+}
+
+/// The fused path's core: `w` has shape (ranks of the earlier modes…, sizes of the last-pass
+/// modes `local`…, entries); project the last-pass modes.
+fn fused_core(local: &[usize], w: Vec<f64>, us: &[Mat<f64>], ranks: &[usize], sizes: &[usize], entries: usize) -> Vec<f64> {
+    let mut shape: Vec<usize> = (0..sizes.len()).map(|k| if local.contains(&k) { sizes[k] } else { ranks[k] }).collect();
+    shape.push(entries);
+    let mut core = w;
+    for &k in local {
+        core = mode_product(&core, &shape, k, us[k].transpose());
+        shape[k] = ranks[k];
+    }
+    core
 }
 
 /// core = S ×ₙ Uₙᵀ, group by group: a group that depends on modes D contributes

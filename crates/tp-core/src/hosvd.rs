@@ -142,6 +142,7 @@ pub struct Hosvd {
     pub(crate) groups: usize,
     pub(crate) dropped_norm: f64,
     pub(crate) mask_widened: Vec<(usize, usize)>,
+    pub(crate) tolerances: Tolerances,
 }
 
 impl Hosvd {
@@ -291,6 +292,7 @@ pub fn hosvd_full(samples: &Samples, settings: &HosvdSettings) -> Result<Hosvd> 
         groups: 1,
         dropped_norm: 0.0,
         mask_widened: Vec::new(),
+        tolerances: settings.tolerances,
     }
     .unscaled(exp)
 }
@@ -612,6 +614,7 @@ fn hosvd_masked<M: QlpvModel + ?Sized>(
         groups: groups.len(),
         dropped_norm: dropped.sqrt(),
         mask_widened: Vec::new(),
+        tolerances: settings.tolerances,
     })
 }
 

@@ -6,6 +6,7 @@ use crate::grid::Grid;
 use crate::hosvd::Hosvd;
 use crate::model::QlpvModel;
 use crate::tensor::multi_index;
+use crate::tolerances::Tolerances;
 use crate::weights::ExactWeights;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -28,6 +29,8 @@ pub struct TpModel {
     pub(crate) shape: (usize, usize),
     pub(crate) core: Vec<f64>,
     pub(crate) weights: Vec<Mat<f64>>,
+    /// The tolerances of the transformation that made it (used by the exact weights of eq. 10).
+    pub(crate) tolerances: Tolerances,
 }
 
 impl TpModel {
@@ -59,11 +62,21 @@ impl TpModel {
         if let Some(i) = core.iter().position(|v| !v.is_finite()) {
             return Err(CoreError::NonFiniteInput { what: "core", row: i, col: 0 });
         }
-        Ok(TpModel { grid, shape, core, weights })
+        Ok(TpModel { grid, shape, core, weights, tolerances: Tolerances::default() })
     }
     /// The HOSVD-based canonical form as a TP model (weights = Uₙ).
     pub fn from_hosvd(grid: &Grid, h: &Hosvd) -> Result<Self> {
-        Self::from_parts(grid.clone(), h.shape, h.core.clone(), h.u.clone())
+        Self::from_parts(grid.clone(), h.shape, h.core.clone(), h.u.clone()).map(|m| m.with_tolerances(h.tolerances))
+    }
+    /// The same model with `tolerances` for what it computes later (the exact weights' rank
+    /// threshold). [`TpModel::from_parts`] starts from the defaults.
+    pub fn with_tolerances(mut self, tolerances: Tolerances) -> Self {
+        self.tolerances = tolerances;
+        self
+    }
+    /// The tolerances the model computes with.
+    pub fn tolerances(&self) -> &Tolerances {
+        &self.tolerances
     }
     /// The grid the weights are sampled on.
     pub fn grid(&self) -> &Grid {
@@ -235,7 +248,7 @@ impl TpModel {
         let core = crate::tensor::mode_product(&self.core, &shape, n, t.as_ref());
         let mut weights = self.weights.clone();
         weights[n] = w_new;
-        TpModel::from_parts(self.grid.clone(), self.shape, core, weights)
+        TpModel::from_parts(self.grid.clone(), self.shape, core, weights).map(|m| m.with_tolerances(self.tolerances))
     }
 
     /// The exact continuous weighting functions of eq. (10), reconstructed from `model` itself.

@@ -6,9 +6,15 @@
 use crate::error::{CoreError, Result};
 use crate::model::QlpvModel;
 use crate::sampling::eval_checked;
-use crate::tolerances::Tolerances;
 use crate::tp_model::{OutOfDomain, TpModel};
 use faer::Mat;
+
+/// A mode's weights count as sum-normalised (and get the SN row in eq. 10) when every row sums to
+/// 1 within this: loose enough for any hull's round-off, far tighter than a non-SN basis misses.
+const SN_DETECT_TOL: f64 = 1e-9;
+/// Where the fixed grid lines of eq. (10) are taken, as fractions of each axis (added one by one
+/// until the stacked basis has full rank): the ends first, then ever finer interior points.
+const LINE_FRACTIONS: [f64; 9] = [0.0, 1.0, 0.5, 1.0 / 3.0, 2.0 / 3.0, 0.25, 0.75, 1.0 / 6.0, 5.0 / 6.0];
 
 /// Evaluator of the continuous weighting functions of eq. (10):
 /// wₙ(pₙ) = (S(x))₍₃₎ · ((𝒮 ⊠_{k≠n} w_{k}(g_{k,iₖ}))₍ₙ₎)⁺,
@@ -37,16 +43,16 @@ impl<'m, M: QlpvModel + ?Sized> ExactWeights<'m, M> {
             ));
         }
         let e = tp.shape.0 * tp.shape.1;
-        let tol = Tolerances::default();
+        let tol = &tp.tolerances;
         let ranks = tp.ranks();
         let mut lines = Vec::with_capacity(nm);
         let mut pinvs = Vec::with_capacity(nm);
         let mut sn = Vec::with_capacity(nm);
         for n in 0..nm {
             let w = &tp.weights[n];
-            let is_sn = (0..w.nrows()).all(|i| ((0..w.ncols()).map(|j| w[(i, j)]).sum::<f64>() - 1.0).abs() <= 1e-9);
+            let is_sn = (0..w.nrows()).all(|i| ((0..w.ncols()).map(|j| w[(i, j)]).sum::<f64>() - 1.0).abs() <= SN_DETECT_TOL);
             sn.push(is_sn);
-            let fracs = [0.0, 1.0, 0.5, 1.0 / 3.0, 2.0 / 3.0, 0.25, 0.75, 1.0 / 6.0, 5.0 / 6.0];
+            let fracs = LINE_FRACTIONS;
             let mut chosen: Vec<Vec<usize>> = Vec::new();
             let mut ok = None;
             for (step, f) in fracs.iter().enumerate() {

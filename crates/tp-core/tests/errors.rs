@@ -256,3 +256,17 @@ fn exact_weights_of_a_degenerate_core_are_a_reconstruction_error() {
         other => panic!("expected WeightReconstruction, got {}", other.map(|_| "weights").unwrap_or_else(|e| e.to_string().leak())),
     }
 }
+
+#[test]
+fn the_callers_tolerances_reach_the_exact_weights() {
+    // Regression: ExactWeights used Tolerances::default() whatever the transformation was given.
+    let f = FnModel::scalar(2, |p| p[0] * p[1] + p[0].sin() + 1.0);
+    let grid = Grid::equidistant(&omega2(), &[12, 12]).unwrap();
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    assert!(tp.exact_weights(&f).is_ok());
+    let mut strict = TransformSettings { accuracy_points: 0, ..Default::default() };
+    strict.hosvd.tolerances.reconstruction = 0.999; // keeps only σ ≥ 0.999·σ₁: never full rank
+    let (tp, _) = tp_transform(&f, &grid, &strict).unwrap();
+    assert_eq!(tp.tolerances().reconstruction, 0.999);
+    assert!(matches!(tp.exact_weights(&f), Err(CoreError::WeightReconstruction { .. })));
+}

@@ -75,3 +75,18 @@ def test_infeasible_lmis_are_a_status_not_an_exception():
 def test_every_error_is_a_tpkit_error_or_the_users_own():
     assert issubclass(ex.ShapeError, ex.TpkitError) and issubclass(ex.ShapeError, ValueError)
     assert issubclass(ex.ModelEvaluationError, ArithmeticError)
+
+
+def test_a_callable_error_keeps_its_type_and_gains_a_note_with_the_point():
+    def f(P):
+        if (P[:, 0] > 0.75).any():
+            raise ValueError("no data beyond 0.75")
+        return P[:, :1, None] * np.ones((1, 1, 1))
+
+    with pytest.raises(ValueError, match="no data beyond 0.75") as e:
+        tpkit.transform(f, [(0.0, 1.0)], 11, vectorized=True, shape=(1, 1), mask="none")
+    notes = getattr(e.value, "__notes__", [])
+    assert any(n.startswith("tpkit: raised by the model at p = [") for n in notes), notes
+    # The point named is one that fails on its own, not the first point of a batch.
+    p = float(notes[-1].split("[")[1].split("]")[0])
+    assert p > 0.75, notes

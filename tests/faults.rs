@@ -5,30 +5,10 @@ use tpkit::core::{CoreError, Domain, Grid, Spacing};
 use tpkit::lmi::{LmiError, PolytopicSystem};
 use tpkit::sim::{SimError, SimSettings};
 
-/// A converged design on a coarse wing grid, with its controller, for the simulation faults.
-fn wing_loop() -> (tpkit::study::StudyArtifacts, Vec<Vec<f64>>) {
-    let s = tpkit::study::WingStudySettings {
-        grid_points: 14,
-        t_final: 0.01,
-        decay: tpkit::study::DecayChoice::Fixed(1.0),
-        ..Default::default()
-    };
-    let (_, art) = tpkit::study::run_wing_study(&s, &mut |_, _| {}).unwrap();
-    let c = tpkit::sim::AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
-    (art, c)
-}
+mod common;
 
 fn run(settings: &SimSettings) -> Result<tpkit::sim::Response, SimError> {
-    let (art, c) = wing_loop();
-    let mut ctrl = tpkit::sim::ObserverController::<4, 1, 2>::new(
-        &art.model,
-        Some(&c),
-        art.design.controller.gains.as_ref().unwrap(),
-        art.design.observer.gains.as_ref().unwrap(),
-    )
-    .unwrap();
-    let plant = tpkit::sim::WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
-    tpkit::sim::simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], settings)
+    common::simulate_wing_loop(&common::coarse_wing_design(), settings)
 }
 
 #[test]

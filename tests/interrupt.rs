@@ -2,6 +2,8 @@
 //! long transformation, a long LMI solve and a long simulation within a second, as a typed
 //! `Interrupted` error. One test function, run alone in this binary: the request is process-wide.
 
+mod common;
+
 use std::time::{Duration, Instant};
 use tpkit::core::{CoreError, Domain, Grid, HosvdSettings, MaskSource, hosvd, interrupt};
 
@@ -50,24 +52,9 @@ fn a_request_stops_transform_lmi_and_simulation_within_a_second() {
     assert!(latency < Duration::from_secs(1), "LMI stopped {latency:?} after the request");
 
     // A simulation of 2000 s at dt = 1e-4 (2·10⁷ steps, tens of seconds).
-    let s = tpkit::study::WingStudySettings {
-        grid_points: 14,
-        t_final: 0.01,
-        decay: tpkit::study::DecayChoice::Fixed(1.0),
-        ..Default::default()
-    };
-    let (_, art) = tpkit::study::run_wing_study(&s, &mut |_, _| {}).unwrap();
-    let cm: Vec<Vec<f64>> = tpkit::sim::AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
-    let mut ctrl = tpkit::sim::ObserverController::<4, 1, 2>::new(
-        &art.model,
-        Some(&cm),
-        art.design.controller.gains.as_ref().unwrap(),
-        art.design.observer.gains.as_ref().unwrap(),
-    )
-    .unwrap();
-    let plant = tpkit::sim::WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let art = common::coarse_wing_design();
     let sim = tpkit::sim::SimSettings { t_final: 2000.0, record_every: 100_000, ..Default::default() };
-    let (r, latency) = interrupted(Duration::from_millis(300), || tpkit::sim::simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &sim));
+    let (r, latency) = interrupted(Duration::from_millis(300), || common::simulate_wing_loop(&art, &sim));
     assert!(matches!(r, Err(tpkit::sim::SimError::Interrupted { .. })), "{:?}", r.map(|x| x.status));
     assert!(latency < Duration::from_secs(1), "simulation stopped {latency:?} after the request");
 }

@@ -223,3 +223,18 @@ fn item1_review_too_many_vertices_for_the_lmis_is_refused_before_building() {
     assert!(matches!(e, LmiError::TooLarge { .. }), "{e}");
     assert!(t0.elapsed().as_secs_f64() < 1.0);
 }
+
+#[test]
+fn item4_a_model_whose_magnitude_spans_600_decades_is_rescaled_not_reported_as_inf() {
+    // The probes see 1e-300; one interior grid point is 1e300. At the probed scale that sample
+    // overflows: the transformation must redo the work at the sample's scale, not report "inf".
+    use tpkit::core::{FnModel, HosvdSettings, hosvd};
+    let f =
+        FnModel::scalar(
+            2,
+            |p| if (0.8..0.85).contains(&p[0]) && (0.15..0.2).contains(&p[1]) { 1e300 } else { 1e-300 * (1.0 + p[0] * p[1]) },
+        );
+    let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0), (0.0, 1.0)]).unwrap(), &[7, 7]).unwrap();
+    let h = hosvd(&f, &grid, &HosvdSettings { reject_saturated_rank: false, ..Default::default() }).unwrap();
+    assert!((h.singular_values()[0][0] / 1e300 - 1.0).abs() < 1e-12, "{:e}", h.singular_values()[0][0]);
+}

@@ -68,7 +68,12 @@ impl<'a, M: QlpvModel + ?Sized> Scaled<'a, M> {
     pub fn max_abs_seen(&self) -> f64 {
         f64::from_bits(self.amax_bits.load(Ordering::Relaxed))
     }
-    fn scale_and_record(&self, out: &mut [f64]) {
+    fn scale_and_record(&self, out: &mut [f64]) -> std::result::Result<(), ModelError> {
+        let raw = max_abs(out);
+        if raw.is_finite() && !ldexp(raw, -self.exp).is_finite() {
+            // A sample far beyond the probed scale: the caller redoes the work at this one.
+            return Err(Box::new(BeyondScale { exponent: exponent(raw) }));
+        }
         if self.exp != 0 {
             let f = ldexp(1.0, -self.exp);
             if f.is_finite() && f != 0.0 {
@@ -82,6 +87,29 @@ impl<'a, M: QlpvModel + ?Sized> Scaled<'a, M> {
         if m > self.max_abs_seen() {
             self.amax_bits.fetch_max(m.to_bits(), Ordering::Relaxed);
         }
+        Ok(())
+    }
+}
+
+/// A sample whose magnitude (binary exponent `exponent`) overflows at the probed scale.
+#[derive(Debug)]
+pub(crate) struct BeyondScale {
+    pub exponent: i32,
+}
+
+impl std::fmt::Display for BeyondScale {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "a sample of magnitude 2^{} is beyond the probed scale", self.exponent)
+    }
+}
+
+impl std::error::Error for BeyondScale {}
+
+/// The exponent of a sample that was beyond the probed scale, if that is what `e` reports.
+pub(crate) fn beyond_scale(e: &crate::CoreError) -> Option<i32> {
+    match e.root() {
+        crate::CoreError::Model { source, .. } => source.downcast_ref::<BeyondScale>().map(|b| b.exponent),
+        _ => None,
     }
 }
 
@@ -94,13 +122,11 @@ impl<M: QlpvModel + ?Sized> QlpvModel for Scaled<'_, M> {
     }
     fn eval(&self, p: &[f64], out: &mut [f64]) -> std::result::Result<(), ModelError> {
         self.model.eval(p, out)?;
-        self.scale_and_record(out);
-        Ok(())
+        self.scale_and_record(out)
     }
     fn eval_batch(&self, points: &[f64], out: &mut [f64]) -> std::result::Result<(), ModelError> {
         self.model.eval_batch(points, out)?;
-        self.scale_and_record(out);
-        Ok(())
+        self.scale_and_record(out)
     }
     fn dependencies(&self) -> Option<DependencyMask> {
         self.model.dependencies()

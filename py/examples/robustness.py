@@ -79,6 +79,15 @@ def main():
     except tpkit.InvalidInputError as e:
         print("item 8 - complex returns:", e)
 
+    # Noticed (for the hull issue): only SN's W is a function of U's geometry alone; the others
+    # start from the frame's singular basis, which rotates with round-off for orthonormal weights.
+    import itertools
+    for kind in ("snnn", "irno", "box", "cno", "mvs"):
+        W1 = np.asarray(tpkit.hull_weights(U, kind)[0])
+        W2 = np.asarray(tpkit.hull_weights(U * 0.7, kind)[0])
+        best = min(np.abs(W1 - W2[:, list(q)]).max() for q in itertools.permutations(range(W1.shape[1])))
+        print(f"noticed - hull_weights(U*0.7, {kind}) vs (U, {kind}): max |dW| = {best:.3f} (best column permutation)")
+
 
 if __name__ == "__main__":
     main()

@@ -70,7 +70,9 @@ impl<'a, M: QlpvModel + ?Sized> Scaled<'a, M> {
     }
     fn scale_and_record(&self, out: &mut [f64]) -> std::result::Result<(), ModelError> {
         let raw = max_abs(out);
-        if raw.is_finite() && !ldexp(raw, -self.exp).is_finite() {
+        // Scaling by a power of two is exact, so the scaled maximum is the raw one scaled.
+        let m = ldexp(raw, -self.exp);
+        if raw.is_finite() && !m.is_finite() {
             // A sample far beyond the probed scale: the caller redoes the work at this one.
             return Err(Box::new(BeyondScale { exponent: exponent(raw) }));
         }
@@ -82,7 +84,6 @@ impl<'a, M: QlpvModel + ?Sized> Scaled<'a, M> {
                 out.iter_mut().for_each(|x| *x = ldexp(*x, -self.exp));
             }
         }
-        let m = max_abs(out);
         // Non-negative finite doubles order like their bit patterns.
         if m > self.max_abs_seen() {
             self.amax_bits.fetch_max(m.to_bits(), Ordering::Relaxed);

@@ -9,12 +9,20 @@ fn tpkit() -> Command {
 #[test]
 fn wing_command_writes_report_and_figures() {
     let dir = std::env::temp_dir().join(format!("tpkit-cli-{}", std::process::id()));
-    let out = tpkit().args(["wing", "--grid", "14", "--t-final", "2", "--decay", "1.5", "--out"]).arg(&dir).output().unwrap();
+    let out = tpkit()
+        .args(["wing", "--grid", "14", "--t-final", "2", "--decay", "1.5", "--elastic-axis", "-0.45", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("pitch settling time"), "{stdout}");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(report["ranks"], serde_json::json!([3, 2, 2, 2]));
+    assert_eq!(report["transform"]["ranks"], serde_json::json!([3, 2, 2, 2]));
+    // The elastic axis is one parameter of the wing, with the quantities that follow it.
+    let params = &report["settings"]["params"];
+    assert_eq!(params["a"].as_f64(), Some(-0.45));
+    assert!((params["x_alpha"].as_f64().unwrap() - (-0.3533 + 0.45)).abs() < 1e-12, "{params}");
     assert_eq!(report["metrics"].as_array().unwrap().len(), 2);
     // The table's computed columns are the report's numbers (the paper's column is fixed text).
     let row = stdout.lines().find(|l| l.trim_start().starts_with("pitch settling time")).expect("a pitch settling row");

@@ -6,7 +6,7 @@ use tpkit::study::{DecayChoice, WingStudySettings, run_wing_study};
 fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     let s = WingStudySettings { grid_points: 22, t_final: 4.0, decay: DecayChoice::Largest { tol: 0.1, max: 20.0 }, ..Default::default() };
     let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
-    assert_eq!(rep.ranks, vec![3, 2, 2, 2]);
+    assert_eq!(rep.transform.ranks, vec![3, 2, 2, 2]);
     assert_eq!(rep.vertices, 24);
     assert!(rep.lmi.status.is_feasible());
     assert!(art.design.controller.solution.verification.passed && art.design.observer.solution.verification.passed);
@@ -17,7 +17,7 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     assert!(rep.lmi.observer.vertex_abscissa.unwrap() <= -rep.lmi.observer_decay_rate + 1e-6);
     assert!(rep.lmi.controller_decay_rate > 1.0, "decay rate {}", rep.lmi.controller_decay_rate);
     for (m, r) in rep.metrics.iter().zip(&art.responses) {
-        assert!(m.completed, "{:?}", m.status);
+        assert!(m.completed(), "{:?}", m.status);
         assert!(m.pitch.as_ref().unwrap().settling_time.unwrap() < 2.0 && m.plunge.as_ref().unwrap().settling_time.unwrap() < 3.0, "{m:?}");
         let last = r.states.last().unwrap();
         assert!(last.iter().all(|v| v.abs() < 1e-6), "final state {last:?}");
@@ -27,9 +27,16 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     }
     // The report serialises with the promised top-level fields.
     let json: serde_json::Value = serde_json::to_value(&rep).unwrap();
-    for key in ["grid", "ranks", "singular_values", "vertices", "hull", "lmi", "metrics", "timings"] {
+    for key in ["settings", "vertices", "transform", "hull", "lmi", "metrics", "timings"] {
         assert!(json.get(key).is_some(), "report.json lacks `{key}`");
     }
+    // Each fact once: grid, ranks and singular values live in `transform` only.
+    for key in ["grid", "ranks", "singular_values"] {
+        assert!(json.get(key).is_none(), "report.json repeats `{key}` at the top level");
+        assert!(json["transform"].get(key).is_some(), "report.json lacks `transform.{key}`");
+    }
+    assert!(json["metrics"][0].get("completed").is_none(), "`completed` repeats `status`");
+    assert_eq!(json["metrics"][0]["status"], serde_json::json!("Completed"));
 }
 
 #[test]
@@ -58,7 +65,7 @@ fn exact_weight_scheduling_converges() {
     let s = WingStudySettings { grid_points: 22, t_final: 5.0, decay: DecayChoice::Fixed(1.5), exact_weights: true, ..Default::default() };
     let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
     for (m, r) in rep.metrics.iter().zip(&art.responses) {
-        assert!(m.completed, "{:?}", m.status);
+        assert!(m.completed(), "{:?}", m.status);
         assert!(r.states.last().unwrap().iter().all(|v| v.abs() < 1e-5), "{:?}", r.states.last());
     }
 }

@@ -10,9 +10,10 @@ import tpkit
 
 def test_wing_study_report_matches_the_cli_fields():
     rep = tpkit.wing_study(grid_points=22, t_final=2.0, decay={"Fixed": 1.5})
-    for key in ("grid", "ranks", "singular_values", "vertices", "hull", "lmi", "metrics", "timings"):
+    for key in ("settings", "vertices", "transform", "hull", "lmi", "metrics", "timings"):
         assert key in rep
-    assert rep["ranks"] == [3, 2, 2, 2] and rep["vertices"] == 24
+    assert rep["transform"]["ranks"] == [3, 2, 2, 2] and rep["vertices"] == 24
+    assert rep["transform"]["grid"] == [22] * 4 and len(rep["transform"]["singular_values"]) == 4
     assert [m["scheduling"] for m in rep["metrics"]] == ["TrueState", "Estimated"]
     with pytest.raises(tpkit.InvalidInputError):
         tpkit.wing_study(no_such_setting=1)

@@ -9,7 +9,7 @@ use std::time::Instant;
 use tpkit::core::hull::HullKind;
 use tpkit::figures::{Panel, Series, weighting_functions, write_figure};
 use tpkit::lmi::ControllerObjective;
-use tpkit::sim::SignModel;
+use tpkit::sim::{SignModel, WingParams};
 use tpkit::study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
 
 #[derive(Parser)]
@@ -158,7 +158,7 @@ fn main() -> ExitCode {
             report,
         } => {
             let s = WingStudySettings {
-                elastic_axis: a,
+                params: WingParams::set_a().with_elastic_axis(a),
                 grid_points: grid as usize,
                 hull,
                 decay,
@@ -290,12 +290,8 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
                 series: vec![Series { label: "u".into(), x: &r.time, y: r.input(0) }],
             },
         ];
-        let title = format!(
-            "Closed loop at U = {} m/s, a = {}, scheduling on the {} (paper Fig. 4)",
-            s.speed,
-            s.elastic_axis,
-            tag.replace('_', " ")
-        );
+        let title =
+            format!("Closed loop at U = {} m/s, a = {}, scheduling on the {} (paper Fig. 4)", s.speed, s.params.a, tag.replace('_', " "));
         files.extend(write_figure(&out.join(format!("response_{tag}")), &title, &panels, 1, (900, 900))?);
     }
     println!("\nwrote {}", report_path.display());
@@ -306,7 +302,7 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
         eprintln!("error: no usable design: {} (see report.json: lmi)", rep.lmi.message);
         return Ok(ExitCode::from(EXIT_DESIGN));
     }
-    let diverged = rep.metrics.iter().any(|m| !m.completed);
+    let diverged = rep.metrics.iter().any(|m| !m.completed());
     if diverged {
         eprintln!("error: a closed-loop simulation diverged (see report.json: metrics[].status)");
         return Ok(ExitCode::from(EXIT_DIVERGED));
@@ -315,19 +311,15 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
 }
 
 fn print_summary(rep: &StudyReport) {
-    println!("\nTP model transformation ({}^4 grid, {:.1} ms)", rep.grid[0], 1e3 * rep.timings.transform);
+    let t = &rep.transform;
+    println!("\nTP model transformation ({}^4 grid, {:.1} ms)", t.grid[0], 1e3 * rep.timings.transform);
     let names = ["U", "alpha", "hdot", "alphadot"];
-    for (n, sv) in rep.singular_values.iter().enumerate() {
-        let kept: Vec<String> = sv.kept.iter().map(|v| format!("{v:.6}")).collect();
-        println!(
-            "  mode {n} ({:>8}): rank {}  σ = [{}]  first discarded {:.2e}",
-            names[n],
-            rep.ranks[n],
-            kept.join(", "),
-            sv.first_discarded
-        );
+    for (n, (sv, &rank)) in t.singular_values.iter().zip(&t.ranks).enumerate() {
+        let kept: Vec<String> = sv[..rank].iter().map(|v| format!("{v:.6}")).collect();
+        let first_discarded = sv.get(rank).map_or("none".to_string(), |d| format!("{d:.2e}"));
+        println!("  mode {n} ({:>8}): rank {}  σ = [{}]  first discarded {first_discarded}", names[n], rank, kept.join(", "));
     }
-    println!("  ranks {:?} → {} vertex systems (paper: 3, 2, 2, 2 → 24)", rep.ranks, rep.vertices);
+    println!("  ranks {:?} → {} vertex systems (paper: 3, 2, 2, 2 → 24)", t.ranks, rep.vertices);
     println!(
         "  paper's friction singular values: hdot 1009.52, alphadot 51.7953 (its other printed values are not reproducible, see README)"
     );
@@ -377,7 +369,7 @@ fn print_summary(rep: &StudyReport) {
     }
     println!(
         "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)",
-        rep.settings.speed, rep.settings.elastic_axis, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate
+        rep.settings.speed, rep.settings.params.a, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate
     );
     println!("  {:<26} {:>12} {:>16} {:>16}", "metric (2 % band)", "paper", "ours: true p", "ours: estimated p");
     let m = &rep.metrics;
@@ -394,6 +386,6 @@ fn print_summary(rep: &StudyReport) {
     row("plunge max overshoot", "110 %", &|r| metric(&r.plunge, &|p| format!("{:.1} %", p.overshoot_percent)));
     row("max |u| (\"torque\")", "52", &|r| format!("{:.3}", r.peak_control));
     row("time outside Ω", "-", &|r| format!("{:.4} s", r.time_outside_domain));
-    row("run", "-", &|r| if r.completed { "completed".into() } else { "STOPPED".into() });
+    row("run", "-", &|r| if r.completed() { "completed".into() } else { "STOPPED".into() });
     println!("\ntotal {:.3} s", rep.timings.total);
 }

@@ -35,10 +35,9 @@ pub enum DecayChoice {
 /// Everything the study needs; `Default` reproduces the paper's set-up.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WingStudySettings {
-    /// Wing parameters (set A by default, with a = `elastic_axis`).
+    /// Wing parameters. Default set A (elastic axis a = −0.4); move the elastic axis with
+    /// [`WingParams::with_elastic_axis`], which also updates x_α and c_mα.
     pub params: WingParams,
-    /// Elastic-axis position a. Default −0.4.
-    pub elastic_axis: f64,
     /// Ω: U, α, ḣ, α̇ intervals. Default the paper's [14,25]×[−0.1,0.1]×[−2.5,2.5]×[−2.5,2.5].
     pub domain: [(f64, f64); 4],
     /// Grid points per axis. Default 102.
@@ -78,7 +77,6 @@ impl Default for WingStudySettings {
     fn default() -> Self {
         WingStudySettings {
             params: WingParams::set_a(),
-            elastic_axis: -0.4,
             domain: [(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)],
             grid_points: 102,
             hull: HullKind::Cno,
@@ -103,9 +101,7 @@ impl Default for WingStudySettings {
 pub struct RunMetrics {
     /// Scheduling mode.
     pub scheduling: Scheduling,
-    /// Whether the run completed (else the status says when and why it diverged).
-    pub completed: bool,
-    /// The run's status.
+    /// The run's status: completed, or when and why it stopped ([`RunMetrics::completed`]).
     pub status: tp_sim::SimStatus,
     /// Pitch α metrics (`None` when the run did not complete).
     pub pitch: Option<SignalMetrics>,
@@ -117,6 +113,13 @@ pub struct RunMetrics {
     pub time_outside_domain: f64,
     /// max |α̇| and |ḣ| reached (to compare with Ω's ±2.5).
     pub max_rates: [f64; 2],
+}
+
+impl RunMetrics {
+    /// Whether the run reached the horizon (else `status` says when and why it stopped).
+    pub fn completed(&self) -> bool {
+        self.status == tp_sim::SimStatus::Completed
+    }
 }
 
 /// One half of Theorem 1 in the report.
@@ -265,15 +268,10 @@ pub struct Timings {
 pub struct StudyReport {
     /// Settings used.
     pub settings: WingStudySettings,
-    /// Points per axis.
-    pub grid: Vec<usize>,
-    /// Ranks per mode.
-    pub ranks: Vec<usize>,
-    /// Kept singular values per mode, and the first discarded one (0 when none was computed).
-    pub singular_values: Vec<SingularValues>,
-    /// Number of vertex systems.
+    /// Number of vertex systems of the convex model (after the hulls; the HOSVD model's count is
+    /// `transform.vertices`).
     pub vertices: usize,
-    /// The TP transformation report.
+    /// The TP transformation report: grid, ranks, kept and discarded singular values, accuracy.
     pub transform: TransformReport,
     /// Hull diagnostics per mode.
     pub hull: Vec<HullDiagnostics>,
@@ -283,15 +281,6 @@ pub struct StudyReport {
     pub metrics: Vec<RunMetrics>,
     /// Stage timings.
     pub timings: Timings,
-}
-
-/// Kept and first discarded singular values of a mode.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SingularValues {
-    /// Kept.
-    pub kept: Vec<f64>,
-    /// The first discarded (0 if none above the numerical floor).
-    pub first_discarded: f64,
 }
 
 /// Everything the figures need besides the report.
@@ -323,8 +312,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     if !(s.observer_factor.is_finite() && s.observer_factor > 0.0) {
         return Err(Error::Settings(format!("observer_factor must be positive, got {}", s.observer_factor)));
     }
-    let params = s.params.with_elastic_axis(s.elastic_axis);
-    let wing = AeroelasticWing { params, plant_sign: s.plant_sign };
+    let wing = AeroelasticWing { params: s.params, plant_sign: s.plant_sign };
     let qlpv = wing.qlpv();
     let omega = Domain::new(&s.domain)?;
     let grid = Grid::equidistant(&omega, &[s.grid_points; 4])?;
@@ -360,17 +348,8 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         (Vec::new(), Vec::new())
     };
     let t_sim = t.elapsed().as_secs_f64();
-    let singular_values = transform
-        .singular_values
-        .iter()
-        .zip(&transform.ranks)
-        .map(|(sv, &r)| SingularValues { kept: sv[..r].to_vec(), first_discarded: sv.get(r).copied().unwrap_or(0.0) })
-        .collect();
     let report = StudyReport {
         settings: s.clone(),
-        grid: transform.grid.clone(),
-        ranks: transform.ranks.clone(),
-        singular_values,
         vertices: cvx.vertex_count(),
         transform,
         hull,
@@ -473,7 +452,6 @@ fn simulate_stage(
         let max_rates = [r.state(2).iter().fold(0.0f64, |m, v| m.max(v.abs())), r.state(3).iter().fold(0.0f64, |m, v| m.max(v.abs()))];
         metrics.push(RunMetrics {
             scheduling,
-            completed: r.success(),
             status: r.status.clone(),
             pitch,
             plunge,

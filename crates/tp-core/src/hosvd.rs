@@ -13,7 +13,7 @@ use crate::error::{CoreError, Result};
 use crate::factor::ThinFactor;
 use crate::grid::Grid;
 use crate::linalg::{fix_signs, thin_svd};
-use crate::magnitude::{SAFE_EXPONENT, Scaled, beyond_scale, exponent, ldexp, max_abs, probe_exponent};
+use crate::magnitude::{Scaled, at_unit_scale, exponent, ldexp, max_abs, probe_exponent};
 use crate::model::{DependencyMask, QlpvModel};
 use crate::sampling::mask::{ProbeSettings, detect_dependencies};
 use crate::sampling::{Samples, check_model_grid, eval_checked, sample_block};
@@ -407,26 +407,13 @@ pub fn hosvd<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSett
     // Scale-safe numerics: the samples are multiplied by 2⁻ᵉ so that they are of order one; a
     // probe that missed the model's real magnitude is corrected by one more run at the scale the
     // samples showed.
-    let (mut exp, eval_seconds) = probe_exponent(model, grid)?;
-    for _ in 0..3 {
+    let (exp, eval_seconds) = probe_exponent(model, grid)?;
+    let (h, exp) = at_unit_scale(exp, |exp| {
         let scaled = Scaled::new(model, exp);
-        let h = match hosvd_unit(&scaled, grid, settings, eval_seconds) {
-            Ok(h) => h,
-            Err(e) => match beyond_scale(&e) {
-                Some(sample_exp) => {
-                    exp = sample_exp;
-                    continue;
-                }
-                None => return Err(e),
-            },
-        };
-        let seen = scaled.max_abs_seen();
-        if seen == 0.0 || exponent(seen).abs() <= SAFE_EXPONENT {
-            return h.unscaled(exp);
-        }
-        exp += exponent(seen);
-    }
-    Err(CoreError::NoConvergence { what: "scaling of the samples to unit magnitude" })
+        let h = hosvd_unit(&scaled, grid, settings, eval_seconds)?;
+        Ok((h, scaled.max_abs_seen()))
+    })?;
+    h.unscaled(exp)
 }
 
 /// [`hosvd`] on samples already of order one: the mask is found, and a detected mask is checked

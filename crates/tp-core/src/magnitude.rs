@@ -134,6 +134,41 @@ impl<M: QlpvModel + ?Sized> QlpvModel for Scaled<'_, M> {
     }
 }
 
+/// Rescaled runs after the first before a model whose magnitude keeps moving is given up on:
+/// a deterministic model settles after one (its samples show their scale to the first run).
+pub(crate) const MAX_RESCALES: usize = 3;
+
+/// One run of a computation at scale 2ᵉ: its result and the largest scaled magnitude it saw, or
+/// an error (a [`BeyondScale`] one asks for a rerun at the sample's scale).
+pub(crate) type ScaledRun<T> = Result<(T, f64)>;
+
+/// Runs `run` at scale 2^`exp`, then again at the scale its samples showed while that scale is
+/// more than [`SAFE_EXPONENT`] binades from unit magnitude, at most [`MAX_RESCALES`] more times.
+/// Returns the result and the exponent it was computed at.
+///
+/// # Errors
+/// The run's own errors; [`crate::CoreError::NoConvergence`] when the magnitude still moved on
+/// the last run (a model whose output drifts from run to run).
+pub(crate) fn at_unit_scale<T>(mut exp: i32, mut run: impl FnMut(i32) -> ScaledRun<T>) -> Result<(T, i32)> {
+    for _ in 0..=MAX_RESCALES {
+        let (value, seen) = match run(exp) {
+            Ok(r) => r,
+            Err(e) => match beyond_scale(&e) {
+                Some(sample_exp) => {
+                    exp = sample_exp;
+                    continue;
+                }
+                None => return Err(e),
+            },
+        };
+        if seen == 0.0 || exponent(seen).abs() <= SAFE_EXPONENT {
+            return Ok((value, exp));
+        }
+        exp += exponent(seen);
+    }
+    Err(crate::CoreError::NoConvergence { what: "scaling of the samples to unit magnitude" })
+}
+
 /// The binary exponent of the largest sample magnitude among a few points of the grid (its
 /// corners' first and last points, its middle, and seeded random grid points): the scale the
 /// transformation starts from; with the seconds one evaluation took.
@@ -184,5 +219,50 @@ mod tests {
         assert_eq!(ldexp(ldexp(3.0, 1000), -1000), 3.0);
         assert_eq!(ldexp(ldexp(3.0, -1060), 1060), 3.0);
         assert_eq!(ldexp(ldexp(1.0, 1023), -2046), ldexp(1.0, -1023));
+    }
+
+    fn beyond(exponent: i32) -> crate::CoreError {
+        crate::CoreError::Model { point: vec![0.0], source: Box::new(BeyondScale { exponent }) }
+    }
+
+    #[test]
+    fn a_run_at_the_wrong_scale_is_redone_at_the_scale_its_samples_showed() {
+        // The first run sees 2^300 (its scale was off by 300 binades), the second sees order one.
+        let mut scales = Vec::new();
+        let r = at_unit_scale(5, |e| {
+            scales.push(e);
+            Ok((e, if scales.len() == 1 { ldexp(0.5, 300) } else { 0.75 }))
+        });
+        assert_eq!(r.unwrap(), (305, 305));
+        assert_eq!(scales, [5, 305]);
+        // A sample beyond the scale asks for a run at its own exponent.
+        let mut scales = Vec::new();
+        let r = at_unit_scale(0, |e| {
+            scales.push(e);
+            if scales.len() == 1 { Err(beyond(900)) } else { Ok(((), 1.0)) }
+        });
+        assert_eq!(r.unwrap().1, 900);
+        assert_eq!(scales, [0, 900]);
+    }
+
+    #[test]
+    fn a_magnitude_that_keeps_moving_is_no_convergence_not_an_endless_loop() {
+        let mut runs = 0;
+        let r = at_unit_scale(0, |e| {
+            runs += 1;
+            Ok((e, ldexp(1.0, 260)))
+        });
+        assert!(matches!(r, Err(crate::CoreError::NoConvergence { .. })), "{r:?}");
+        assert_eq!(runs, MAX_RESCALES + 1);
+        let mut runs = 0;
+        let r: Result<((), i32)> = at_unit_scale(0, |e| {
+            runs += 1;
+            Err(beyond(e + 400))
+        });
+        assert!(matches!(r, Err(crate::CoreError::NoConvergence { .. })), "{r:?}");
+        assert_eq!(runs, MAX_RESCALES + 1);
+        // Other errors pass through at once.
+        let r: Result<((), i32)> = at_unit_scale(0, |_| Err(crate::CoreError::InvalidSetting { name: "x", reason: "y".into() }));
+        assert!(matches!(r, Err(crate::CoreError::InvalidSetting { .. })));
     }
 }

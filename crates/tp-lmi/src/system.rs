@@ -124,6 +124,9 @@ impl PolytopicSystem {
 
     /// Seeded random vertex systems for tests and benchmarks: A_r = A₀ + 0.1·N(0,1),
     /// B_r = B₀ + 0.02·N(0,1) around a random nominal (A₀, B₀), and C = [I 0] (q × n).
+    ///
+    /// A test fixture, not a model of anything: only with the `fixtures` feature.
+    #[cfg(feature = "fixtures")]
     pub fn random(seed: u64, vertices: usize, n: usize, m: usize, q: usize) -> Self {
         let mut g = tp_core::rng::SplitMix64::new(seed);
         let a0 = Mat::from_fn(n, n, |_, _| g.normal());

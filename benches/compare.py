@@ -122,7 +122,7 @@ def case_lmi(peer: str, m: int) -> dict:
         t0 = time.perf_counter()
         s = tpkit.state_feedback(A, B, alpha, objective="min_input", initial_state_bound=phi)
         total = time.perf_counter() - t0
-        return {"seconds": total, "solve_seconds": s.raw["solution"]["solve_time"], "objective": s.input_bound**2, "status": s.status}
+        return {"seconds": total, "solve_seconds": s.controller.solve_time, "objective": s.input_bound**2, "status": str(s.status)}
     import cvxpy as cp
 
     R, n, mm = B.shape

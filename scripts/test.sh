@@ -19,11 +19,15 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
 "$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7" \
-  scipy cvxpy clarabel control "hypothesis>=6"   # the cross-check peers and the fuzz test of the Python tests
+  scipy cvxpy clarabel control "hypothesis>=6" \
+  matplotlib mypy numpydoc   # the cross-check peers, the fuzz test, the plots, the stub and docstring checks
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl
 echo "== benches/compare.py --smoke (the peer comparison must not rot)"
 "$VENV/bin/python" benches/compare.py --smoke
+echo "== stubtest: _tpkit.pyi against the built module"
+VENV_PY="$(cd "$VENV/bin" && pwd)/python"   # absolute, without resolving the venv's symlink
+(cd "$(mktemp -d)" && "$VENV_PY" -m mypy.stubtest tpkit._tpkit)
 echo "== pytest"
 "$VENV/bin/python" -m pytest -q py/tests

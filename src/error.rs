@@ -19,6 +19,9 @@ pub enum Error {
     /// Invalid study settings.
     #[error("invalid settings: {0}")]
     Settings(String),
+    /// A tpkit file that cannot be written or read.
+    #[error("{path}: {reason}")]
+    File { path: String, reason: String },
     /// Writing the report or figures failed.
     #[error("output: {0}")]
     Output(String),

@@ -51,7 +51,7 @@ fn wing_command_writes_report_and_figures() {
 fn bad_flags_get_clear_messages() {
     for (args, needle) in [
         (vec!["wing", "--decay", "fast"], "expected `max` or a non-negative number"),
-        (vec!["wing", "--hull", "round"], "unknown hull type"),
+        (vec!["wing", "--hull", "round"], "unknown hull kind `round`; expected one of: sn, nn, snnn"),
         (vec!["wing", "--grid", "1"], "--grid"),
         (vec!["wing", "--dt", "-1"], "expected a positive number"),
         (vec!["wing", "--speed", "40", "--grid", "6"], "outside"),

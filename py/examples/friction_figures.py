@@ -37,7 +37,7 @@ for name, (model, domain, grid, kinds) in cases.items():
     for kind in kinds:
         cvx = tpkit.hull(tp, kind)
         d = cvx.hull_report
-        print(f"  {kind.upper():5s}: vertices {cvx.ranks}, SN error {max(x['sn_error'] for x in d):.1e}, min weight {min(x['min_entry'] for x in d):.1e}")
+        print(f"  {kind.upper():5s}: vertices {cvx.ranks}, SN error {max(x.sn_error for x in d):.1e}, min weight {min(x.min_entry for x in d):.1e}")
         for n in range(len(domain)):
             panels.append((f"{kind.upper()} in p{n}", cvx.grid_points(n), cvx.weights(n)))
     if plt is not None:

@@ -52,7 +52,7 @@ def main():
     f = lambda p: [[max(0.0, p[0] - 0.9) * p[1], 1.0]]
     m = tpkit.transform(f, [(0, 1), (-1, 1)], 41)
     print(f"item 3 - max(0, p0 - 0.9)*p1: evaluate([1, 1]) = {m.evaluate([1, 1])[0, 0]:.15f} (model 0.1), "
-          f"mask {m.report['mask']}, widened {m.report['mask_widened']}")
+          f"mask {m.report.mask}, widened {m.report.mask_widened}")
 
     def g(p):
         x, y = p

@@ -1,13 +1,15 @@
 //! Models seen from Python: Python callables (point-wise or vectorised) and the built-ins.
 
+use crate::convert::patched;
 use crate::errors::tpkit_error;
 use numpy::IntoPyArray;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::sync::Arc;
 use tpkit::core::{DependencyMask, ModelError, QlpvModel};
-use tpkit::sim::{Friction, LuGre, LuGreStatic, WingParams, WingQlpv};
+use tpkit::sim::{Friction, LuGre, LuGreStatic, WingQlpv};
 
 /// A built-in model.
 #[derive(Clone, Debug)]
@@ -184,46 +186,20 @@ impl PyModel {
     }
 }
 
-fn merge<T: serde::Serialize + serde::de::DeserializeOwned>(py: Python<'_>, base: T, patch: &str) -> PyResult<T> {
-    let mut b = serde_json::to_value(base).expect("serialisable");
-    let p: serde_json::Value = serde_json::from_str(patch).map_err(|e| tpkit_error(py, "InvalidInputError", &e.to_string()))?;
-    // Externally tagged enums: {"Coulomb": {...}} — patch the inner object.
-    let target = match b.as_object_mut() {
-        Some(o) if o.len() == 1 && o.values().next().is_some_and(|v| v.is_object()) => o.values_mut().next().unwrap(),
-        _ => &mut b,
-    };
-    if let (Some(t), Some(p)) = (target.as_object_mut(), p.as_object()) {
-        for (k, v) in p {
-            if !t.contains_key(k) {
-                let known: Vec<&String> = t.keys().collect();
-                return Err(tpkit_error(py, "InvalidInputError", &format!("unknown parameter `{k}` (known: {known:?})")));
-            }
-            t.insert(k.clone(), v.clone());
-        }
-    }
-    serde_json::from_value(b).map_err(|e| tpkit_error(py, "InvalidInputError", &e.to_string()))
-}
-
-/// A built-in model by name with parameter overrides (JSON object).
+/// A built-in model by name with parameter overrides (a dict of the Rust field names).
 #[pyfunction]
-#[pyo3(signature = (name, params_json="{}", set="a"))]
-pub fn builtin_model(py: Python<'_>, name: &str, params_json: &str, set: &str) -> PyResult<PyModel> {
+#[pyo3(signature = (name, params=None, set="a"))]
+pub fn builtin_model(py: Python<'_>, name: &str, params: Option<Bound<'_, PyDict>>, set: &str) -> PyResult<PyModel> {
+    let p = params.as_ref();
+    let merge = |base| patched(py, base, p, "model parameter", |_, v| Ok(v));
     let inner = match name {
-        "wing" => {
-            let base = match set {
-                "a" | "A" => WingParams::set_a(),
-                "b" | "B" => WingParams::set_b(),
-                s => return Err(tpkit_error(py, "InvalidInputError", &format!("parameter set must be 'a' or 'b', got {s:?}"))),
-            };
-            let p: WingParams = merge(py, base, params_json)?;
-            Builtin::Wing(tpkit::sim::AeroelasticWing::new(p).qlpv())
-        }
-        "coulomb" => Builtin::Friction(merge(py, Friction::coulomb(), params_json)?),
-        "viscous" => Builtin::Friction(merge(py, Friction::viscous(), params_json)?),
-        "coulomb_viscous" => Builtin::Friction(merge(py, Friction::coulomb_viscous(), params_json)?),
-        "stribeck_exp" => Builtin::Friction(merge(py, Friction::stribeck_exp(), params_json)?),
-        "stribeck_rational" => Builtin::Friction(merge(py, Friction::stribeck_rational(), params_json)?),
-        "lugre" => Builtin::LuGre(merge(py, LuGre::default(), params_json)?.static_map()),
+        "wing" => Builtin::Wing(tpkit::sim::AeroelasticWing::new(crate::sim::wing_params_of(py, set, p)?).qlpv()),
+        "coulomb" => Builtin::Friction(merge(Friction::coulomb())?),
+        "viscous" => Builtin::Friction(merge(Friction::viscous())?),
+        "coulomb_viscous" => Builtin::Friction(merge(Friction::coulomb_viscous())?),
+        "stribeck_exp" => Builtin::Friction(merge(Friction::stribeck_exp())?),
+        "stribeck_rational" => Builtin::Friction(merge(Friction::stribeck_rational())?),
+        "lugre" => Builtin::LuGre(patched(py, LuGre::default(), p, "model parameter", |_, v| Ok(v))?.static_map()),
         other => return Err(tpkit_error(py, "InvalidInputError", &format!("unknown built-in model `{other}`"))),
     };
     Ok(PyModel { inner, name: name.to_string() })

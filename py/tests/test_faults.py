@@ -55,16 +55,17 @@ def test_item8_small_ones(wing14):
 
 
 def test_item8_parameters_and_spellings():
-    with pytest.raises(tpkit.InvalidInputError, match="'m_w' must be finite"):
+    with pytest.raises(tpkit.InvalidInputError, match="`m_w` must be finite"):
         tpkit.models.aeroelastic_wing(m_w=float("nan"))
     # The hull is spelt as everywhere else in the API.
-    rep = tpkit.wing_study(hull="box", grid_points=8, t_final=0.05, decay={"Fixed": 0.5})
+    rep = tpkit.wing_study(hull="box", grid_points=8, t_final=0.05, decay=0.5)
     assert rep["hull"][0]["kind"] in ("Box", "box")
 
 
 def test_item8_a_diverged_run_has_no_metrics_and_bad_signals_are_refused(wing14):
     cno, s = wing14
-    bad = tpkit.Synthesis(status="Solved", success=True, controller_gains=-50 * s.controller_gains, observer_gains=s.observer_gains)
+    bad = s.with_gains(controller=-50 * s.controller_gains)
+    assert not bad.success
     d = tpkit.simulate_wing(cno, bad, t_final=3.0)
     assert not d.success
     m = tpkit.response_metrics(d)
@@ -145,7 +146,7 @@ def test_item3_auto_mask_keeps_a_dependence_seen_only_near_a_face():
     f = lambda p: [[max(0.0, p[0] - 0.9) * p[1], 1.0]]
     tp = tpkit.transform(f, [(0, 1), (-1, 1)], 41)
     assert tp.evaluate([1.0, 1.0])[0, 0] == pytest.approx(0.1, abs=1e-12)
-    assert tp.report["mask"] == "Detected" and tp.report["mask_widened"] == []
+    assert tp.report.mask == "detected" and tp.report.mask_widened == []
 
 
 @pytest.mark.parametrize("scale", [1e-300, 1e-200, 1e160, 1e300])

@@ -57,7 +57,7 @@ def test_transform_is_a_tpkit_error_or_reproduces_its_grid(c):
     P = np.stack([g.ravel() for g in grids], axis=1)[:: max(1, int(np.prod(c["points"])) // 40)]
     S = f(P)
     T = np.stack([tp.evaluate(list(p)) for p in P])
-    bound = tp.report["error_bound"] + 1e-8 * np.abs(S).max()
+    bound = tp.report.error_bound + 1e-8 * np.abs(S).max()
     assert np.abs(T - S).max() <= bound, (np.abs(T - S).max(), bound)
 
 

@@ -19,7 +19,7 @@ def test_closed_loop_vertex_eigenvalues(wing_design):
     for r in range(A.shape[0]):
         assert np.linalg.eigvals(A[r] - B[r] @ F[r]).real.max() <= -1.5 + 1e-6
         assert np.linalg.eigvals(A[r] - K[r] @ C[r]).real.max() <= -4.5 + 1e-6
-    assert s.verification["controller"]["passed"] and s.verification["observer"]["passed"]
+    assert s.verification["controller"].passed and s.verification["observer"].passed
 
 
 def cvxpy_min_input_bound(A, B, alpha, phi, eps, solver):
@@ -53,7 +53,7 @@ def test_objective_agrees_with_cvxpy_clarabel(seed):
     assert s.success, s.status
     mu2 = s.input_bound**2
     # The design's LMIs are solved at alpha + rate_margin (its claimed rate is alpha).
-    ref = cvxpy_min_input_bound(A, B, alpha + s.raw["rate_margin"], phi, 0.0, "CLARABEL")
+    ref = cvxpy_min_input_bound(A, B, alpha + s.controller.rate_margin, phi, 0.0, "CLARABEL")
     assert abs(mu2 - ref) <= 1e-5 * abs(ref), (mu2, ref)
 
 
@@ -141,4 +141,4 @@ def test_scaling_switch_keeps_the_answer_on_well_scaled_data():
         s_on = tpkit.state_feedback(A, B, 0.5 * r.rate)
         s_off = tpkit.state_feedback(A, B, 0.5 * r.rate, scaling=False)
         assert s_on.success and s_off.success
-        assert s_off.raw["scaling"]["state"] == [1.0] * A.shape[1]
+        assert s_off.controller.state_scaling.tolist() == [1.0] * A.shape[1]

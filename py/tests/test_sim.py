@@ -37,10 +37,11 @@ def test_metrics_and_divergence_status(wing_cno, wing_design):
     A, B, C, s = wing_design
     r = tpkit.simulate_wing(wing_cno, s, t_final=3.0)
     m = tpkit.response_metrics(r)
-    assert m["success"] and m["pitch"]["settling_time"] < 2.0
+    assert m["success"] and m["pitch"].settling_time < 2.0
     # A destabilising "controller" (the negated gains) diverges: a status, with the trajectory kept.
-    bad = tpkit.Synthesis(status="Solved", success=True, controller_gains=-50 * s.controller_gains, observer_gains=s.observer_gains)
+    bad = s.with_gains(controller=-50 * s.controller_gains)
     d = tpkit.simulate_wing(wing_cno, bad, t_final=3.0)
-    assert not d.success and "Diverged" in d.status and len(d.time) > 1
+    assert not d.success and d.status is tpkit.SimStatus.DIVERGED and d.stopped_at > 0 and len(d.time) > 1
+    assert d.reason and "divergence" in d.reason
     with pytest.raises(tpkit.SimulationError):
         d.ensure_completed()

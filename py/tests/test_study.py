@@ -9,7 +9,7 @@ import tpkit
 
 
 def test_wing_study_report_matches_the_cli_fields():
-    rep = tpkit.wing_study(grid_points=22, t_final=2.0, decay={"Fixed": 1.5})
+    rep = tpkit.wing_study(grid_points=22, t_final=2.0, decay=1.5)
     for key in ("settings", "vertices", "transform", "hull", "lmi", "metrics", "timings"):
         assert key in rep
     assert rep["transform"]["ranks"] == [3, 2, 2, 2] and rep["vertices"] == 24

@@ -65,8 +65,8 @@ def test_evaluation_exact_and_interpolated():
     s = tp.evaluate(p)
     w = np.asarray(tp.vertex_weights(p))
     np.testing.assert_allclose(np.tensordot(w, tp.vertices, axes=1), s, atol=1e-12)
-    acc = tp.accuracy(50, 3)
-    assert acc["max_abs_exact"] < 1e-10 * acc["max_abs_model"]
+    acc = tp.accuracy(50, seed=3)
+    assert acc.max_abs_exact < 1e-10 * acc.max_abs_model
 
 
 def test_builtin_wing_ranks_and_friction_calibration_check():
@@ -93,4 +93,4 @@ def test_hull_of_a_bare_matrix():
     np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-12)
     assert w.min() >= -1e-12
     np.testing.assert_allclose(w @ tm, u, atol=1e-10)
-    np.testing.assert_allclose(d["column_max"], d["column_max"][0], atol=1e-9)
+    np.testing.assert_allclose(d.column_max, d.column_max[0], atol=1e-9)

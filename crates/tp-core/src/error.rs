@@ -51,6 +51,9 @@ pub enum CoreError {
     /// Invalid settings (a negative tolerance, a zero slab budget, …).
     #[error("invalid setting `{name}`: {reason}")]
     InvalidSetting { name: &'static str, reason: String },
+    /// An option value that is not one of its names (the error lists the valid ones).
+    #[error(transparent)]
+    UnknownName(#[from] crate::names::UnknownName),
     /// A dense decomposition from faer did not converge.
     #[error("{what} did not converge")]
     NoConvergence { what: &'static str },

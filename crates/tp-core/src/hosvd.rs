@@ -41,6 +41,8 @@ pub enum RankSelection {
     Relative(f64),
 }
 
+crate::option_names!(MaskUsed, "mask used", { "given" => Given, "detected" => Detected, "none" => None });
+
 /// Where the dependency mask comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum MaskSource {
@@ -52,6 +54,36 @@ pub enum MaskSource {
     Given(DependencyMask),
     /// Ignore any mask: every entry is treated as depending on every parameter (streaming).
     None,
+}
+
+/// The mask sources by name: "auto" (with default probe settings), "model" and "none"; a given
+/// mask has no name (it is data) and prints as "given".
+impl crate::names::OptionName for MaskSource {
+    const WHAT: &'static str = "mask source";
+    const NAMES: &'static [&'static str] = &["auto", "model", "none"];
+    fn name(&self) -> &'static str {
+        match self {
+            MaskSource::Auto(_) => "auto",
+            MaskSource::Model => "model",
+            MaskSource::Given(_) => "given",
+            MaskSource::None => "none",
+        }
+    }
+    fn from_name(s: &str) -> std::result::Result<Self, crate::names::UnknownName> {
+        match s {
+            "auto" => Ok(MaskSource::default()),
+            "model" => Ok(MaskSource::Model),
+            "none" => Ok(MaskSource::None),
+            _ => Err(crate::names::unknown::<MaskSource>(s)),
+        }
+    }
+}
+
+impl std::str::FromStr for MaskSource {
+    type Err = crate::names::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        <MaskSource as crate::names::OptionName>::from_name(s)
+    }
 }
 
 impl Default for MaskSource {

@@ -40,8 +40,8 @@ pub use expr::{Expr, MatVar, ScalarVar, SymVar};
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
 pub use scaling::{Scaling, StateScaling};
 pub use search::{
-    DecaySearch, DecaySearchReport, DecaySearchSettings, DecayTarget, SearchMethod, SearchOutcome, SearchStep, StepKind, StepRule,
-    max_decay_rate,
+    DecaySearch, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind, SearchMethod, SearchOutcome, SearchStep, StepKind,
+    StepRule, max_decay_rate,
 };
 pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
 pub use system::PolytopicSystem;

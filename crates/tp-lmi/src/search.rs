@@ -122,6 +122,36 @@ impl DecaySearchSettings {
     }
 }
 
+/// Which design a decay-rate search targets (the kind of a [`DecayTarget`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DesignKind {
+    /// State feedback alone.
+    StateFeedback,
+    /// The observer alone.
+    Observer,
+    /// Theorem 1: controller and observer.
+    OutputFeedback,
+}
+
+tp_core::option_names!(DesignKind, "design", {
+    "state_feedback" => StateFeedback,
+    "observer" => Observer,
+    "output_feedback" => OutputFeedback,
+});
+
+impl DecayTarget {
+    /// The kind of design searched.
+    pub fn kind(&self) -> DesignKind {
+        match self {
+            DecayTarget::StateFeedback(_) => DesignKind::StateFeedback,
+            DecayTarget::Observer(_) => DesignKind::Observer,
+            DecayTarget::OutputFeedback { .. } => DesignKind::OutputFeedback,
+        }
+    }
+}
+
+tp_core::option_names!(SearchMethod, "search method", { "margin" => Margin, "bisection" => Bisection });
+
 /// What a search step solved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StepKind {
@@ -130,6 +160,8 @@ pub enum StepKind {
     /// The design itself (objective, bounds, verification).
     Design,
 }
+
+tp_core::option_names!(StepKind, "step kind", { "Margin" => Margin, "Design" => Design });
 
 /// Why a step probed the rate it did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -153,6 +185,18 @@ pub enum StepRule {
     /// The final design failed: a lower rate.
     Backoff,
 }
+
+tp_core::option_names!(StepRule, "step rule", {
+    "Start" => Start,
+    "Dinkelbach" => Dinkelbach,
+    "Bracket" => Bracket,
+    "Bisection" => Bisection,
+    "Estimate" => Estimate,
+    "Expand" => Expand,
+    "Check" => Check,
+    "Final" => Final,
+    "Backoff" => Backoff,
+});
 
 /// One solve of the search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -195,6 +239,14 @@ pub enum SearchOutcome {
     /// The solve budget ran out before the bracket closed; the design is the best verified one.
     BudgetExhausted,
 }
+
+tp_core::option_names!(SearchOutcome, "search outcome", {
+    "Found" => Found,
+    "AtMaxRate" => AtMaxRate,
+    "NoStabilisingDesign" => NoStabilisingDesign,
+    "DesignFailed" => DesignFailed,
+    "BudgetExhausted" => BudgetExhausted,
+});
 
 impl SearchOutcome {
     /// Whether a verified design was found.

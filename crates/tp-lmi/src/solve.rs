@@ -53,6 +53,16 @@ pub enum LmiStatus {
     SolverFailed,
 }
 
+tp_core::option_names!(LmiStatus, "LMI status", {
+    "Solved" => Solved,
+    "SolvedInaccurate" => SolvedInaccurate,
+    "Infeasible" => Infeasible,
+    "InfeasibleInaccurate" => InfeasibleInaccurate,
+    "Unbounded" => Unbounded,
+    "VerificationFailed" => VerificationFailed,
+    "SolverFailed" => SolverFailed,
+});
+
 impl LmiStatus {
     /// Whether the returned variables satisfy every LMI (Solved or SolvedInaccurate).
     pub fn is_feasible(&self) -> bool {

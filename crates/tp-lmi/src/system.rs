@@ -113,6 +113,38 @@ impl PolytopicSystem {
     pub fn c(&self, r: usize) -> &Mat<f64> {
         &self.c[r]
     }
+    /// A fingerprint of the vertex data: FNV-1a (64 bit) over the sizes (R, n, m, q) and every
+    /// entry of A_r, B_r, C_r in vertex order, row by row, as IEEE bits (−0 read as +0). Equal
+    /// data in the same vertex order give equal fingerprints on every platform and version; a
+    /// reordering of the vertices changes it — which is the point: gains F_r, K_r belong to
+    /// their vertex r.
+    pub fn fingerprint(&self) -> u64 {
+        const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+        const PRIME: u64 = 0x0000_0100_0000_01b3;
+        let mut h = OFFSET;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(PRIME);
+            }
+        };
+        let (n, m, q) = (self.nstates(), self.ninputs(), self.noutputs());
+        for size in [self.len(), n, m, q] {
+            eat(size as u64);
+        }
+        for r in 0..self.len() {
+            for mat in [&self.a[r], &self.b[r], &self.c[r]] {
+                for i in 0..mat.nrows() {
+                    for j in 0..mat.ncols() {
+                        let x = mat[(i, j)];
+                        eat(if x == 0.0 { 0 } else { x.to_bits() });
+                    }
+                }
+            }
+        }
+        h
+    }
+
     /// The dual system (A_rᵀ, C_rᵀ, B_rᵀ): observer design is state feedback on it.
     pub fn dual(&self) -> Self {
         PolytopicSystem {

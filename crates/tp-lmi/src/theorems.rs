@@ -52,14 +52,7 @@ pub enum DesignPart {
     Observer,
 }
 
-impl std::fmt::Display for DesignPart {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            DesignPart::Controller => "controller",
-            DesignPart::Observer => "observer",
-        })
-    }
-}
+tp_core::option_names!(DesignPart, "design part", { "controller" => Controller, "observer" => Observer });
 
 /// The default rate margin δ(α) = 2.5·10⁻⁴ + 10⁻⁴·α (s⁻¹): the LMIs of a design claimed for α
 /// are solved at α + δ(α). It is far below any rate a user would tell apart, and far above the
@@ -83,6 +76,11 @@ pub enum ControllerObjective {
     /// Minimise the input bound μ (with ‖x(0)‖ ≤ `initial_state_bound`): gives moderate gains.
     MinInputBound,
 }
+
+tp_core::option_names!(ControllerObjective, "controller objective", {
+    "feasibility" => Feasibility,
+    "min_input" => MinInputBound,
+});
 
 /// Settings of the decay-rate state-feedback (controller) LMIs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -183,6 +181,8 @@ pub enum ObserverObjective {
     #[default]
     MinGain,
 }
+
+tp_core::option_names!(ObserverObjective, "observer objective", { "feasibility" => Feasibility, "min_gain" => MinGain });
 
 /// Settings of the decay-rate observer LMIs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

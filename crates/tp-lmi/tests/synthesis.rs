@@ -160,3 +160,30 @@ fn observer_gain_bound_holds() {
     }
     assert!(o.vertex_abscissa.unwrap() <= -1.0 + 1e-6);
 }
+
+#[test]
+fn the_fingerprint_tells_vertex_data_and_its_order_apart() {
+    let sys = PolytopicSystem::random(3, 4, 3, 1, 2);
+    let same = PolytopicSystem::random(3, 4, 3, 1, 2);
+    assert_eq!(sys.fingerprint(), same.fingerprint());
+    let (a, b, c): (Vec<_>, Vec<_>, Vec<_>) = (0..4).rev().map(|r| (sys.a(r).clone(), sys.b(r).clone(), sys.c(r).clone())).fold(
+        (vec![], vec![], vec![]),
+        |mut acc, (a, b, c)| {
+            acc.0.push(a);
+            acc.1.push(b);
+            acc.2.push(c);
+            acc
+        },
+    );
+    let reversed = PolytopicSystem::new(a.clone(), b.clone(), c.clone()).unwrap();
+    assert_ne!(sys.fingerprint(), reversed.fingerprint(), "another vertex order is other data for the gains");
+    let mut a2 = a.clone();
+    a2[1][(0, 0)] += 1e-15;
+    assert_ne!(PolytopicSystem::new(a2, b.clone(), c.clone()).unwrap().fingerprint(), reversed.fingerprint());
+    // −0 and +0 are the same number.
+    let zero = |s: f64| faer::Mat::from_fn(1, 1, |_, _| s * 0.0);
+    let one = faer::Mat::from_fn(1, 1, |_, _| 1.0);
+    let p = PolytopicSystem::new(vec![zero(1.0)], vec![one.clone()], vec![one.clone()]).unwrap();
+    let n = PolytopicSystem::new(vec![zero(-1.0)], vec![one.clone()], vec![one]).unwrap();
+    assert_eq!(p.fingerprint(), n.fingerprint());
+}

@@ -97,6 +97,8 @@ pub enum Scheduling {
     Estimated,
 }
 
+tp_core::option_names!(Scheduling, "scheduling", { "true_state" => TrueState, "estimated" => Estimated });
+
 /// Linear interpolation of a TP model's discretised weights, allocation free. A parameter outside
 /// the grid's box is clamped (the weights saturate) and reported.
 #[derive(Clone, Debug)]

@@ -26,6 +26,26 @@ pub enum SimStatus {
     },
 }
 
+impl SimStatus {
+    /// The status names, as [`SimStatus::name`] gives them.
+    pub const NAMES: &'static [&'static str] = &["Completed", "Diverged", "LeftDomain"];
+    /// The variant's name ("Completed", "Diverged", "LeftDomain").
+    pub fn name(&self) -> &'static str {
+        match self {
+            SimStatus::Completed => "Completed",
+            SimStatus::Diverged { .. } => "Diverged",
+            SimStatus::LeftDomain { .. } => "LeftDomain",
+        }
+    }
+    /// When the run stopped early (`None` when it completed).
+    pub fn stopped_at(&self) -> Option<f64> {
+        match self {
+            SimStatus::Completed => None,
+            SimStatus::Diverged { time, .. } | SimStatus::LeftDomain { time, .. } => Some(*time),
+        }
+    }
+}
+
 /// A closed-loop time response.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[must_use = "a simulation may have diverged: check `status`"]

@@ -8,18 +8,23 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 >>> tp.ranks
 [1]
 """
-from . import exceptions, interop, lmi, models, sim
-from ._tpkit import TPModel, __version__
-from .core import Model, hull, hull_weights, transform
+from . import exceptions, interop, lmi, models, options, plot, sim
+from ._tpkit import __version__
+from .core import AccuracyReport, HullDiagnostics, Model, TPModel, TransformReport, hull, hull_weights, transform, transform_samples
 from .exceptions import *  # noqa: F401,F403
 from .interop import to_control
-from .lmi import DecayRateSearch, Synthesis, max_decay_rate, observer, output_feedback, state_feedback, vertex_systems
-from .sim import ClosedLoopResponse, response_metrics, signal_metrics, simulate_wing
+from .io import load
+from .lmi import (DecayRateSearch, DesignPart, Synthesis, VertexSystems, max_decay_rate, observer, output_feedback,
+                  state_feedback, vertex_systems)
+from .options import LmiStatus, SearchOutcome, SimStatus
+from .sim import ClosedLoopResponse, SignalMetrics, response_metrics, signal_metrics, simulate_wing
 from .study import wing_study
 
 __all__ = [
-    "__version__", "TPModel", "Model", "transform", "hull", "hull_weights",
-    "output_feedback", "state_feedback", "observer", "vertex_systems", "Synthesis", "max_decay_rate", "DecayRateSearch",
-    "simulate_wing", "ClosedLoopResponse", "response_metrics", "signal_metrics", "wing_study",
-    "to_control", "models", "lmi", "sim", "interop", "exceptions",
+    "__version__", "TPModel", "Model", "TransformReport", "AccuracyReport", "HullDiagnostics",
+    "transform", "transform_samples", "hull", "hull_weights", "load",
+    "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
+    "max_decay_rate", "DecayRateSearch", "LmiStatus", "SearchOutcome", "SimStatus",
+    "simulate_wing", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
+    "to_control", "models", "lmi", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

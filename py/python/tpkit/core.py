@@ -8,9 +8,291 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import DomainError, InvalidInputError, PrecisionWarning, ShapeError
+from .options import HullKind, MaskSource
 
-TPModel = _tpkit.TPModel
 Model = _tpkit.Model
+HullDiagnostics = _tpkit.HullDiagnostics
+TransformReport = _tpkit.TransformReport
+AccuracyReport = _tpkit.AccuracyReport
+
+
+class TPModel:
+    """A TP model S(p) = S x_1 w_1(p_1) ... x_N w_N(p_N) (paper eq. 7): a core tensor of vertex
+    systems and one weighting matrix per parameter, sampled on a grid over Omega.
+
+    Made by :func:`transform`, :func:`transform_samples`, :meth:`from_arrays`, :func:`hull` or
+    :func:`load`; never constructed directly.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> tp = tpkit.transform(lambda p: [[1.0 + p[0] * p[1]]], [(0, 1), (0, 1)], 11)
+    >>> tp.ranks, tp.vertex_count, tp.shape
+    ([2, 2], 4, (1, 1))
+    >>> float(tp.evaluate([0.5, 0.5])[0, 0])
+    1.25
+    """
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: _tpkit.TPModel):
+        if not isinstance(native, _tpkit.TPModel):
+            raise TypeError("TPModel is made by tpkit.transform, transform_samples, TPModel.from_arrays or tpkit.load")
+        self._native = native
+
+    @classmethod
+    def from_arrays(cls, core, weights: Sequence, grid: Sequence) -> "TPModel":
+        """A TP model from its parts.
+
+        Parameters
+        ----------
+        core : array_like, shape (I_1, ..., I_N, rows, cols)
+            The core tensor: vertex system ``core[i_1, ..., i_N]``.
+        weights : sequence of array_like, shapes (M_n, I_n)
+            The weighting functions of each parameter sampled on its grid points.
+        grid : sequence of array_like, shapes (M_n,)
+            Increasing grid points per parameter; Omega spans the first to the last.
+
+        Returns
+        -------
+        TPModel
+
+        Raises
+        ------
+        ShapeError
+            When the shapes disagree.
+        DomainError
+            For grid points that are not finite and strictly increasing.
+        InvalidInputError
+            For NaN or Inf in the core or the weights.
+
+        Examples
+        --------
+        >>> import numpy as np, tpkit
+        >>> x = np.linspace(0.0, 1.0, 5)
+        >>> tp = tpkit.TPModel.from_arrays(np.array([[[0.0]], [[2.0]]]), [np.c_[1 - x, x]], [x])
+        >>> float(tp.evaluate([0.25])[0, 0])
+        0.5
+        """
+        pts = [np.asarray(g, dtype=float) for g in grid]
+        for k, g in enumerate(pts):
+            if g.ndim != 1 or g.size < 2:
+                raise DomainError(f"axis {k}: grid points must be a 1-D array of at least 2 points, got shape {g.shape}")
+        w = [np.ascontiguousarray(x, dtype=float) for x in weights]
+        for k, x in enumerate(w):
+            if x.ndim != 2:
+                raise ShapeError(f"weights[{k}] must be a 2-D (M_n, I_n) array, got shape {x.shape}")
+        if len(w) != len(pts):
+            raise ShapeError(f"one weighting matrix per grid axis: {len(w)} weights, {len(pts)} axes")
+        c = np.ascontiguousarray(core, dtype=float)
+        bounds = [(float(g[0]), float(g[-1])) for g in pts]
+        return cls(_tpkit.tp_model_from_arrays(c, w, bounds, [g.tolist() for g in pts]))
+
+    @property
+    def ranks(self) -> list[int]:
+        """Number of weighting functions per parameter (I_1, ..., I_N)."""
+        return self._native.ranks
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of S(p)."""
+        return self._native.shape
+
+    @property
+    def nparams(self) -> int:
+        """Number of parameters N."""
+        return self._native.nparams
+
+    @property
+    def vertex_count(self) -> int:
+        """Number of vertex systems R = I_1 ... I_N."""
+        return self._native.vertex_count
+
+    @property
+    def domain(self) -> list[tuple[float, float]]:
+        """Omega: (lower, upper) per parameter."""
+        return self._native.domain
+
+    @property
+    def core(self) -> np.ndarray:
+        """The core tensor, shape (I_1, ..., I_N, rows, cols)."""
+        return self._native.core
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """The vertex systems, shape (R, rows, cols), C order over the multi-index."""
+        return self._native.vertices
+
+    @property
+    def singular_values(self) -> list[np.ndarray] | None:
+        """HOSVD singular values per mode (every computed one), when made by a transformation."""
+        return self._native.singular_values
+
+    @property
+    def report(self) -> TransformReport | None:
+        """What the transformation did (None for models from arrays or files)."""
+        return self._native.report
+
+    @property
+    def hull_report(self) -> list[HullDiagnostics] | None:
+        """Hull diagnostics per mode (None before a hull and after loading from a file)."""
+        return self._native.hull_report
+
+    @property
+    def hull_kinds(self) -> list[str] | None:
+        """The hull kind of each mode (None when the weights are not a hull)."""
+        return self._native.hull_kinds
+
+    def weights(self, n: int) -> np.ndarray:
+        """The weighting matrix of a mode on its grid points.
+
+        Parameters
+        ----------
+        n : int
+            The mode (parameter index), 0 <= n < N.
+
+        Returns
+        -------
+        numpy.ndarray, shape (M_n, I_n)
+            Column j is the weighting function w_{n,j} at the grid points of parameter n.
+        """
+        return self._native.weights(n)
+
+    def grid_points(self, n: int) -> np.ndarray:
+        """The grid points of a mode.
+
+        Parameters
+        ----------
+        n : int
+            The mode (parameter index), 0 <= n < N.
+
+        Returns
+        -------
+        numpy.ndarray, shape (M_n,)
+        """
+        return self._native.grid_points(n)
+
+    def weights_at(self, p, *, exact: bool = False, clamp: bool = False) -> list[np.ndarray]:
+        """The weights of every mode at ``p``.
+
+        Parameters
+        ----------
+        p : array_like, shape (N,)
+            The parameter point.
+        exact : bool
+            Use the exact weighting functions of eq. (10) from the original model (needs it)
+            instead of the linear interpolation of the discretised ones.
+        clamp : bool
+            Clamp a point outside Omega onto it (the weights saturate) instead of raising.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            One array of length I_n per mode.
+
+        Raises
+        ------
+        DomainError
+            For a point outside Omega when ``clamp`` is False.
+        """
+        return self._native.weights_at(_point(p), exact=exact, clamp=clamp)
+
+    def evaluate(self, p, *, exact: bool = False, clamp: bool = False) -> np.ndarray:
+        """S(p) of the TP model.
+
+        Parameters
+        ----------
+        p : array_like, shape (N,)
+            The parameter point.
+        exact, clamp : bool
+            As in :meth:`weights_at`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (rows, cols)
+        """
+        return self._native.evaluate(_point(p), exact=exact, clamp=clamp)
+
+    def vertex_weights(self, p, *, clamp: bool = False) -> np.ndarray:
+        """The vertex weights prod_n w_n(p_n) at a point.
+
+        Parameters
+        ----------
+        p : array_like, shape (N,)
+            The parameter point.
+        clamp : bool
+            As in :meth:`weights_at`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (R,)
+            In the order of :attr:`vertices`; they sum to 1 for a convex model.
+        """
+        return self._native.vertex_weights(_point(p), clamp=clamp)
+
+    def hull(self, kind: HullKind | Sequence[HullKind] = "cno", *, seed: int = 0) -> "TPModel":
+        """The convex hull of every mode.
+
+        Parameters
+        ----------
+        kind : str or sequence of str
+            One hull kind for every mode or one per mode (see :func:`tpkit.hull`).
+        seed : int
+            Seed of the CNO/MVS multistart.
+
+        Returns
+        -------
+        TPModel
+        """
+        return hull(self, kind, seed=seed)
+
+    def accuracy(self, points: int = 200, *, seed: int = 1) -> AccuracyReport:
+        """Max and mean error against the original model on seeded random points of Omega.
+
+        Parameters
+        ----------
+        points : int
+            How many random points.
+        seed : int
+            Their seed.
+
+        Returns
+        -------
+        AccuracyReport
+
+        Raises
+        ------
+        InvalidInputError
+            When the model was not made from a model (arrays, samples, a file).
+        """
+        return self._native.accuracy(_count("points", points, 1), _count("seed", seed, 0))
+
+    def save(self, path) -> None:
+        """Writes the model to a file (JSON, format ``tpkit.tp_model``, version 1).
+
+        :func:`tpkit.load` reads it back to the same bits; the hull kinds are kept, the original
+        model and the reports are not. The Rust side reads it with ``tpkit::io::read``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write.
+        """
+        self._native.save(str(path))
+
+    def plot_weights(self, **kwargs):
+        """The weighting functions of every mode (the paper's Fig. 3); see :func:`tpkit.plot.weights`."""
+        from .plot import weights
+
+        return weights(self, **kwargs)
+
+    def __repr__(self) -> str:
+        return repr(self._native)
+
+
+def _point(p) -> list[float]:
+    a = np.asarray(p, dtype=float).ravel()
+    return [float(x) for x in a]
 
 GridSpec = Union[int, Sequence[int], Sequence[Sequence[float]]]
 
@@ -58,7 +340,7 @@ def transform(
     vectorized: bool = False,
     ranks: Sequence[int] | None = None,
     tol: float | None = None,
-    mask: str = "auto",
+    mask: MaskSource = "auto",
     accuracy_points: int = 200,
     seed: int = 1,
     max_samples: int | None = 10**9,
@@ -78,6 +360,8 @@ def transform(
         Points per axis (equidistant with endpoints), or explicit increasing points per axis.
     shape : (rows, cols), optional
         Output shape of a callable; inferred by one call at the centre of Omega when omitted.
+    vectorized : bool
+        The callable takes an (n, N) array of points and returns (n, rows, cols) (the fast path).
     ranks : sequence of int, optional
         Rank cap per mode (truncation; the discarded singular values bound the error).
     tol : float, optional
@@ -85,15 +369,8 @@ def transform(
     mask : {'auto', 'model', 'none'}
         Dependency mask: detect by probing (default), only the model's own, or stream the grid.
         A detected mask is checked on held-out grid points; entries it got wrong are widened to
-        every parameter (listed in ``report["mask_widened"]``).
+        every parameter (listed in ``report.mask_widened``).
 
-    Notes
-    -----
-    Results are converted to float64 before sampling. A callable returning float32 or float16
-    gets ``tol`` = that dtype's machine epsilon unless ``tol`` or ``ranks`` is given (its
-    round-off would otherwise show as extra ranks), with a :class:`tpkit.PrecisionWarning`.
-    Complex results are refused. The samples are scaled by a power of two before any norm or
-    factorisation, so models of magnitude 1e-300 … 1e300 transform as accurately as order one.
     accuracy_points : int
         Seeded random points of the accuracy report (0 skips it).
     seed : int
@@ -108,6 +385,32 @@ def transform(
     TPModel
         HOSVD-based canonical form with ``singular_values``, ``weights(n)``, ``core``,
         ``vertices`` and ``report``.
+
+    Raises
+    ------
+    DomainError
+        For a bad domain or grid.
+    ShapeError
+        When the model's results do not have one shape.
+    ModelEvaluationError
+        When the model returns NaN or Inf (the message names the point).
+    InvalidInputError
+        For bad settings, complex results, or more samples than ``max_samples``.
+
+    Notes
+    -----
+    Results are converted to float64 before sampling. A callable returning float32 or float16
+    gets ``tol`` = that dtype's machine epsilon unless ``tol`` or ``ranks`` is given (its
+    round-off would otherwise show as extra ranks), with a :class:`tpkit.PrecisionWarning`.
+    Complex results are refused. The samples are scaled by a power of two before any norm or
+    factorisation, so models of magnitude 1e-300 … 1e300 transform as accurately as order one.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> tp = tpkit.transform(tpkit.models.coulomb(), [(-1, 1)], 200)
+    >>> tp.ranks
+    [1]
     """
     dom = _domain(domain)
     points = _grid_points(dom, grid)
@@ -131,12 +434,12 @@ def transform(
                 raise ShapeError(f"the model must return a matrix, got shape {arr.shape}")
         else:
             shp = tuple(int(x) for x in shape)
-    return _tpkit.transform(
+    return TPModel(_tpkit.transform(
         model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
         ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,
         accuracy_points=_count("accuracy_points", accuracy_points, 0), seed=_count("seed", seed, 0),
         max_samples=None if max_samples is None else _count("max_samples", max_samples, 1),
-    )
+    ))
 
 
 def _precision_floor(dtype: np.dtype, tol, ranks):
@@ -173,19 +476,118 @@ def _count(name: str, value, least: int) -> int:
     return int(value)
 
 
-def hull(model: TPModel, kind: Union[str, Sequence[str]] = "cno", *, seed: int = 0) -> TPModel:
-    """Convex hull of every mode of a TP model (``kind`` for all, or one per mode).
+def hull(model: TPModel, kind: HullKind | Sequence[HullKind] = "cno", *, seed: int = 0) -> TPModel:
+    """The convex hull of every mode of a TP model (paper Sec. 3.2, Definitions 8-10).
 
-    Kinds: ``sn``, ``nn``, ``snnn``, ``ino``, ``rno``, ``irno``, ``cno``, ``no``, ``mvs``, ``box``.
-    The result's ``hull_report`` holds the diagnostics per mode.
+    Parameters
+    ----------
+    model : TPModel
+        The model, usually the HOSVD-based form from :func:`transform`.
+    kind : str or sequence of str
+        One hull kind for every mode, or one per mode: ``sn``, ``nn``, ``snnn``, ``ino``,
+        ``irno`` (``rno``), ``cno``, ``no``, ``mvs``, ``box``.
+    seed : int
+        Seed of the CNO/MVS multistart (same seed, same vertices).
+
+    Returns
+    -------
+    TPModel
+        The same S(p) with convex weights; ``hull_report`` holds the diagnostics per mode.
+
+    Raises
+    ------
+    InvalidInputError
+        For an unknown kind (the message lists the valid ones).
+    HullError
+        When the weights cannot be made convex as asked.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> tp = tpkit.transform(lambda p: [[p[0] ** 2]], [(-1, 1)], 21)
+    >>> cvx = tpkit.hull(tp, "snnn")
+    >>> cvx.hull_kinds, bool(cvx.weights(0).min() >= 0)
+    (['snnn'], True)
     """
-    kinds = [kind] if isinstance(kind, str) else list(kind)
-    return model.hull(kinds, _count("seed", seed, 0))
+    if not isinstance(model, TPModel):
+        raise TypeError(f"model must be a tpkit.TPModel, got {type(model).__name__}")
+    kinds = [kind] * model.nparams if isinstance(kind, str) else list(kind)
+    if len(kinds) != model.nparams:
+        raise ShapeError(f"one hull kind per mode: {len(kinds)} kinds for {model.nparams} modes")
+    return TPModel(model._native.hull([str(k) for k in kinds], seed=_count("seed", seed, 0)))
 
 
-def hull_weights(u, kind: str = "cno", *, seed: int = 0):
-    """Hull of a bare weighting matrix ``u`` (M x r): returns ``(W, T, diagnostics)`` with U = W T."""
+def hull_weights(u, kind: HullKind = "cno", *, seed: int = 0) -> tuple[np.ndarray, np.ndarray, HullDiagnostics]:
+    """The hull of a bare weighting matrix.
+
+    Parameters
+    ----------
+    u : array_like, shape (M, r)
+        Weighting functions sampled on M points.
+    kind : str
+        The hull kind (see :func:`hull`).
+    seed : int
+        Seed of the CNO/MVS multistart.
+
+    Returns
+    -------
+    W : numpy.ndarray, shape (M, r')
+        The convex weights.
+    T : numpy.ndarray, shape (r', r)
+        The transformation with ``u = W @ T``.
+    diagnostics : HullDiagnostics
+        What the hull achieved.
+    """
     a = np.ascontiguousarray(u, dtype=float)
     if a.ndim != 2:
         raise ShapeError(f"u must be a 2-D (M, r) array, got shape {a.shape}")
-    return _tpkit.hull_weights(a, kind, _count("seed", seed, 0))
+    return _tpkit.hull_weights(a, str(kind), seed=_count("seed", seed, 0))
+
+
+def transform_samples(samples, grid: Sequence, *, ranks: Sequence[int] | None = None, tol: float | None = None) -> TPModel:
+    """The TP model transformation of samples you already have (TP Tool's ``hosvd_lpv``).
+
+    Parameters
+    ----------
+    samples : array_like, shape (M_1, ..., M_N, rows, cols)
+        S(p) on every grid point: ``samples[i_1, ..., i_N]`` is S at
+        ``(grid[0][i_1], ..., grid[N-1][i_N])``.
+    grid : sequence of array_like
+        Increasing grid points per parameter; Omega spans the first to the last.
+    ranks : sequence of int, optional
+        Rank cap per mode.
+    tol : float, optional
+        Keep singular values above ``tol * sigma_1`` of each mode.
+
+    Returns
+    -------
+    TPModel
+        The HOSVD-based form, with ``report`` (no accuracy report: samples have no values
+        between the grid points) and no original model (no exact weights).
+
+    Raises
+    ------
+    ShapeError
+        When ``samples`` does not have the grid's shape plus (rows, cols).
+    ModelEvaluationError
+        For NaN or Inf samples (the message names the grid point).
+
+    Examples
+    --------
+    >>> import numpy as np, tpkit
+    >>> x, y = np.linspace(0, 1, 6), np.linspace(-1, 1, 5)
+    >>> S = (1 + np.multiply.outer(x, y))[..., None, None]
+    >>> tpkit.transform_samples(S, [x, y]).ranks
+    [2, 2]
+    """
+    pts = [np.asarray(g, dtype=float) for g in grid]
+    for k, g in enumerate(pts):
+        if g.ndim != 1 or g.size < 2:
+            raise DomainError(f"axis {k}: grid points must be a 1-D array of at least 2 points, got shape {g.shape}")
+    s = np.asarray(samples)
+    if s.dtype.kind == "c":
+        raise InvalidInputError(f"the samples are complex (dtype {s.dtype}); tpkit needs real matrices")
+    s = np.ascontiguousarray(s, dtype=float)
+    bounds = [(float(g[0]), float(g[-1])) for g in pts]
+    return TPModel(_tpkit.transform_samples(s, bounds, [g.tolist() for g in pts],
+                                            ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol))

@@ -22,6 +22,11 @@ class DomainError(InvalidInputError):
     """An empty, inverted or non-finite interval, a bad grid, or a point outside Omega."""
 
 
+class DesignMismatchError(InvalidInputError):
+    """A design combined with a model whose vertex systems (or their order) are not those it was
+    designed on: the gains would be applied to the wrong vertices."""
+
+
 class ModelEvaluationError(TpkitError, ArithmeticError):
     """The model returned NaN or Inf (the message names the grid point)."""
 
@@ -50,6 +55,7 @@ __all__ = [
     "InvalidInputError",
     "ShapeError",
     "DomainError",
+    "DesignMismatchError",
     "ModelEvaluationError",
     "HullError",
     "SolverError",

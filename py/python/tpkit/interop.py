@@ -5,9 +5,28 @@ import numpy as np
 
 
 def to_control(model, n_states: int, n_inputs: int, C=None, D=None):
-    """The vertex systems of a TP model as a list of ``control.StateSpace`` objects (vertex order).
+    """The vertex systems of a TP model as python-control state-space systems.
 
-    Raises ImportError with an install hint when python-control is not installed.
+    Parameters
+    ----------
+    model : TPModel
+        The TP model.
+    n_states, n_inputs : int
+        n and m (S(p) has n + m columns).
+    C : array_like, optional
+        The output matrix (one or one per vertex), when S(p) holds only [A B].
+    D : array_like, optional
+        The feedthrough (default zero).
+
+    Returns
+    -------
+    list of control.StateSpace
+        One per vertex, in the model's vertex order.
+
+    Raises
+    ------
+    ImportError
+        With an install hint when python-control is not installed.
     """
     try:
         import control

@@ -91,27 +91,45 @@ impl std::fmt::Display for HullKind {
     }
 }
 
-impl std::str::FromStr for HullKind {
-    type Err = CoreError;
-    fn from_str(s: &str) -> Result<Self> {
+/// The hull kinds by name (lower case; parsing ignores case, and "rno" is IRNO). A prescribed
+/// simplex has no name: it is built from its vertex indices.
+impl crate::names::OptionName for HullKind {
+    const WHAT: &'static str = "hull kind";
+    const NAMES: &'static [&'static str] = &["sn", "nn", "snnn", "ino", "irno", "cno", "no", "mvs", "box"];
+    fn name(&self) -> &'static str {
+        match self {
+            HullKind::Sn => "sn",
+            HullKind::Nn => "nn",
+            HullKind::Snnn => "snnn",
+            HullKind::Ino => "ino",
+            HullKind::Irno => "irno",
+            HullKind::Cno => "cno",
+            HullKind::No => "no",
+            HullKind::Mvs => "mvs",
+            HullKind::Box => "box",
+            HullKind::Prescribed(_) => "prescribed",
+        }
+    }
+    fn from_name(s: &str) -> std::result::Result<Self, crate::names::UnknownName> {
         Ok(match s.to_ascii_lowercase().as_str() {
             "sn" => HullKind::Sn,
             "nn" => HullKind::Nn,
             "snnn" => HullKind::Snnn,
             "ino" => HullKind::Ino,
-            "rno" => HullKind::Irno,
-            "irno" => HullKind::Irno,
+            "irno" | "rno" => HullKind::Irno,
             "cno" => HullKind::Cno,
             "no" => HullKind::No,
             "mvs" => HullKind::Mvs,
             "box" => HullKind::Box,
-            _ => {
-                return Err(CoreError::InvalidSetting {
-                    name: "hull",
-                    reason: format!("unknown hull type `{s}` (sn, nn, snnn, ino, rno, irno, cno, no, mvs, box)"),
-                });
-            }
+            _ => return Err(crate::names::unknown::<HullKind>(s)),
         })
+    }
+}
+
+impl std::str::FromStr for HullKind {
+    type Err = crate::names::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        <HullKind as crate::names::OptionName>::from_name(s)
     }
 }
 

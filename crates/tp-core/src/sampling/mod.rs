@@ -9,7 +9,9 @@ use crate::tensor::multi_index;
 use rayon::prelude::*;
 
 pub mod mask;
+pub mod table;
 pub use mask::{ProbeSettings, detect_dependencies};
+pub use table::SampleTable;
 
 /// Evaluates S(p) and checks that every entry is finite.
 pub(crate) fn eval_checked<M: QlpvModel + ?Sized>(model: &M, p: &[f64], out: &mut [f64]) -> Result<()> {

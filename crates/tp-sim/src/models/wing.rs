@@ -167,6 +167,8 @@ pub enum SignModel {
     True,
 }
 
+tp_core::option_names!(SignModel, "sign model", { "smooth" => Smooth, "true" => True });
+
 /// The aeroelastic wing: nonlinear plant and qLPV form.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AeroelasticWing {

@@ -1,0 +1,532 @@
+//! TP models across the boundary: the transformation (from a model or from samples), TP models
+//! from arrays and files, hulls, and their typed reports.
+
+use crate::convert::{mat, option, vector};
+use crate::errors::{native, to_py, tpkit_error};
+use crate::model::ModelHandle;
+use faer::Mat;
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use tpkit::core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull, hull};
+use tpkit::core::{
+    AccuracyReport, Domain, Grid, HosvdSettings, MaskSource, OptionName, OutOfDomain, RankSelection, SampleTable, Spacing, TpModel,
+    TpModelFile, TransformReport, TransformSettings, accuracy, tp_transform,
+};
+
+/// Diagnostics of one mode's hull (see `tpkit.hull`).
+#[pyclass(name = "HullDiagnostics", module = "tpkit._tpkit", frozen)]
+pub struct PyHullDiagnostics(pub HullDiagnostics);
+
+#[pymethods]
+impl PyHullDiagnostics {
+    /// The hull kind (its option name, e.g. "cno").
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.0.kind.name()
+    }
+    /// Number of vertices (columns of W).
+    #[getter]
+    fn vertices(&self) -> usize {
+        self.0.vertices
+    }
+    /// Affine dimension of the weight samples.
+    #[getter]
+    fn affine_dim(&self) -> usize {
+        self.0.affine_dim
+    }
+    /// max |Σⱼ wᵢⱼ − 1| (sum normalisation).
+    #[getter]
+    fn sn_error(&self) -> f64 {
+        self.0.sn_error
+    }
+    /// Smallest weight (non-negativity: ≥ 0).
+    #[getter]
+    fn min_entry(&self) -> f64 {
+        self.0.min_entry
+    }
+    /// Largest value of each weighting function (1 = normal).
+    #[getter]
+    fn column_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.column_max)
+    }
+    /// Smallest value of each weighting function (0 = inverted normal).
+    #[getter]
+    fn column_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.column_min)
+    }
+    /// 1 − min column max: distance from normal.
+    #[getter]
+    fn no_distance(&self) -> f64 {
+        self.0.no_distance
+    }
+    /// max column min: distance from inverted normal.
+    #[getter]
+    fn ino_distance(&self) -> f64 {
+        self.0.ino_distance
+    }
+    /// Volume of the simplex in the reduced frame, when the hull is a simplex.
+    #[getter]
+    fn volume(&self) -> Option<f64> {
+        self.0.volume
+    }
+    /// max |U − W·T|.
+    #[getter]
+    fn reconstruction_error(&self) -> f64 {
+        self.0.reconstruction_error
+    }
+    /// Iterations of the hull method.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.0.iterations
+    }
+    /// Reconstruction error between the grid nodes, when checked.
+    #[getter]
+    fn off_grid_error(&self) -> Option<f64> {
+        self.0.off_grid_error
+    }
+    fn __repr__(&self) -> String {
+        let d = &self.0;
+        format!(
+            "HullDiagnostics(kind={:?}, vertices={}, sn_error={:.1e}, min_entry={:.1e}, no_distance={:.3})",
+            self.kind(),
+            d.vertices,
+            d.sn_error,
+            d.min_entry,
+            d.no_distance
+        )
+    }
+}
+
+/// The accuracy of a TP model against its original model on seeded random points.
+#[pyclass(name = "AccuracyReport", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyAccuracyReport {
+    /// Number of random points.
+    points: usize,
+    /// Their seed.
+    seed: u64,
+    /// max |S(p) − S_TP(p)| with interpolated weights.
+    max_abs_interpolated: f64,
+    /// Mean of the same.
+    mean_abs_interpolated: f64,
+    /// max |S(p) − S_TP(p)| with the exact weights of eq. (10), when they exist.
+    max_abs_exact: Option<f64>,
+    /// Mean of the same.
+    mean_abs_exact: Option<f64>,
+    /// Why the exact weights are missing, if they are.
+    exact_weights_error: Option<String>,
+    /// max |S(p)| on the points (to read the errors relative to).
+    max_abs_model: f64,
+}
+
+impl From<&AccuracyReport> for PyAccuracyReport {
+    fn from(a: &AccuracyReport) -> Self {
+        PyAccuracyReport {
+            points: a.points,
+            seed: a.seed,
+            max_abs_interpolated: a.max_abs_interpolated,
+            mean_abs_interpolated: a.mean_abs_interpolated,
+            max_abs_exact: a.max_abs_exact,
+            mean_abs_exact: a.mean_abs_exact,
+            exact_weights_error: a.exact_weights_error.clone(),
+            max_abs_model: a.max_abs_model,
+        }
+    }
+}
+
+#[pymethods]
+impl PyAccuracyReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "AccuracyReport(points={}, max_abs_interpolated={:.2e}, max_abs_exact={})",
+            self.points,
+            self.max_abs_interpolated,
+            crate::convert::opt(self.max_abs_exact)
+        )
+    }
+}
+
+/// What the TP model transformation did (see `tpkit.transform`).
+#[pyclass(name = "TransformReport", module = "tpkit._tpkit", frozen)]
+pub struct PyTransformReport(pub TransformReport);
+
+#[pymethods]
+impl PyTransformReport {
+    /// Points per axis.
+    #[getter]
+    fn grid(&self) -> Vec<usize> {
+        self.0.grid.clone()
+    }
+    /// Kept rank per mode.
+    #[getter]
+    fn ranks(&self) -> Vec<usize> {
+        self.0.ranks.clone()
+    }
+    /// Number of vertex systems.
+    #[getter]
+    fn vertices(&self) -> usize {
+        self.0.vertices
+    }
+    /// Every computed singular value per mode, descending.
+    #[getter]
+    fn singular_values<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        self.0.singular_values.iter().map(|s| vector(py, s)).collect()
+    }
+    /// The discarded singular values per mode.
+    #[getter]
+    fn discarded<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        self.0.discarded.iter().map(|s| vector(py, s)).collect()
+    }
+    /// Frobenius bound on the sample error from the discarded singular values.
+    #[getter]
+    fn error_bound(&self) -> f64 {
+        self.0.error_bound.abs()
+    }
+    /// How the dependency mask was obtained: "given", "detected" or "none".
+    #[getter]
+    fn mask(&self) -> &'static str {
+        self.0.mask.name()
+    }
+    /// Entries (row, col) of a detected mask that the held-out check widened.
+    #[getter]
+    fn mask_widened(&self) -> Vec<(usize, usize)> {
+        self.0.mask_widened.clone()
+    }
+    /// Number of dependency groups factored.
+    #[getter]
+    fn groups(&self) -> usize {
+        self.0.groups
+    }
+    /// The accuracy report, when it was computed.
+    #[getter]
+    fn accuracy(&self) -> Option<PyAccuracyReport> {
+        self.0.accuracy.as_ref().map(PyAccuracyReport::from)
+    }
+    /// Seconds of sampling and HOSVD.
+    #[getter]
+    fn hosvd_seconds(&self) -> f64 {
+        self.0.hosvd_seconds
+    }
+    /// Seconds of the accuracy report.
+    #[getter]
+    fn accuracy_seconds(&self) -> f64 {
+        self.0.accuracy_seconds
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "TransformReport(grid={:?}, ranks={:?}, mask={:?}, error_bound={:.2e})",
+            self.0.grid,
+            self.0.ranks,
+            self.mask(),
+            self.error_bound()
+        )
+    }
+}
+
+/// A TP model: core tensor of vertex systems and discretised weights (paper eq. 7).
+#[pyclass(name = "TPModel", module = "tpkit._tpkit", frozen)]
+pub struct PyTpModel {
+    pub(crate) tp: TpModel,
+    pub(crate) model: Option<ModelHandle>,
+    pub(crate) report: Option<TransformReport>,
+    pub(crate) hull: Option<Vec<HullDiagnostics>>,
+    /// Hull kind names per mode (kept through save/load, where diagnostics are not).
+    pub(crate) hull_kinds: Option<Vec<String>>,
+}
+
+impl PyTpModel {
+    pub(crate) fn new(tp: TpModel) -> Self {
+        PyTpModel { tp, model: None, report: None, hull: None, hull_kinds: None }
+    }
+    /// A mode index from Python: in 0..N, else a ShapeError naming it (not an OverflowError).
+    fn mode(&self, py: Python<'_>, n: i64) -> PyResult<usize> {
+        let dim = self.tp.grid().dim();
+        usize::try_from(n)
+            .ok()
+            .filter(|&k| k < dim)
+            .ok_or_else(|| tpkit_error(py, "ShapeError", &format!("mode {n} out of range (N = {dim})")))
+    }
+    fn interpolated(&self, py: Python<'_>, p: &[f64], clamp: bool) -> PyResult<Vec<Vec<f64>>> {
+        let ood = if clamp { OutOfDomain::Clamp } else { OutOfDomain::Error };
+        self.tp.weights_at(p, ood).map_err(|e| to_py(py, e.into()))
+    }
+    fn weights_rows(&self, py: Python<'_>, p: &[f64], exact: bool, clamp: bool) -> PyResult<Vec<Vec<f64>>> {
+        if !exact {
+            return self.interpolated(py, p, clamp);
+        }
+        let m = self
+            .model
+            .as_ref()
+            .ok_or_else(|| tpkit_error(py, "InvalidInputError", "exact weights need the original model (this TP model has none)"))?;
+        let m = m.as_model();
+        let ood = if clamp { OutOfDomain::Clamp } else { OutOfDomain::Error };
+        native(py, || self.tp.exact_weights(m.as_ref()).and_then(|e| e.at(p, ood)).map_err(tpkit::Error::from))
+    }
+}
+
+#[pymethods]
+impl PyTpModel {
+    /// Weighting functions per mode (I₁, …, I_N).
+    #[getter]
+    fn ranks(&self) -> Vec<usize> {
+        self.tp.ranks()
+    }
+    /// (rows, cols) of S(p).
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        self.tp.shape()
+    }
+    /// Number of parameters N.
+    #[getter]
+    fn nparams(&self) -> usize {
+        self.tp.grid().dim()
+    }
+    /// Number of vertex systems.
+    #[getter]
+    fn vertex_count(&self) -> usize {
+        self.tp.vertex_count()
+    }
+    /// Ω as (lower, upper) per axis.
+    #[getter]
+    fn domain(&self) -> Vec<(f64, f64)> {
+        self.tp.grid().domain().intervals().iter().map(|i| (i.lower(), i.upper())).collect()
+    }
+    /// Core tensor, shape (I₁, …, I_N, rows, cols).
+    #[getter]
+    fn core<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
+        let mut shape = self.tp.ranks();
+        shape.push(self.tp.shape().0);
+        shape.push(self.tp.shape().1);
+        ArrayD::from_shape_vec(IxDyn(&shape), self.tp.core().to_vec()).expect("core shape").into_pyarray(py)
+    }
+    /// Vertex systems, shape (R, rows, cols), C order over the multi-index.
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
+        let (r, c) = self.tp.shape();
+        ArrayD::from_shape_vec(IxDyn(&[self.tp.vertex_count(), r, c]), self.tp.core().to_vec()).expect("shape").into_pyarray(py)
+    }
+    /// HOSVD singular values per mode (all computed ones), when the model came from a transformation.
+    #[getter]
+    fn singular_values<'py>(&self, py: Python<'py>) -> Option<Vec<Bound<'py, PyArray1<f64>>>> {
+        self.report.as_ref().map(|r| r.singular_values.iter().map(|s| vector(py, s)).collect())
+    }
+    /// The transformation report (None for models from arrays or files).
+    #[getter]
+    fn report(&self) -> Option<PyTransformReport> {
+        self.report.clone().map(PyTransformReport)
+    }
+    /// Hull diagnostics per mode (None before a hull, and after loading from a file).
+    #[getter]
+    fn hull_report(&self) -> Option<Vec<PyHullDiagnostics>> {
+        self.hull.as_ref().map(|d| d.iter().cloned().map(PyHullDiagnostics).collect())
+    }
+    /// Hull kind of each mode (None when the weights are not a hull).
+    #[getter]
+    fn hull_kinds(&self) -> Option<Vec<String>> {
+        self.hull_kinds.clone()
+    }
+    /// Whether the original model is attached (exact weights and accuracy need it).
+    #[getter]
+    fn has_model(&self) -> bool {
+        self.model.is_some()
+    }
+    /// Discretised weighting matrix of mode n (Mₙ × Iₙ).
+    fn weights<'py>(&self, py: Python<'py>, n: i64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.mode(py, n)?;
+        Ok(mat(py, self.tp.weights(n)))
+    }
+    /// Grid points of mode n.
+    fn grid_points<'py>(&self, py: Python<'py>, n: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.mode(py, n)?;
+        Ok(vector(py, self.tp.grid().axis(n).points()))
+    }
+    /// Per-mode weights at p (interpolated, or exact by eq. 10 from the original model).
+    #[pyo3(signature = (p, *, exact=false, clamp=false))]
+    fn weights_at<'py>(&self, py: Python<'py>, p: Vec<f64>, exact: bool, clamp: bool) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        Ok(self.weights_rows(py, &p, exact, clamp)?.iter().map(|w| vector(py, w)).collect())
+    }
+    /// S(p) (rows × cols) with interpolated or exact weights.
+    #[pyo3(signature = (p, *, exact=false, clamp=false))]
+    fn evaluate<'py>(&self, py: Python<'py>, p: Vec<f64>, exact: bool, clamp: bool) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let w = self.weights_rows(py, &p, exact, clamp)?;
+        let (r, c) = self.tp.shape();
+        let mut out = vec![0.0; r * c];
+        self.tp.combine(&w, &mut out).map_err(|e| to_py(py, e.into()))?;
+        Ok(mat(py, &Mat::from_fn(r, c, |i, j| out[i * c + j])))
+    }
+    /// Vertex weights ∏ₙ wₙ(pₙ) at p (length R, the order of `vertices`).
+    #[pyo3(signature = (p, *, clamp=false))]
+    fn vertex_weights<'py>(&self, py: Python<'py>, p: Vec<f64>, clamp: bool) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let w = self.interpolated(py, &p, clamp)?;
+        Ok(vector(py, &self.tp.vertex_weights(&w)))
+    }
+    /// Convex hull of every mode (`kinds`: one name per mode). Returns a new TPModel with
+    /// `hull_report`.
+    #[pyo3(signature = (kinds, *, seed=0))]
+    fn hull(&self, py: Python<'_>, kinds: Vec<String>, seed: u64) -> PyResult<PyTpModel> {
+        let settings = kinds
+            .iter()
+            .map(|k| option::<HullKind>(py, k).map(|kind| HullSettings { kind, seed, ..Default::default() }))
+            .collect::<PyResult<Vec<_>>>()?;
+        let (tp, diags) = native(py, || convex_hull(&self.tp, &settings).map_err(tpkit::Error::from))?;
+        let names = diags.iter().map(|d| d.kind.name().to_string()).collect();
+        Ok(PyTpModel { tp, model: self.model.clone(), report: self.report.clone(), hull: Some(diags), hull_kinds: Some(names) })
+    }
+    /// Max and mean error against the original model on seeded random points.
+    #[pyo3(signature = (points=200, seed=1))]
+    fn accuracy(&self, py: Python<'_>, points: usize, seed: u64) -> PyResult<PyAccuracyReport> {
+        let m = self
+            .model
+            .as_ref()
+            .ok_or_else(|| tpkit_error(py, "InvalidInputError", "accuracy needs the original model (this TP model has none)"))?;
+        let m = m.as_model();
+        let rep = native(py, || accuracy(m.as_ref(), &self.tp, points, seed).map_err(tpkit::Error::from))?;
+        Ok(PyAccuracyReport::from(&rep))
+    }
+    /// Writes the model to `path` (JSON, format "tpkit.tp_model"; read it with `tpkit.load`).
+    fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+        tpkit::io::write(&path, &TpModelFile::of(&self.tp, self.hull_kinds.clone())).map_err(|e| to_py(py, e))
+    }
+    fn __repr__(&self) -> String {
+        format!("TPModel(ranks={:?}, shape={:?}, vertices={})", self.tp.ranks(), self.tp.shape(), self.tp.vertex_count())
+    }
+}
+
+fn grid_of(py: Python<'_>, bounds: &[(f64, f64)], points: Vec<Vec<f64>>) -> PyResult<Grid> {
+    let omega = Domain::new(bounds).map_err(|e| to_py(py, e.into()))?;
+    let spacings: Vec<Spacing> = points.into_iter().map(Spacing::Custom).collect();
+    Grid::new(&omega, &spacings).map_err(|e| to_py(py, e.into()))
+}
+
+fn rank_selection(py: Python<'_>, ranks: Option<Vec<usize>>, tol: Option<f64>) -> PyResult<RankSelection> {
+    Ok(match (ranks, tol) {
+        (Some(_), Some(_)) => return Err(tpkit_error(py, "InvalidInputError", "give ranks or tol, not both")),
+        (Some(r), None) => RankSelection::Cap(r),
+        (None, Some(t)) => RankSelection::Relative(t),
+        (None, None) => RankSelection::Exact,
+    })
+}
+
+/// The TP model transformation of `model` on the grid (see `tpkit.transform`).
+#[pyfunction]
+#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000)))]
+#[allow(clippy::too_many_arguments)]
+pub fn transform(
+    py: Python<'_>,
+    model: Bound<'_, PyAny>,
+    bounds: Vec<(f64, f64)>,
+    grid: Vec<Vec<f64>>,
+    shape: (usize, usize),
+    nparams: usize,
+    vectorized: bool,
+    ranks: Option<Vec<usize>>,
+    tol: Option<f64>,
+    mask: &str,
+    accuracy_points: usize,
+    seed: u64,
+    max_samples: Option<u64>,
+) -> PyResult<PyTpModel> {
+    let handle = ModelHandle::from_py(&model, nparams, shape, vectorized)?;
+    let grid = grid_of(py, &bounds, grid)?;
+    let settings = TransformSettings {
+        hosvd: HosvdSettings {
+            ranks: rank_selection(py, ranks, tol)?,
+            mask: option::<MaskSource>(py, mask)?,
+            max_samples: max_samples.unwrap_or(u64::MAX),
+            ..Default::default()
+        },
+        accuracy_points,
+        seed,
+    };
+    let (tp, rep) = {
+        let m = handle.as_model();
+        native(py, || tp_transform(m.as_ref(), &grid, &settings).map_err(tpkit::Error::from))?
+    };
+    Ok(PyTpModel { tp, model: Some(handle), report: Some(rep), hull: None, hull_kinds: None })
+}
+
+/// The TP model transformation of samples on a grid (see `tpkit.transform_samples`).
+#[pyfunction]
+#[pyo3(signature = (samples, bounds, grid, *, ranks=None, tol=None))]
+pub fn transform_samples(
+    py: Python<'_>,
+    samples: PyReadonlyArrayDyn<'_, f64>,
+    bounds: Vec<(f64, f64)>,
+    grid: Vec<Vec<f64>>,
+    ranks: Option<Vec<usize>>,
+    tol: Option<f64>,
+) -> PyResult<PyTpModel> {
+    let grid = grid_of(py, &bounds, grid)?;
+    let dims = samples.shape().to_vec();
+    let n = grid.dim();
+    if dims.len() != n + 2 || dims[..n] != grid.sizes()[..] {
+        return Err(tpkit_error(
+            py,
+            "ShapeError",
+            &format!("samples must have shape grid sizes + (rows, cols) = {:?} + (rows, cols), got {dims:?}", grid.sizes()),
+        ));
+    }
+    let data: Vec<f64> = samples.as_array().iter().copied().collect();
+    let table = SampleTable::new(grid.clone(), (dims[n], dims[n + 1]), data).map_err(|e| to_py(py, e.into()))?;
+    let settings = TransformSettings {
+        hosvd: HosvdSettings { ranks: rank_selection(py, ranks, tol)?, mask: MaskSource::None, ..Default::default() },
+        // Random points are not on the grid, where the table has no values.
+        accuracy_points: 0,
+        seed: 0,
+    };
+    let (tp, rep) = native(py, || tp_transform(&table, &grid, &settings).map_err(tpkit::Error::from))?;
+    Ok(PyTpModel { tp, model: None, report: Some(rep), hull: None, hull_kinds: None })
+}
+
+/// A TP model from its core (I₁, …, I_N, rows, cols), weighting matrices (Mₙ × Iₙ) and grid
+/// points per axis (see `tpkit.TPModel.from_arrays`).
+#[pyfunction]
+pub fn tp_model_from_arrays(
+    py: Python<'_>,
+    core: PyReadonlyArrayDyn<'_, f64>,
+    weights: Vec<PyReadonlyArray2<'_, f64>>,
+    bounds: Vec<(f64, f64)>,
+    grid: Vec<Vec<f64>>,
+) -> PyResult<PyTpModel> {
+    let grid = grid_of(py, &bounds, grid)?;
+    let dims = core.shape().to_vec();
+    let n = grid.dim();
+    let ranks: Vec<usize> = weights.iter().map(|w| w.shape()[1]).collect();
+    if dims.len() != n + 2 || dims[..n] != ranks[..] {
+        return Err(tpkit_error(
+            py,
+            "ShapeError",
+            &format!("core must have shape (I_1, ..., I_N, rows, cols) with I_n the columns of the weights {ranks:?}, got {dims:?}"),
+        ));
+    }
+    let w: Vec<Mat<f64>> = weights
+        .iter()
+        .map(|w| {
+            let a = w.as_array();
+            Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]])
+        })
+        .collect();
+    let core: Vec<f64> = core.as_array().iter().copied().collect();
+    let tp = TpModel::from_parts(grid, (dims[n], dims[n + 1]), core, w).map_err(|e| to_py(py, e.into()))?;
+    Ok(PyTpModel::new(tp))
+}
+
+/// (W, T, diagnostics) of [`hull_weights`].
+type HullWeights<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, PyHullDiagnostics);
+
+/// Hull of a bare weighting matrix U (M × r): returns (W, T, diagnostics).
+#[pyfunction]
+#[pyo3(signature = (u, kind, *, seed=0))]
+pub fn hull_weights<'py>(py: Python<'py>, u: PyReadonlyArray2<'py, f64>, kind: &str, seed: u64) -> PyResult<HullWeights<'py>> {
+    let a = u.as_array();
+    let m = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);
+    let s = HullSettings { kind: option::<HullKind>(py, kind)?, seed, ..Default::default() };
+    let h = native(py, || hull(m.as_ref(), &s).map_err(tpkit::Error::from))?;
+    Ok((mat(py, &h.w), mat(py, &h.t), PyHullDiagnostics(h.diagnostics)))
+}
+
+/// A TP model from its file form (hull kinds kept).
+pub fn from_file(py: Python<'_>, f: &TpModelFile) -> PyResult<PyTpModel> {
+    let tp = f.model().map_err(|e| to_py(py, e.into()))?;
+    Ok(PyTpModel { hull_kinds: f.hull.clone(), ..PyTpModel::new(tp) })
+}

@@ -1,0 +1,46 @@
+//! The paper's wing study from Python, and files.
+
+use crate::convert::{option, patched, to_object};
+use crate::core::from_file;
+use crate::errors::{native, to_py};
+use crate::lmi::design_tuple;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use tpkit::core::hull::HullKind;
+use tpkit::study::WingStudySettings;
+
+/// The whole wing study (the CLI's `tpkit wing`): the defaults with the dict's settings
+/// replaced; returns the report (the dict that report.json holds).
+#[pyfunction]
+#[pyo3(signature = (settings=None))]
+pub fn wing_study<'py>(py: Python<'py>, settings: Option<Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    // Hull kinds and sign models in the spelling of the rest of the API ("cno", "smooth").
+    let respell = |key: &str, v: Bound<'py, PyAny>| -> PyResult<Bound<'py, PyAny>> {
+        let Ok(name) = v.extract::<String>() else { return Ok(v) };
+        match key {
+            "hull" => to_object(py, &option::<HullKind>(py, &name)?),
+            "plant_sign" => to_object(py, &option::<tpkit::sim::SignModel>(py, &name)?),
+            "controller_objective" => to_object(py, &option::<tpkit::lmi::ControllerObjective>(py, &name)?),
+            _ => Ok(v),
+        }
+    };
+    let s: WingStudySettings = patched(py, WingStudySettings::default(), settings.as_ref(), "wing_study setting", respell)?;
+    let rep = native(py, || tpkit::study::run_wing_study(&s, &mut |_, _| {}).map(|(r, _)| r))?;
+    to_object(py, &rep)
+}
+
+/// Default wing parameters (set "a" or "b") as a dict.
+#[pyfunction]
+#[pyo3(signature = (set="a"))]
+pub fn wing_params<'py>(py: Python<'py>, set: &str) -> PyResult<Bound<'py, PyAny>> {
+    to_object(py, &crate::sim::wing_params_of(py, set, None)?)
+}
+
+/// Reads a tpkit file: a TPModel, or the parts of a design (see `tpkit.load`).
+#[pyfunction]
+pub fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Py<PyAny>> {
+    match tpkit::io::read(&path).map_err(|e| to_py(py, e))? {
+        tpkit::io::TpkitFile::TpModel(f) => Ok(Py::new(py, from_file(py, &f)?)?.into_any()),
+        tpkit::io::TpkitFile::Design(d) => Ok(design_tuple(*d).into_pyobject(py)?.into_any().unbind()),
+    }
+}

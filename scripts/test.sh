@@ -20,7 +20,7 @@ fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
 "$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7" \
   scipy cvxpy clarabel control "hypothesis>=6" \
-  matplotlib mypy numpydoc   # the cross-check peers, the fuzz test, the plots, the stub and docstring checks
+  matplotlib mypy numpydoc pdoc   # the cross-check peers, the fuzz test, the plots, the stub and docstring checks, the API reference
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl
@@ -29,5 +29,8 @@ echo "== benches/compare.py --smoke (the peer comparison must not rot)"
 echo "== stubtest: _tpkit.pyi against the built module"
 VENV_PY="$(cd "$VENV/bin" && pwd)/python"   # absolute, without resolving the venv's symlink
 (cd "$(mktemp -d)" && "$VENV_PY" -m mypy.stubtest tpkit._tpkit)
+echo "== API reference: target/api-docs/index.html from the docstrings (a warning fails the build)"
+rm -rf target/api-docs
+"$VENV_PY" -W error -m pdoc tpkit --docformat numpy -o target/api-docs
 echo "== pytest"
 "$VENV/bin/python" -m pytest -q py/tests

@@ -86,3 +86,17 @@ def test_the_examples_in_the_docstrings_run():
     result = runner.summarize(verbose=False)
     assert result.failed == 0, f"{result.failed} docstring examples failed"
     assert ran >= 15, f"only {ran} docstring examples found"
+
+
+def test_the_readme_python_example_runs(tmp_path, monkeypatch):
+    """The README's Python block, on a coarser grid (the 102^4 transform is the CLI's job)."""
+    pytest.importorskip("matplotlib").use("Agg")
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = text.split("## Python", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    assert "102)" in block
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block.replace(", 102)", ", 22)"), "README.md", "exec"), {})
+    assert isinstance(tpkit.load(tmp_path / "cno.json"), tpkit.TPModel)
+    assert isinstance(tpkit.load(tmp_path / "design.json"), tpkit.Synthesis)

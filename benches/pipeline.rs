@@ -2,7 +2,9 @@
 //! `cargo bench --bench pipeline`
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use tpkit::sim::{AeroelasticWing, ObserverController, Scheduling, SimSettings, WingPlant, simulate};
+use tpkit::sim::{
+    AeroelasticWing, LoopSettings, LoopSpec, ObserverController, Schedule, Scheduling, SimSettings, WingPlant, simulate, simulate_loop,
+};
 use tpkit::study::{DecayChoice, WingStudySettings, run_wing_study};
 
 fn bench(c: &mut Criterion) {
@@ -21,6 +23,22 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap()))
         });
     }
+    // The generic loop (runtime sizes) on the same run: what the fixed-size path buys.
+    let gains = art.design.gains().unwrap();
+    let cm = faer::Mat::from_fn(2, 4, |i, j| cr[i][j]);
+    let spec = LoopSpec {
+        model: &art.model,
+        c: cm,
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let ls = LoopSettings { record_every: 100, ..Default::default() };
+    g.bench_function("simulate_loop_5s_dt1e-4_true_state", |b| {
+        b.iter(|| black_box(simulate_loop(&plant, &spec, &[0.01, 0.1, 0.0, 0.0], &ls).unwrap()))
+    });
     g.bench_function("main_job_default", |b| b.iter(|| black_box(run_wing_study(&WingStudySettings::default(), &mut |_, _| {}).unwrap())));
     g.finish();
 }

@@ -58,6 +58,14 @@ pub fn to_py(py: Python<'_>, e: tpkit::Error) -> PyErr {
             LmiError::Solver(_) => "SolverError",
             _ => "InvalidInputError",
         },
+        E::Sim(SimError::Model { time, source }) => match source.downcast::<PyErr>() {
+            Ok(original) => {
+                let original = *original;
+                let _ = original.value(py).call_method1("add_note", (format!("tpkit: raised in the closed loop at t = {time}"),));
+                return original;
+            }
+            Err(other) => return tpkit_error(py, "ModelEvaluationError", &format!("at t = {time}: {other}")),
+        },
         E::Sim(s) => match s {
             SimError::Shape { .. } => "ShapeError",
             SimError::Diverged { .. } => "SimulationError",

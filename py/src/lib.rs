@@ -28,6 +28,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lmi::PyDecaySearchReport>()?;
     m.add_class::<sim::PyResponse>()?;
     m.add_class::<sim::PySignalMetrics>()?;
+    m.add_class::<sim::PyPlant>()?;
     m.add_function(wrap_pyfunction!(convert::option_names, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform_samples, m)?)?;
@@ -37,8 +38,9 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lmi::decay_search, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::save_design, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::simulate_wing, m)?)?;
     m.add_function(wrap_pyfunction!(sim::signal_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::wing_plant, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_study, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_params, m)?)?;
     m.add_function(wrap_pyfunction!(study::load, m)?)?;

@@ -75,7 +75,7 @@ fn shape_err(py: Python<'_>, msg: String) -> ModelError {
 }
 
 /// Converts a callback's return value to float64 and copies it into `out`, checking its shape.
-fn copy_result(py: Python<'_>, value: Bound<'_, PyAny>, expect: &[usize], out: &mut [f64]) -> Result<(), ModelError> {
+pub(crate) fn copy_result(py: Python<'_>, value: Bound<'_, PyAny>, expect: &[usize], out: &mut [f64]) -> Result<(), ModelError> {
     let np = py.import("numpy").map_err(|e| Box::new(e) as ModelError)?;
     let raw = np.call_method1("asarray", (value,)).map_err(|e| Box::new(e) as ModelError)?;
     let kind: String =

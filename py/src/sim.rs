@@ -7,9 +7,7 @@ use crate::errors::{native, to_py, tpkit_error};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tpkit::sim::{
-    AeroelasticWing, ObserverController, Response, Scheduling, SignModel, SimSettings, SimStatus, WingParams, WingPlant, simulate,
-};
+use tpkit::sim::{AeroelasticWing, Response, Scheduling, SignModel, SimStatus, WingParams, WingPlant};
 
 /// A closed-loop time response as Rust computed it.
 #[pyclass(name = "Response", module = "tpkit._tpkit", frozen)]
@@ -73,6 +71,16 @@ impl PyResponse {
     fn time_outside_domain(&self) -> f64 {
         self.0.time_outside_domain
     }
+    /// The scheduling parameters per time point (k, N); empty for the wing's fixed-size loop.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows(py, &self.0.params)
+    }
+    /// The vertex weights per time point (k, R); empty for the wing's fixed-size loop.
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows(py, &self.0.weights)
+    }
 }
 
 /// The wing's parameters: set "a" or "b" with the dict's entries replaced.
@@ -83,40 +91,6 @@ pub fn wing_params_of(py: Python<'_>, set: &str, params: Option<&Bound<'_, PyDic
         s => return Err(tpkit_error(py, "InvalidInputError", &format!("parameter set must be 'a' or 'b', got {s:?}"))),
     };
     patched(py, base, params, "wing parameter", |_, v| Ok(v))
-}
-
-/// Closed-loop simulation of the wing under a TP controller/observer with gains F (R, m, n) and
-/// K (R, n, q) in `tp`'s vertex order.
-#[pyfunction]
-#[pyo3(signature = (tp, f, k, *, speed, x0, params, set, t_final, dt, scheduling, plant_sign, x0_estimate, record_every))]
-#[allow(clippy::too_many_arguments)]
-pub fn simulate_wing(
-    py: Python<'_>,
-    tp: &PyTpModel,
-    f: PyReadonlyArray3<'_, f64>,
-    k: PyReadonlyArray3<'_, f64>,
-    speed: f64,
-    x0: Vec<f64>,
-    params: Option<Bound<'_, PyDict>>,
-    set: &str,
-    t_final: f64,
-    dt: f64,
-    scheduling: &str,
-    plant_sign: &str,
-    x0_estimate: Option<Vec<f64>>,
-    record_every: usize,
-) -> PyResult<PyResponse> {
-    let params = wing_params_of(py, set, params.as_ref())?;
-    let scheduling = option::<Scheduling>(py, scheduling)?;
-    let plant = WingPlant { wing: AeroelasticWing { params, plant_sign: option::<SignModel>(py, plant_sign)? }, speed };
-    let c: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
-    let (f, k) = (nested(&f), nested(&k));
-    let settings = SimSettings { dt, t_final, scheduling, record_every, initial_estimate: x0_estimate, ..Default::default() };
-    let resp = native(py, || -> tpkit::Result<Response> {
-        let mut ctrl = ObserverController::<4, 1, 2>::new(&tp.tp, Some(&c), &f, &k)?;
-        Ok(simulate(&plant, &mut ctrl, &x0, &settings)?)
-    })?;
-    Ok(PyResponse(resp))
 }
 
 /// Settling time, overshoot, oscillations, final error and peak of y(t) regulated to 0.
@@ -163,4 +137,199 @@ pub fn signal_metrics(py: Python<'_>, t: Vec<f64>, y: Vec<f64>, settling_band: f
         final_error: m.final_error,
         peak: m.peak,
     })
+}
+
+/// A built-in plant for `tpkit.simulate`.
+#[pyclass(name = "Plant", module = "tpkit._tpkit", frozen)]
+pub struct PyPlant {
+    wing: WingPlant,
+}
+
+#[pymethods]
+impl PyPlant {
+    /// (states, inputs).
+    #[getter]
+    fn sizes(&self) -> (usize, usize) {
+        (4, 1)
+    }
+    /// The wing's parameters, as a dict.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::to_object(py, &self.wing.wing.params)
+    }
+    /// The free-stream speed U, m/s.
+    #[getter]
+    fn speed(&self) -> f64 {
+        self.wing.speed
+    }
+    fn __repr__(&self) -> String {
+        format!("Plant(wing, speed={}, m_w={})", self.wing.speed, self.wing.wing.params.m_w)
+    }
+}
+
+/// The wing at a speed as a plant. Its parameters: those `tp` was built from (a built-in wing
+/// model), else parameter set `set`; `params` replaces entries by name. Neither known nor given
+/// is an error (the plant would silently be another wing).
+#[pyfunction]
+#[pyo3(signature = (speed, *, tp, set, params, plant_sign))]
+pub fn wing_plant(
+    py: Python<'_>,
+    speed: f64,
+    tp: Option<PyRef<'_, PyTpModel>>,
+    set: Option<&str>,
+    params: Option<Bound<'_, PyDict>>,
+    plant_sign: &str,
+) -> PyResult<PyPlant> {
+    let from_model = tp.as_ref().and_then(|t| match &t.model {
+        Some(crate::model::ModelHandle::Builtin(b)) => match b.as_ref() {
+            crate::model::Builtin::Wing(q) => Some(*q.params()),
+            _ => None,
+        },
+        _ => None,
+    });
+    let base = match (set, from_model) {
+        (Some(s), _) => wing_params_of(py, s, None)?,
+        (None, Some(p)) => p,
+        (None, None) => {
+            return Err(tpkit_error(
+                py,
+                "InvalidInputError",
+                "the wing's parameters cannot be known from this TP model (it was not made from tpkit.models.aeroelastic_wing): pass set= and/or params=",
+            ));
+        }
+    };
+    let p: WingParams = patched(py, base, params.as_ref(), "wing parameter", |_, v| Ok(v))?;
+    Ok(PyPlant { wing: WingPlant { wing: AeroelasticWing { params: p, plant_sign: option::<SignModel>(py, plant_sign)? }, speed } })
+}
+
+/// A Python callable f(t, x, u) → ẋ as a plant.
+struct PyDynamics {
+    func: Py<PyAny>,
+    n: usize,
+    m: usize,
+}
+
+impl tpkit::sim::Dynamics for PyDynamics {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+    fn n_inputs(&self) -> usize {
+        self.m
+    }
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        Python::attach(|py| {
+            let r = self.func.bind(py).call1((t, vector(py, x), vector(py, u))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+            crate::model::copy_result(py, r, &[self.n], dx)
+        })
+    }
+}
+
+/// A Python callable t → vector (or a constant vector) as a loop signal.
+fn signal<'a>(obj: Option<Bound<'_, PyAny>>, len: usize, what: &'static str) -> PyResult<Option<Box<tpkit::sim::SignalFn<'a>>>> {
+    let Some(obj) = obj else { return Ok(None) };
+    if obj.is_callable() {
+        let f: Py<PyAny> = obj.unbind();
+        return Ok(Some(Box::new(move |t: f64, out: &mut [f64]| {
+            Python::attach(|py| {
+                let r = f.bind(py).call1((t,)).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+                crate::model::copy_result(py, r, &[len], out)
+            })
+        })));
+    }
+    let v: Vec<f64> = obj
+        .extract()
+        .map_err(|_| tpkit_error(obj.py(), "InvalidInputError", &format!("{what} must be a callable t -> array or a constant array")))?;
+    if v.len() != len || v.iter().any(|x| !x.is_finite()) {
+        return Err(tpkit_error(obj.py(), "ShapeError", &format!("{what} must have {len} finite entries, got {v:?}")));
+    }
+    Ok(Some(Box::new(move |_t: f64, out: &mut [f64]| {
+        out.copy_from_slice(&v);
+        Ok(())
+    })))
+}
+
+/// The generic closed loop (see `tpkit.simulate`).
+#[pyfunction]
+#[pyo3(signature = (plant, tp, f, k, c, *, x0, t_final, dt, scheduling, param_states, param_values, schedule_fn, x0_estimate, saturation, disturbance, noise, stop_outside_domain, record_every, divergence_bound))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    py: Python<'_>,
+    plant: Bound<'_, PyAny>,
+    tp: &PyTpModel,
+    f: PyReadonlyArray3<'_, f64>,
+    k: PyReadonlyArray3<'_, f64>,
+    c: numpy::PyReadonlyArray2<'_, f64>,
+    x0: Vec<f64>,
+    t_final: f64,
+    dt: f64,
+    scheduling: &str,
+    param_states: Vec<Option<usize>>,
+    param_values: Vec<f64>,
+    schedule_fn: Option<Bound<'_, PyAny>>,
+    x0_estimate: Option<Vec<f64>>,
+    saturation: Option<Vec<(f64, f64)>>,
+    disturbance: Option<Bound<'_, PyAny>>,
+    noise: Option<Bound<'_, PyAny>>,
+    stop_outside_domain: bool,
+    record_every: usize,
+    divergence_bound: f64,
+) -> PyResult<PyResponse> {
+    use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, simulate_loop};
+    let gains = tpkit::core::Gains::from_rows(&nested(&f), &nested(&k)).map_err(|e| to_py(py, e.into()))?;
+    let (n, m, q) = gains.sizes();
+    let ca = c.as_array();
+    let cm = faer::Mat::from_fn(ca.nrows(), ca.ncols(), |i, j| ca[[i, j]]);
+    let sources: Vec<ParamSource> =
+        param_states.iter().zip(&param_values).map(|(s, v)| s.map_or(ParamSource::Constant(*v), ParamSource::State)).collect();
+    let schedule = match (scheduling, schedule_fn) {
+        ("custom", Some(func)) => {
+            let func: Py<PyAny> = func.unbind();
+            let np = tp.tp.grid().dim();
+            Schedule::Custom {
+                nparams: np,
+                rule: Box::new(move |t: f64, x: &[f64], xh: &[f64], p: &mut [f64]| {
+                    Python::attach(|py| {
+                        let r =
+                            func.bind(py).call1((t, vector(py, x), vector(py, xh))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+                        crate::model::copy_result(py, r, &[np], p)
+                    })
+                }),
+            }
+        }
+        (name, _) => match option::<Scheduling>(py, name)? {
+            Scheduling::TrueState => Schedule::TrueState(sources.clone()),
+            Scheduling::Estimated => Schedule::Estimated(sources.clone()),
+        },
+    };
+    let spec = LoopSpec {
+        model: &tp.tp,
+        c: cm,
+        gains: &gains,
+        schedule,
+        saturation,
+        disturbance: signal(disturbance, m, "disturbance")?,
+        noise: signal(noise, q, "noise")?,
+    };
+    let settings = LoopSettings { dt, t_final, record_every, divergence_bound, stop_outside_domain, initial_estimate: x0_estimate };
+    let run = |dynamics: &dyn tpkit::sim::Dynamics| native(py, || Ok(simulate_loop(dynamics, &spec, &x0, &settings)?));
+    let resp = if let Ok(p) = plant.cast::<PyPlant>() {
+        let w = p.get().wing.clone();
+        run(&w)?
+    } else if plant.extract::<String>().is_ok_and(|s| s == "qlpv") {
+        let handle = tp.model.as_ref().ok_or_else(|| {
+            tpkit_error(
+                py,
+                "InvalidInputError",
+                "plant='qlpv' needs the TP model's original qLPV model (this one has none): pass a plant callable",
+            )
+        })?;
+        let model = handle.as_model();
+        let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
+        run(&qp)?
+    } else if plant.is_callable() {
+        run(&PyDynamics { func: plant.unbind(), n, m })?
+    } else {
+        return Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"));
+    };
+    Ok(PyResponse(resp))
 }

@@ -14,6 +14,10 @@ OPTIONS = {"objective", "observer_objective", "design", "method", "mask", "sched
            "output_bound", "strict_margin", "settling_band", "max_rate", "observer_factor", "record_every"}  # `model=` of the designs too, but bind(model) takes it as data
 
 
+# Where a name is data, not an option: the design a simulation runs.
+DATA = {"tpkit.simulate": {"design"}}
+
+
 def documented(func):
     names = []
     for p in FunctionDoc(func)["Parameters"]:
@@ -36,7 +40,7 @@ def test_documented_parameters_are_the_signatures(qualname, func):
 @pytest.mark.parametrize("qualname, func", list(python_functions()), ids=lambda v: v if isinstance(v, str) else "")
 def test_options_are_keyword_only(qualname, func):
     for p in inspect.signature(func).parameters.values():
-        if p.name in OPTIONS:
+        if p.name in OPTIONS and p.name not in DATA.get(qualname, ()):
             assert p.kind is inspect.Parameter.KEYWORD_ONLY, f"{qualname}: option `{p.name}` must be keyword-only"
 
 

@@ -317,6 +317,18 @@ pub struct OutputFeedbackDesign {
     pub observer: ObserverDesign,
 }
 
+impl OutputFeedbackDesign {
+    /// The vertex gains F_r, K_r as the typed value a simulation takes; `None` unless both
+    /// halves were solved and verified.
+    pub fn gains(&self) -> Option<tp_core::Gains> {
+        if !self.status.is_feasible() {
+            return None;
+        }
+        let (f, k) = (self.controller.gains.as_ref()?, self.observer.gains.as_ref()?);
+        tp_core::Gains::from_rows(f, k).ok()
+    }
+}
+
 pub(crate) fn to_rows(m: MatRef<'_, f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
 }

@@ -68,6 +68,18 @@ pub enum SimError {
         /// The way out.
         hint: String,
     },
+    /// Invalid loop settings (a saturation that is not an interval, a non-finite constant).
+    #[error("invalid loop settings: {0}")]
+    Settings(String),
+    /// The plant or a user's function (schedule, disturbance, noise) failed.
+    #[error("at t = {time}: the plant or a user function failed: {source}")]
+    Model {
+        /// When.
+        time: f64,
+        /// What it reported.
+        #[source]
+        source: tp_core::ModelError,
+    },
     /// A diverged run turned into an error by [`crate::Response::ensure_completed`].
     #[error("simulation diverged at t = {time:.6} s: {reason}")]
     Diverged {

@@ -14,6 +14,7 @@ pub mod control;
 pub mod error;
 pub mod metrics;
 pub mod models;
+pub mod observer_loop;
 pub mod response;
 pub mod rk4;
 
@@ -23,4 +24,5 @@ pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
 pub use models::friction::{Friction, LuGre, LuGreStatic};
 pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
+pub use observer_loop::{Dynamics, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_loop};
 pub use response::{Response, SimStatus};

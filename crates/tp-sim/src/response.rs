@@ -65,6 +65,12 @@ pub struct Response {
     /// Time during which the scheduling parameters were outside the TP model's domain (weights
     /// saturated), s.
     pub time_outside_domain: f64,
+    /// The scheduling parameters p per time point (recorded by [`crate::simulate_loop`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<Vec<f64>>,
+    /// The vertex weights w_r(p) per time point (recorded by [`crate::simulate_loop`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub weights: Vec<Vec<f64>>,
 }
 
 impl Response {
@@ -77,6 +83,8 @@ impl Response {
             outputs: Vec::with_capacity(n),
             status: SimStatus::Completed,
             time_outside_domain: 0.0,
+            params: Vec::new(),
+            weights: Vec::new(),
         }
     }
     pub(crate) fn push(&mut self, t: f64, x: &[f64], xh: &[f64], u: &[f64], y: &[f64]) {

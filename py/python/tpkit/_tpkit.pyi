@@ -15,6 +15,7 @@ __all__ = [
     "DesignPart",
     "HullDiagnostics",
     "Model",
+    "Plant",
     "Response",
     "SearchStep",
     "SignalMetrics",
@@ -30,12 +31,13 @@ __all__ = [
     "option_names",
     "save_design",
     "signal_metrics",
-    "simulate_wing",
+    "simulate",
     "synthesize",
     "tp_model_from_arrays",
     "transform",
     "transform_samples",
     "wing_params",
+    "wing_plant",
     "wing_study",
 ]
 
@@ -288,6 +290,19 @@ class Response:
     def left_domain_at(self) -> Optional[np.ndarray]: ...
     @property
     def time_outside_domain(self) -> float: ...
+    @property
+    def params(self) -> np.ndarray: ...
+    @property
+    def weights(self) -> np.ndarray: ...
+
+@final
+class Plant:
+    @property
+    def sizes(self) -> tuple[int, int]: ...
+    @property
+    def params(self) -> dict[str, Any]: ...
+    @property
+    def speed(self) -> float: ...
 
 @final
 class SignalMetrics:
@@ -324,9 +339,11 @@ def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, ob
 def fingerprint(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> str: ...
 def save_design(path: _Path, *, fingerprint: str, status: str, message: str, pairs: bool, controller: Optional[DesignPart],
                 observer: Optional[DesignPart], model: Optional[_ModelInfo], c: Optional[np.ndarray]) -> None: ...
-def simulate_wing(tp: TPModel, f: np.ndarray, k: np.ndarray, *, speed: float, x0: Sequence[float], params: Optional[dict[str, Any]],
-                  set: str, t_final: float, dt: float, scheduling: str, plant_sign: str, x0_estimate: Optional[Sequence[float]],
-                  record_every: int) -> Response: ...
+def simulate(plant: Any, tp: TPModel, f: np.ndarray, k: np.ndarray, c: np.ndarray, *, x0: Sequence[float], t_final: float, dt: float,
+             scheduling: str, param_states: Sequence[Optional[int]], param_values: Sequence[float], schedule_fn: Optional[Callable[..., Any]],
+             x0_estimate: Optional[Sequence[float]], saturation: Optional[Sequence[tuple[float, float]]], disturbance: Any, noise: Any,
+             stop_outside_domain: bool, record_every: int, divergence_bound: float) -> Response: ...
+def wing_plant(speed: float, *, tp: Optional[TPModel], set: Optional[str], params: Optional[dict[str, Any]], plant_sign: str) -> Plant: ...
 def signal_metrics(t: Sequence[float], y: Sequence[float], *, settling_band: float) -> SignalMetrics: ...
 def wing_study(settings: Optional[dict[str, Any]] = None) -> dict[str, Any]: ...
 def wing_params(set: str = "a") -> dict[str, Any]: ...

@@ -32,6 +32,10 @@ class ClosedLoopResponse:
         Control inputs.
     outputs : numpy.ndarray, shape (k, q)
         Measured outputs.
+    params : numpy.ndarray, shape (k, N)
+        The scheduling parameters (empty when not recorded).
+    weights : numpy.ndarray, shape (k, R)
+        The vertex weights (empty when not recorded).
     status : SimStatus
         How the run ended.
     stopped_at : float or None
@@ -47,6 +51,8 @@ class ClosedLoopResponse:
     estimates: np.ndarray
     inputs: np.ndarray
     outputs: np.ndarray
+    params: np.ndarray
+    weights: np.ndarray
     status: SimStatus
     stopped_at: Optional[float]
     reason: Optional[str]
@@ -55,13 +61,38 @@ class ClosedLoopResponse:
     @classmethod
     def _of(cls, r) -> "ClosedLoopResponse":
         return cls(time=r.time, states=r.states, estimates=r.estimates, inputs=r.inputs, outputs=r.outputs,
-                   status=SimStatus(r.status), stopped_at=r.stopped_at, reason=r.reason,
+                   params=r.params, weights=r.weights, status=SimStatus(r.status), stopped_at=r.stopped_at, reason=r.reason,
                    time_outside_domain=r.time_outside_domain)
 
     @property
     def success(self) -> bool:
         """Whether the run reached the horizon."""
         return self.status is SimStatus.COMPLETED
+
+    @property
+    def message(self) -> str:
+        """One line on how the run ended."""
+        if self.success:
+            return f"completed at t = {self.time[-1]:g} s"
+        return f"{self.status.value} at t = {self.stopped_at:g} s" + (f": {self.reason}" if self.reason else "")
+
+    def to_control(self):
+        """The response as a python-control ``TimeResponseData`` (states, inputs, outputs).
+
+        Returns
+        -------
+        control.TimeResponseData
+
+        Raises
+        ------
+        ImportError
+            With an install hint when python-control is not installed.
+        """
+        try:
+            import control
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("to_control needs python-control: pip install control") from e
+        return control.TimeResponseData(self.time, self.outputs.T, self.states.T, self.inputs.T, title=self.message)
 
     def ensure_completed(self) -> "ClosedLoopResponse":
         """This response, or :class:`SimulationError` when the run stopped early.
@@ -82,19 +113,164 @@ class ClosedLoopResponse:
         return response(self, **kwargs)
 
 
+Plant = _tpkit.Plant
+
+
+def wing_plant(speed: float = 20.0, *, model=None, set: str | None = None, params: dict | None = None,
+               plant_sign: SignModel = "smooth") -> Plant:
+    """The aeroelastic wing at a free-stream speed, as a plant for :func:`simulate`.
+
+    Parameters
+    ----------
+    speed : float
+        U, m/s.
+    model : TPModel, optional
+        A TP model made from :func:`tpkit.models.aeroelastic_wing`: the plant gets the
+        parameters that model was built from.
+    set : {"a", "b"}, optional
+        A parameter set instead (it overrides ``model``'s).
+    params : dict, optional
+        Parameters replaced by name.
+    plant_sign : {"smooth", "true"}
+        The plant's friction sign.
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    InvalidInputError
+        When the parameters cannot be known (a model not made from the built-in wing, and no
+        ``set``): the plant would silently be another wing.
+    """
+    return _tpkit.wing_plant(float(speed), tp=None if model is None else model._native, set=set, params=params,
+                             plant_sign=str(plant_sign))
+
+
+def _sources(model, n_states: int, schedule_states, fixed_params):
+    npar = model.nparams
+    fixed = {} if fixed_params is None else {int(k): float(v) for k, v in dict(fixed_params).items()}
+    free = [k for k in range(npar) if k not in fixed]
+    states = list(range(len(free))) if schedule_states is None else [int(i) for i in schedule_states]
+    if len(states) != len(free):
+        raise ShapeError(f"the model has {npar} parameters, {len(fixed)} fixed: give {len(free)} schedule_states, got {len(states)}")
+    if any(k < 0 or k >= npar for k in fixed):
+        raise ShapeError(f"fixed_params names parameters {sorted(fixed)}; the model has {npar}")
+    if any(i < 0 or i >= n_states for i in states):
+        raise ShapeError(f"schedule_states {states} must be state indices < {n_states}")
+    idx = dict(zip(free, states))
+    return [idx.get(k) for k in range(npar)], [fixed.get(k, 0.0) for k in range(npar)]
+
+
+def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4, scheduling="true_state",
+             schedule_states=None, fixed_params=None, C=None, x0_estimate=None, saturation=None, disturbance=None,
+             noise=None, stop_outside_domain: bool = False, record_every: int = 10,
+             divergence_bound: float = 1e3) -> ClosedLoopResponse:
+    """RK4 simulation of a nonlinear plant under the observer-based TP controller of a design.
+
+    ``u = sat(-F(p) x_hat)``, ``x_hat' = A(p) x_hat + B(p) u + K(p) (y - C x_hat)``,
+    ``y = C x + noise(t)``, the plant driven by ``u + disturbance(t)`` (paper eqs. 25-26, for any
+    sizes).
+
+    Parameters
+    ----------
+    plant : callable, Plant or "qlpv"
+        ``f(t, x, u) -> dx`` (numpy arrays; called with the GIL, about a microsecond of overhead
+        per call, four calls per step), a built-in plant (:func:`wing_plant`), or ``"qlpv"``:
+        the model's own qLPV form ``dx = S(p)[x; u]`` with p from the true state.
+    model : TPModel
+        The convex TP model whose S(p) starts with [A(p) B(p)] (n rows, n + m columns).
+    design : Synthesis
+        An output-feedback design on ``model``'s vertices (checked by fingerprint).
+    x0 : array_like, shape (n,)
+        Initial plant state.
+    t_final, dt : float
+        Horizon and fixed RK4 step, s.
+    scheduling : {"true_state", "estimated"} or callable
+        p from the true state, from the estimate, or ``rule(t, x, x_hat) -> p``.
+    schedule_states : sequence of int, optional
+        The state index of each parameter that is not fixed (default 0, 1, ...).
+    fixed_params : dict, optional
+        Parameters held constant, by parameter index (the wing's speed: ``{0: 20.0}``).
+    C : array_like, optional
+        The measured output y = C x (default: the C the design was made with).
+    x0_estimate : array_like, optional
+        The observer's initial state (default 0).
+    saturation : sequence of (float, float), optional
+        Bounds of each input.
+    disturbance : callable or array_like, optional
+        ``d(t) -> (m,)`` added to u at the plant (the observer does not see it), or a constant.
+    noise : callable or array_like, optional
+        ``v(t) -> (q,)`` added to the measurement, or a constant.
+    stop_outside_domain : bool
+        Stop when p leaves Omega (status ``LEFT_DOMAIN``) instead of saturating the weights.
+    record_every : int
+        Keep every k-th step.
+    divergence_bound : float
+        Stop as diverged when any |x_i| or |x_hat_i| exceeds it.
+
+    Returns
+    -------
+    ClosedLoopResponse
+        With ``params`` and ``weights`` over time; ``to_control()`` and ``plot()``.
+
+    Raises
+    ------
+    DesignMismatchError
+        When the design was made on other vertices.
+    ShapeError, InvalidInputError
+        For sizes or settings that disagree.
+
+    Examples
+    --------
+    >>> import numpy as np, tpkit
+    >>> # xdot = (-1 + p/2) x + u, scheduled on p = x in [-1, 1].
+    >>> tp = tpkit.transform(lambda p: [[-1 + 0.5 * p[0], 1.0]], [(-1, 1)], 21).hull("cno")
+    >>> design = tpkit.output_feedback(*tpkit.vertex_systems(tp, 1, 1, C=[[1.0]]), 1.0, 3.0, model=tp)
+    >>> r = tpkit.simulate(lambda t, x, u: (-1 + 0.5 * x) * x + u, tp, design, x0=[0.8], t_final=10.0, dt=1e-3)
+    >>> r.success, bool(abs(r.states[-1, 0]) < 1e-3)
+    (True, True)
+    """
+    bound = design.bind(model, C=C)
+    F, K = bound.controller_gains, bound.observer_gains
+    if F is None or K is None:
+        raise ShapeError(f"the design has no controller/observer gains ({design.status})")
+    n = F.shape[2]
+    Cm = bound.C[0] if C is None else np.asarray(C, dtype=float)
+    if C is None and not np.all(bound.C == bound.C[0]):
+        raise InvalidInputError("the design's C differs between vertices: pass the plant's measured C")
+    if int(record_every) < 1:
+        raise InvalidInputError(f"record_every must be a positive integer, got {record_every}")
+    states, values = _sources(model, n, schedule_states, fixed_params)
+    custom = callable(scheduling)
+    est = None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()]
+    r = _tpkit.simulate(plant, model._native, np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(K, dtype=float),
+                        np.ascontiguousarray(np.atleast_2d(Cm), dtype=float),
+                        x0=[float(v) for v in np.asarray(x0, dtype=float).ravel()], t_final=float(t_final), dt=float(dt),
+                        scheduling="custom" if custom else str(scheduling), param_states=states, param_values=values,
+                        schedule_fn=scheduling if custom else None, x0_estimate=est,
+                        saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
+                        disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
+                        record_every=int(record_every), divergence_bound=float(divergence_bound))
+    return ClosedLoopResponse._of(r)
+
+
 def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 0.0), t_final: float = 5.0,
                   dt: float = 1e-4, scheduling: Scheduling = "true_state", plant_sign: SignModel = "smooth",
                   x0_estimate=None, record_every: int = 10, params: dict | None = None,
-                  set: str = "a") -> ClosedLoopResponse:
+                  set: str | None = None) -> ClosedLoopResponse:
     """RK4 simulation of the nonlinear wing with the observer-based TP controller of ``synthesis``.
+
+    A thin wrapper over :func:`simulate` with :func:`wing_plant`: p = (U, alpha, hdot, alphadot)
+    with U held at ``speed``, y = (h, alpha).
 
     Parameters
     ----------
     model : TPModel
         The convex TP model (p = U, alpha, hdot, alphadot) the design was made on.
     synthesis : Synthesis
-        An output-feedback design. Its fingerprint is checked against ``model``'s vertex
-        systems with the wing's C (h and alpha measured).
+        An output-feedback design (its fingerprint is checked against ``model``).
     speed : float
         Free-stream speed U, m/s (inside the model's U interval).
     x0 : array_like, shape (4,)
@@ -110,9 +286,10 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
     record_every : int
         Keep every k-th step.
     params : dict, optional
-        Wing parameters replacing those of ``set`` by name (see :func:`tpkit.models.wing_params`).
-    set : {"a", "b"}
-        The base parameter set.
+        Wing parameters replacing the plant's by name.
+    set : {"a", "b"}, optional
+        The plant's parameter set. Default: the parameters ``model`` was built from (an error
+        when they cannot be known).
 
     Returns
     -------
@@ -124,8 +301,10 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
         When the design was made on other vertex systems (or another vertex order).
     DomainError
         When ``speed`` is outside the model's U interval.
-    InvalidInputError, ShapeError
-        For bad settings.
+    ShapeError
+        When the model is not the wing's 4-parameter model.
+    InvalidInputError
+        For bad settings, or plant parameters that cannot be known.
 
     Examples
     --------
@@ -136,24 +315,16 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
     >>> tpkit.simulate_wing(cno, design, t_final=0.2).status
     <SimStatus.COMPLETED: 'Completed'>
     """
-    bound = synthesis.bind(model, C=_WING_C)
-    F, K = bound.controller_gains, bound.observer_gains
-    if F is None or K is None:
-        raise ShapeError(f"the synthesis has no controller/observer gains ({synthesis.status})")
-    if int(record_every) < 1:
-        raise InvalidInputError(f"record_every must be a positive integer, got {record_every}")
+    if model.nparams != 4 or model.shape[1] != 5:
+        raise ShapeError(f"simulate_wing needs the wing's model with p = (U, alpha, hdot, alphadot) and S(p) 4 x 5; "
+                         f"this one has {model.nparams} parameters and S(p) {model.shape}: use tpkit.simulate for other systems")
     u_lo, u_hi = model.domain[0]
     if not (u_lo <= float(speed) <= u_hi):
         raise DomainError(f"speed {speed} m/s is outside the model's U interval [{u_lo}, {u_hi}]")
-    x0 = [float(v) for v in np.asarray(x0, dtype=float).ravel()]
-    if len(x0) != 4:
-        raise ShapeError(f"x0 must have 4 components (h, alpha, hdot, alphadot), got {len(x0)}")
-    est = None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()]
-    r = _tpkit.simulate_wing(model._native, np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(K, dtype=float),
-                             speed=float(speed), x0=x0, params=params, set=set, t_final=float(t_final), dt=float(dt),
-                             scheduling=str(scheduling), plant_sign=str(plant_sign), x0_estimate=est,
-                             record_every=int(record_every))
-    return ClosedLoopResponse._of(r)
+    synthesis.bind(model, C=_WING_C)  # the design's vertices first: the clearer error
+    plant = wing_plant(speed, model=model, set=set, params=params, plant_sign=plant_sign)
+    return simulate(plant, model, synthesis, x0=x0, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=(1, 2, 3),
+                    fixed_params={0: float(speed)}, C=_WING_C, x0_estimate=x0_estimate, record_every=record_every)
 
 
 def signal_metrics(t, y, *, settling_band: float = 0.02) -> SignalMetrics:
@@ -201,4 +372,5 @@ def response_metrics(resp: ClosedLoopResponse, *, settling_band: float = 0.02) -
     }
 
 
-__all__ = ["ClosedLoopResponse", "SignalMetrics", "simulate_wing", "signal_metrics", "response_metrics"]
+__all__ = ["ClosedLoopResponse", "SignalMetrics", "Plant", "wing_plant", "simulate", "simulate_wing", "signal_metrics",
+           "response_metrics"]

@@ -241,6 +241,10 @@ pub struct WingQlpv {
 }
 
 impl WingQlpv {
+    /// The parameters of the wing this qLPV form belongs to.
+    pub fn params(&self) -> &WingParams {
+        &self.params
+    }
     /// Writes [A(p) B(p)] row-major into `out` (20 entries).
     pub fn fill(&self, p: &[f64], out: &mut [f64]) {
         let w = &self.params;
@@ -381,6 +385,28 @@ pub struct WingPlant {
     pub wing: AeroelasticWing,
     /// Free-stream speed U, m/s.
     pub speed: f64,
+}
+
+impl WingPlant {
+    /// The wing's schedule p = (U, α, ḣ, α̇): U held at `speed`, the rest from states 1, 2, 3.
+    pub fn schedule(&self) -> Vec<crate::ParamSource> {
+        use crate::ParamSource::{Constant, State};
+        vec![Constant(self.speed), State(1), State(2), State(3)]
+    }
+}
+
+/// The wing as a plant of the generic loop ([`crate::simulate_loop`]).
+impl crate::Dynamics for WingPlant {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tp_core::ModelError> {
+        dx.copy_from_slice(&self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]));
+        Ok(())
+    }
 }
 
 impl crate::closed_loop::Plant<4, 1, 2> for WingPlant {

@@ -1,0 +1,121 @@
+"""The generic closed loop from Python: a user's own plant, the qLPV model as the plant, schedules,
+signals, python-control, and the wing simulated with the parameters its model was built from."""
+import numpy as np
+import pytest
+
+import tpkit
+
+WING_OMEGA = [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]
+
+
+def scalar_qlpv(p):
+    """xdot = (-1 + p/2) x + u, scheduled on p = x in [-1, 1]."""
+    return [[-1.0 + 0.5 * p[0], 1.0]]
+
+
+@pytest.fixture(scope="module")
+def scalar():
+    tp = tpkit.transform(scalar_qlpv, [(-1, 1)], 41).hull("cno")
+    design = tpkit.output_feedback(*tpkit.vertex_systems(tp, 1, 1, C=[[1.0]]), 1.0, 3.0, objective="feasibility", model=tp)
+    assert design.success
+    return tp, design
+
+
+def plant(t, x, u):
+    return (-1.0 + 0.5 * x) * x + u
+
+
+def test_a_users_plant_agrees_with_scipy_on_the_same_closed_loop(scalar):
+    from scipy.integrate import solve_ivp
+
+    tp, d = scalar
+    r = tpkit.simulate(plant, tp, d, x0=[0.8], t_final=3.0, dt=1e-3, x0_estimate=[0.1], record_every=1)
+    assert r.success and r.params.shape == (len(r.time), 1) and r.weights.shape == (len(r.time), tp.vertex_count)
+    A, B = tp.vertices[:, :, :1], tp.vertices[:, :, 1:]
+    F, K = d.controller_gains, d.observer_gains
+
+    def loop(t, z):
+        x, xh = z[:1], z[1:]
+        w = tp.vertex_weights([float(np.clip(x[0], -1, 1))])
+        u = -np.tensordot(w, F, axes=1) @ xh
+        dxh = np.tensordot(w, A, axes=1) @ xh + np.tensordot(w, B, axes=1) @ u + np.tensordot(w, K, axes=1) @ (x - xh)
+        return np.r_[plant(t, x, u), dxh]
+
+    ref = solve_ivp(loop, (0, 3.0), [0.8, 0.1], t_eval=r.time, rtol=1e-10, atol=1e-12, max_step=1e-2)
+    err = np.abs(np.c_[r.states, r.estimates] - ref.y.T).max()
+    assert err < 1e-6 * np.abs(ref.y).max(), err
+
+
+def test_the_qlpv_model_as_its_own_plant_and_a_custom_schedule(scalar):
+    tp, d = scalar
+    base = tpkit.simulate(plant, tp, d, x0=[0.8], t_final=1.0)
+    own = tpkit.simulate("qlpv", tp, d, x0=[0.8], t_final=1.0)
+    np.testing.assert_allclose(own.states, base.states, rtol=0, atol=1e-12)
+    custom = tpkit.simulate(plant, tp, d, x0=[0.8], t_final=1.0, scheduling=lambda t, x, xh: x)
+    np.testing.assert_allclose(custom.states, base.states, rtol=0, atol=1e-15)
+    est = tpkit.simulate(plant, tp, d, x0=[0.8], t_final=1.0, scheduling="estimated")
+    assert est.success and not np.allclose(est.states, base.states)
+    with pytest.raises(tpkit.InvalidInputError, match="original qLPV model"):
+        tpkit.simulate("qlpv", tpkit.TPModel.from_arrays(tp.core, [tp.weights(0)], [tp.grid_points(0)]), d, x0=[0.8])
+
+
+def test_saturation_disturbance_noise_and_exceptions_from_python(scalar):
+    tp, d = scalar
+    r = tpkit.simulate(plant, tp, d, x0=[0.9], t_final=1.0, saturation=[(-0.05, 0.05)], record_every=1)
+    assert np.abs(r.inputs).max() <= 0.05 + 1e-15
+    pushed = tpkit.simulate(plant, tp, d, x0=[0.0], t_final=1.0, disturbance=[0.2])
+    assert abs(pushed.states[-1, 0]) > 1e-3
+    noisy = tpkit.simulate(plant, tp, d, x0=[0.0], t_final=0.1, noise=lambda t: [0.01])
+    assert noisy.outputs[0, 0] == pytest.approx(0.01)
+
+    def broken(t, x, u):
+        if t > 0.05:
+            raise RuntimeError("plant offline")
+        return plant(t, x, u)
+
+    with pytest.raises(RuntimeError, match="plant offline") as e:
+        tpkit.simulate(broken, tp, d, x0=[0.5], t_final=0.2)
+    assert any("closed loop at t =" in n for n in getattr(e.value, "__notes__", []))
+    with pytest.raises(tpkit.ShapeError):
+        tpkit.simulate(plant, tp, d, x0=[0.5, 0.1])
+    with pytest.raises(tpkit.ShapeError):
+        tpkit.simulate(plant, tp, d, x0=[0.5], disturbance=[0.1, 0.2])
+
+
+def test_to_control_gives_a_time_response(scalar):
+    control = pytest.importorskip("control")
+    tp, d = scalar
+    r = tpkit.simulate(plant, tp, d, x0=[0.8], t_final=0.5)
+    data = r.to_control()
+    assert isinstance(data, control.TimeResponseData)
+    np.testing.assert_array_equal(np.ravel(data.states), r.states[:, 0])
+
+
+def test_simulate_wing_uses_the_parameters_the_model_was_built_from():
+    tp_b = tpkit.transform(tpkit.models.aeroelastic_wing(set="b"), WING_OMEGA, 10).hull("cno")
+    assert tpkit.wing_plant(20.0, model=tp_b).params["m_w"] == pytest.approx(2.049)
+    d = tpkit.output_feedback(*tpkit.vertex_systems(tp_b, 4, 1, C=np.eye(2, 4)), 1.0, 3.0, model=tp_b)
+    own = tpkit.simulate_wing(tp_b, d, t_final=0.5)
+    as_b = tpkit.simulate_wing(tp_b, d, t_final=0.5, set="b")
+    as_a = tpkit.simulate_wing(tp_b, d, t_final=0.5, set="a")
+    np.testing.assert_array_equal(own.states, as_b.states)
+    assert np.abs(own.states - as_a.states).max() > 1e-8  # set A is another plant
+    # A model that does not say which wing it is: the parameters must be given.
+    bare = tpkit.TPModel.from_arrays(tp_b.core, [tp_b.weights(n) for n in range(4)], [tp_b.grid_points(n) for n in range(4)])
+    with pytest.raises(tpkit.InvalidInputError, match="cannot be known"):
+        tpkit.simulate_wing(bare, d.bind(bare), t_final=0.1)
+    assert tpkit.simulate_wing(bare, d, t_final=0.1, set="b").success
+
+
+def test_a_two_parameter_model_is_a_clear_error_not_a_panic():
+    def wing2(p):
+        return np.asarray(tpkit.models.aeroelastic_wing()([p[0], p[1], 0.0, 0.0]))
+
+    tp = tpkit.transform(wing2, [(14, 25), (-0.1, 0.1)], 8, shape=(4, 5)).hull("cno")
+    d = tpkit.output_feedback(*tpkit.vertex_systems(tp, 4, 1, C=np.eye(2, 4)), 0.5, 1.5, model=tp)
+    with pytest.raises(tpkit.ShapeError, match="tpkit.simulate"):
+        tpkit.simulate_wing(tp, d, t_final=0.1)
+    # The generic loop runs it, with the wing's plant and p = (U, alpha).
+    r = tpkit.simulate(tpkit.wing_plant(20.0, set="a"), tp, d, x0=[0.01, 0.1, 0, 0], t_final=0.2,
+                       schedule_states=[1], fixed_params={0: 20.0})
+    assert r.params.shape[1] == 2 and np.all(r.params[:, 0] == 20.0)

@@ -1,0 +1,131 @@
+//! The generic observer loop (runtime sizes) against the fixed-size one on the wing, and its
+//! inputs checked with clear errors.
+
+mod common;
+
+use faer::Mat;
+use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, Schedule, SimError, SimSettings, SimStatus, WingPlant, simulate_loop};
+
+fn wing_c() -> Mat<f64> {
+    let c = tpkit::sim::AeroelasticWing::c_matrix();
+    Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j])
+}
+
+#[test]
+fn the_generic_loop_reproduces_the_fixed_size_loop_on_the_wing() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().expect("a solved design");
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    for (sched, estimated) in [(Schedule::TrueState(plant.schedule()), false), (Schedule::Estimated(plant.schedule()), true)] {
+        let spec =
+            LoopSpec { model: &art.model, c: wing_c(), gains: &gains, schedule: sched, saturation: None, disturbance: None, noise: None };
+        let x0 = [0.01, 0.1, 0.0, 0.0];
+        let g = simulate_loop(&plant, &spec, &x0, &LoopSettings { t_final: 2.0, ..Default::default() }).unwrap();
+        let scheduling = if estimated { tpkit::sim::Scheduling::Estimated } else { tpkit::sim::Scheduling::TrueState };
+        let f = common::simulate_wing_loop(&art, &SimSettings { t_final: 2.0, scheduling, ..Default::default() }).unwrap();
+        assert_eq!(g.status, SimStatus::Completed);
+        assert_eq!(g.time.len(), f.time.len());
+        for (a, b) in g.states.iter().zip(&f.states).chain(g.estimates.iter().zip(&f.estimates)) {
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{x} vs {y}");
+            }
+        }
+        for (a, b) in g.inputs.iter().zip(&f.inputs) {
+            assert!((a[0] - b[0]).abs() <= 1e-12 * (1.0 + b[0].abs()));
+        }
+    }
+}
+
+#[test]
+fn saturation_disturbance_and_noise_act_where_they_should() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = |sat: Option<Vec<(f64, f64)>>| LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: sat,
+        disturbance: None,
+        noise: None,
+    };
+    let s = LoopSettings { t_final: 1.0, record_every: 1, ..Default::default() };
+    let free = simulate_loop(&plant, &spec(None), &[0.01, 0.1, 0.0, 0.0], &s).unwrap();
+    let peak = free.inputs.iter().fold(0.0f64, |m, u| m.max(u[0].abs()));
+    let limited = simulate_loop(&plant, &spec(Some(vec![(-0.2 * peak, 0.2 * peak)])), &[0.01, 0.1, 0.0, 0.0], &s).unwrap();
+    assert!(limited.inputs.iter().all(|u| u[0].abs() <= 0.2 * peak + 1e-15));
+    assert!(limited.inputs.iter().any(|u| (u[0].abs() - 0.2 * peak).abs() < 1e-15), "the bound is reached");
+    // A constant disturbance from rest moves the plant; the observer sees only y.
+    let mut d = spec(None);
+    d.disturbance = Some(Box::new(|_t, out: &mut [f64]| {
+        out[0] = 0.05;
+        Ok(())
+    }));
+    let pushed = simulate_loop(&plant, &d, &[0.0; 4], &s).unwrap();
+    assert!(pushed.states.last().unwrap().iter().any(|v| v.abs() > 1e-6));
+    // Noise shows in the measured outputs, not in the states at t = 0.
+    let mut v = spec(None);
+    v.noise = Some(Box::new(|_t, out: &mut [f64]| {
+        out[0] = 1e-3;
+        out[1] = -1e-3;
+        Ok(())
+    }));
+    let noisy = simulate_loop(&plant, &v, &[0.0; 4], &s).unwrap();
+    assert_eq!(noisy.outputs[0], vec![1e-3, -1e-3]);
+    assert_eq!(noisy.states[0], vec![0.0; 4]);
+}
+
+#[test]
+fn sizes_that_disagree_are_errors_not_panics() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let run = |schedule: Schedule<'_>, c: Mat<f64>| {
+        let spec = LoopSpec { model: &art.model, c, gains: &gains, schedule, saturation: None, disturbance: None, noise: None };
+        simulate_loop(&plant, &spec, &[0.01, 0.1, 0.0, 0.0], &LoopSettings { t_final: 0.01, ..Default::default() })
+    };
+    // A 2-parameter schedule for the wing's 4-parameter model.
+    match run(Schedule::TrueState(vec![ParamSource::State(1), ParamSource::State(2)]), wing_c()) {
+        Err(SimError::Shape { what, .. }) => assert!(what.contains("scheduling parameters"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    match run(
+        Schedule::TrueState(vec![ParamSource::Constant(20.0), ParamSource::State(1), ParamSource::State(2), ParamSource::State(7)]),
+        wing_c(),
+    ) {
+        Err(SimError::Shape { what, .. }) => assert!(what.contains("state index"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    match run(Schedule::TrueState(plant.schedule()), Mat::zeros(3, 4)) {
+        Err(SimError::Shape { what, .. }) => assert!(what.contains("output matrix"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    // A failing user rule is an error with the time, not a divergence.
+    let rule = Schedule::Custom { nparams: 4, rule: Box::new(|t, _x, _xh, _p| if t > 0.005 { Err("sensor lost".into()) } else { Ok(()) }) };
+    match run(rule, wing_c()) {
+        Err(SimError::Model { time, source }) => assert!(time > 0.004 && source.to_string().contains("sensor lost")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_recording_beyond_memory_is_refused_before_it_starts() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let s = LoopSettings { t_final: 1e4, record_every: 1, ..Default::default() };
+    match simulate_loop(&plant, &spec, &[0.01, 0.1, 0.0, 0.0], &s) {
+        Err(SimError::TooLarge { unit: "bytes", hint, .. }) => assert!(hint.contains("record_every"), "{hint}"),
+        other => panic!("{:?}", other.map(|r| r.time.len())),
+    }
+}

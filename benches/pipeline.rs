@@ -3,7 +3,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tpkit::sim::{
-    AeroelasticWing, LoopSettings, LoopSpec, ObserverController, Schedule, Scheduling, SimSettings, WingPlant, simulate, simulate_loop,
+    AeroelasticWing, LoopSettings, LoopSpec, ObserverController, Schedule, Scheduling, SimSettings, WingPlant, simulate, simulate_batch,
+    simulate_loop,
 };
 use tpkit::study::{DecayChoice, WingStudySettings, run_wing_study};
 
@@ -39,6 +40,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("simulate_loop_5s_dt1e-4_true_state", |b| {
         b.iter(|| black_box(simulate_loop(&plant, &spec, &[0.01, 0.1, 0.0, 0.0], &ls).unwrap()))
     });
+    // 1000 runs of the 5 s loop from initial states on an h(0) × α(0) grid, in parallel.
+    let x0s: Vec<Vec<f64>> =
+        (0..1000).map(|k| vec![0.02 * ((k % 40) as f64 / 39.0 - 0.5), 0.2 * ((k / 40) as f64 / 24.0 - 0.5), 0.0, 0.0]).collect();
+    let ls_batch = LoopSettings { record_every: 1000, ..Default::default() };
+    g.bench_function("simulate_batch_1000x5s", |b| b.iter(|| black_box(simulate_batch(&plant, &spec, &x0s, &ls_batch, false).unwrap())));
     g.bench_function("main_job_default", |b| b.iter(|| black_box(run_wing_study(&WingStudySettings::default(), &mut |_, _| {}).unwrap())));
     g.finish();
 }

@@ -129,3 +129,34 @@ fn a_recording_beyond_memory_is_refused_before_it_starts() {
         other => panic!("{:?}", other.map(|r| r.time.len())),
     }
 }
+
+#[test]
+fn a_batch_is_the_runs_one_by_one_in_order() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let s = LoopSettings { t_final: 0.5, ..Default::default() };
+    let x0s: Vec<Vec<f64>> = (0..8).map(|k| vec![0.002 * k as f64, 0.1 - 0.02 * k as f64, 0.0, 0.0]).collect();
+    let batch = tpkit::sim::simulate_batch(&plant, &spec, &x0s, &s, true).unwrap();
+    assert_eq!(batch.len(), 8);
+    for (x0, b) in x0s.iter().zip(&batch) {
+        let one = simulate_loop(&plant, &spec, x0, &s).unwrap();
+        assert_eq!(b.status, one.status);
+        assert_eq!(&b.final_state, one.states.last().unwrap());
+        assert_eq!(b.response.as_ref().unwrap().states, one.states);
+        let peak_u = one.inputs.iter().fold(0.0f64, |m, u| m.max(u[0].abs()));
+        assert_eq!(b.peak_input, vec![peak_u]);
+    }
+    let lean = tpkit::sim::simulate_batch(&plant, &spec, &x0s, &s, false).unwrap();
+    assert!(lean.iter().all(|b| b.response.is_none()));
+    assert!(tpkit::sim::simulate_batch(&plant, &spec, &[vec![0.0; 3]], &s, false).is_err());
+}

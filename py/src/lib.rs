@@ -40,6 +40,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lmi::save_design, m)?)?;
     m.add_function(wrap_pyfunction!(sim::signal_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(sim::wing_plant, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_study, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_params, m)?)?;

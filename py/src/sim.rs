@@ -248,40 +248,44 @@ fn signal<'a>(obj: Option<Bound<'_, PyAny>>, len: usize, what: &'static str) -> 
     })))
 }
 
-/// The generic closed loop (see `tpkit.simulate`).
-#[pyfunction]
-#[pyo3(signature = (plant, tp, f, k, c, *, x0, t_final, dt, scheduling, param_states, param_values, schedule_fn, x0_estimate, saturation, disturbance, noise, stop_outside_domain, record_every, divergence_bound))]
-#[allow(clippy::too_many_arguments)]
-pub fn simulate(
-    py: Python<'_>,
-    plant: Bound<'_, PyAny>,
-    tp: &PyTpModel,
-    f: PyReadonlyArray3<'_, f64>,
-    k: PyReadonlyArray3<'_, f64>,
-    c: numpy::PyReadonlyArray2<'_, f64>,
-    x0: Vec<f64>,
+/// The loop's inputs from Python, shared by [`simulate`] and [`simulate_batch`].
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub struct LoopArgs<'py> {
+    plant: Bound<'py, PyAny>,
+    f: PyReadonlyArray3<'py, f64>,
+    k: PyReadonlyArray3<'py, f64>,
+    c: numpy::PyReadonlyArray2<'py, f64>,
     t_final: f64,
     dt: f64,
-    scheduling: &str,
+    scheduling: String,
     param_states: Vec<Option<usize>>,
     param_values: Vec<f64>,
-    schedule_fn: Option<Bound<'_, PyAny>>,
+    schedule_fn: Option<Bound<'py, PyAny>>,
     x0_estimate: Option<Vec<f64>>,
     saturation: Option<Vec<(f64, f64)>>,
-    disturbance: Option<Bound<'_, PyAny>>,
-    noise: Option<Bound<'_, PyAny>>,
+    disturbance: Option<Bound<'py, PyAny>>,
+    noise: Option<Bound<'py, PyAny>>,
     stop_outside_domain: bool,
     record_every: usize,
     divergence_bound: f64,
-) -> PyResult<PyResponse> {
-    use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, simulate_loop};
-    let gains = tpkit::core::Gains::from_rows(&nested(&f), &nested(&k)).map_err(|e| to_py(py, e.into()))?;
+}
+
+/// Builds the plant, the loop and its settings from `args` and runs `body` on them natively.
+fn with_loop<R: Send>(
+    py: Python<'_>,
+    tp: &PyTpModel,
+    args: LoopArgs<'_>,
+    body: impl FnOnce(&dyn tpkit::sim::Dynamics, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> Result<R, tpkit::sim::SimError> + Send,
+) -> PyResult<R> {
+    use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule};
+    let gains = tpkit::core::Gains::from_rows(&nested(&args.f), &nested(&args.k)).map_err(|e| to_py(py, e.into()))?;
     let (n, m, q) = gains.sizes();
-    let ca = c.as_array();
+    let ca = args.c.as_array();
     let cm = faer::Mat::from_fn(ca.nrows(), ca.ncols(), |i, j| ca[[i, j]]);
     let sources: Vec<ParamSource> =
-        param_states.iter().zip(&param_values).map(|(s, v)| s.map_or(ParamSource::Constant(*v), ParamSource::State)).collect();
-    let schedule = match (scheduling, schedule_fn) {
+        args.param_states.iter().zip(&args.param_values).map(|(s, v)| s.map_or(ParamSource::Constant(*v), ParamSource::State)).collect();
+    let schedule = match (args.scheduling.as_str(), args.schedule_fn) {
         ("custom", Some(func)) => {
             let func: Py<PyAny> = func.unbind();
             let np = tp.tp.grid().dim();
@@ -306,15 +310,22 @@ pub fn simulate(
         c: cm,
         gains: &gains,
         schedule,
-        saturation,
-        disturbance: signal(disturbance, m, "disturbance")?,
-        noise: signal(noise, q, "noise")?,
+        saturation: args.saturation,
+        disturbance: signal(args.disturbance, m, "disturbance")?,
+        noise: signal(args.noise, q, "noise")?,
     };
-    let settings = LoopSettings { dt, t_final, record_every, divergence_bound, stop_outside_domain, initial_estimate: x0_estimate };
-    let run = |dynamics: &dyn tpkit::sim::Dynamics| native(py, || Ok(simulate_loop(dynamics, &spec, &x0, &settings)?));
-    let resp = if let Ok(p) = plant.cast::<PyPlant>() {
+    let settings = LoopSettings {
+        dt: args.dt,
+        t_final: args.t_final,
+        record_every: args.record_every,
+        divergence_bound: args.divergence_bound,
+        stop_outside_domain: args.stop_outside_domain,
+        initial_estimate: args.x0_estimate,
+    };
+    let plant = args.plant;
+    if let Ok(p) = plant.cast::<PyPlant>() {
         let w = p.get().wing.clone();
-        run(&w)?
+        native(py, || Ok(body(&w, &spec, &settings)?))
     } else if plant.extract::<String>().is_ok_and(|s| s == "qlpv") {
         let handle = tp.model.as_ref().ok_or_else(|| {
             tpkit_error(
@@ -325,11 +336,48 @@ pub fn simulate(
         })?;
         let model = handle.as_model();
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
-        run(&qp)?
+        native(py, || Ok(body(&qp, &spec, &settings)?))
     } else if plant.is_callable() {
-        run(&PyDynamics { func: plant.unbind(), n, m })?
+        let dynamics = PyDynamics { func: plant.unbind(), n, m };
+        native(py, || Ok(body(&dynamics, &spec, &settings)?))
     } else {
-        return Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"));
-    };
-    Ok(PyResponse(resp))
+        Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))
+    }
+}
+
+/// The generic closed loop (see `tpkit.simulate`).
+#[pyfunction]
+pub fn simulate(py: Python<'_>, tp: PyRef<'_, PyTpModel>, x0: Vec<f64>, args: LoopArgs<'_>) -> PyResult<PyResponse> {
+    with_loop(py, &tp, args, |plant, spec, settings| tpkit::sim::simulate_loop(plant, spec, &x0, settings)).map(PyResponse)
+}
+
+/// One run of a batch: (status, stopped at, final state, peak |x| per state, peak |u| per input,
+/// time outside Ω, the response when kept).
+type BatchTuple = (&'static str, Option<f64>, Vec<f64>, Vec<f64>, Vec<f64>, f64, Option<PyResponse>);
+
+/// The generic closed loop from many initial states in parallel (see `tpkit.simulate_batch`).
+#[pyfunction]
+pub fn simulate_batch(
+    py: Python<'_>,
+    tp: PyRef<'_, PyTpModel>,
+    x0s: Vec<Vec<f64>>,
+    keep_trajectories: bool,
+    args: LoopArgs<'_>,
+) -> PyResult<Vec<BatchTuple>> {
+    let runs =
+        with_loop(py, &tp, args, |plant, spec, settings| tpkit::sim::simulate_batch(plant, spec, &x0s, settings, keep_trajectories))?;
+    Ok(runs
+        .into_iter()
+        .map(|b| {
+            (
+                b.status.name(),
+                b.status.stopped_at(),
+                b.final_state,
+                b.peak_state,
+                b.peak_input,
+                b.time_outside_domain,
+                b.response.map(PyResponse),
+            )
+        })
+        .collect())
 }

@@ -119,3 +119,17 @@ def test_a_two_parameter_model_is_a_clear_error_not_a_panic():
     r = tpkit.simulate(tpkit.wing_plant(20.0, set="a"), tp, d, x0=[0.01, 0.1, 0, 0], t_final=0.2,
                        schedule_states=[1], fixed_params={0: 20.0})
     assert r.params.shape[1] == 2 and np.all(r.params[:, 0] == 20.0)
+
+
+def test_a_batch_is_the_single_runs_in_order(scalar):
+    tp, d = scalar
+    x0s = np.array([[0.9], [-0.4], [0.1], [-0.95]])
+    b = tpkit.simulate_batch("qlpv", tp, d, x0s, t_final=1.0, dt=1e-3, keep_trajectories=True)
+    assert b.success.all() and b.final_states.shape == (4, 1) and len(b.responses) == 4
+    for k, x0 in enumerate(x0s):
+        one = tpkit.simulate("qlpv", tp, d, x0=x0, t_final=1.0, dt=1e-3)
+        np.testing.assert_array_equal(b.responses[k].states, one.states)
+        assert b.final_states[k, 0] == one.states[-1, 0]
+        assert b.peak_inputs[k, 0] == np.abs(one.inputs).max()
+    with pytest.raises(TypeError, match="unexpected"):
+        tpkit.simulate_batch("qlpv", tp, d, x0s, t_finale=1.0)

@@ -514,3 +514,50 @@ impl<M: tp_core::QlpvModel + ?Sized> Dynamics for QlpvPlant<'_, M> {
         Ok(())
     }
 }
+
+/// What a batch keeps of one run.
+#[derive(Clone, Debug)]
+pub struct BatchRun {
+    /// How the run ended.
+    pub status: SimStatus,
+    /// The last state reached.
+    pub final_state: Vec<f64>,
+    /// max |xᵢ| over the run, per state.
+    pub peak_state: Vec<f64>,
+    /// max |uⱼ| over the run, per input.
+    pub peak_input: Vec<f64>,
+    /// Time p spent outside Ω, s.
+    pub time_outside_domain: f64,
+    /// The trajectory, when asked for.
+    pub response: Option<Response>,
+}
+
+fn summary(r: Response, keep: bool) -> BatchRun {
+    let peak = |rows: &[Vec<f64>]| -> Vec<f64> {
+        let k = rows.first().map_or(0, Vec::len);
+        (0..k).map(|i| rows.iter().fold(0.0f64, |m, v| m.max(v[i].abs()))).collect()
+    };
+    BatchRun {
+        status: r.status.clone(),
+        final_state: r.states.last().cloned().unwrap_or_default(),
+        peak_state: peak(&r.states),
+        peak_input: peak(&r.inputs),
+        time_outside_domain: r.time_outside_domain,
+        response: keep.then_some(r),
+    }
+}
+
+/// [`simulate_loop`] from every initial state of `x0s`, in parallel (rayon), in order.
+///
+/// # Errors
+/// The first error of any run (set-up errors are the same for every run).
+pub fn simulate_batch(
+    plant: &dyn Dynamics,
+    spec: &LoopSpec<'_>,
+    x0s: &[Vec<f64>],
+    settings: &LoopSettings,
+    keep_trajectories: bool,
+) -> Result<Vec<BatchRun>, SimError> {
+    use rayon::prelude::*;
+    x0s.par_iter().map(|x0| simulate_loop(plant, spec, x0, settings).map(|r| summary(r, keep_trajectories))).collect()
+}

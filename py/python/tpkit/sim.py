@@ -232,6 +232,16 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
     >>> r.success, bool(abs(r.states[-1, 0]) < 1e-3)
     (True, True)
     """
+    args = _loop_args(plant, model, design, C=C, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=schedule_states,
+                      fixed_params=fixed_params, x0_estimate=x0_estimate, saturation=saturation, disturbance=disturbance,
+                      noise=noise, stop_outside_domain=stop_outside_domain, record_every=record_every,
+                      divergence_bound=divergence_bound)
+    return ClosedLoopResponse._of(_tpkit.simulate(model._native, [float(v) for v in np.asarray(x0, dtype=float).ravel()], args))
+
+
+def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_states, fixed_params, x0_estimate, saturation,
+               disturbance, noise, stop_outside_domain, record_every, divergence_bound) -> dict:
+    """The native loop's arguments, checked (the design against the model by fingerprint)."""
     bound = design.bind(model, C=C)
     F, K = bound.controller_gains, bound.observer_gains
     if F is None or K is None:
@@ -244,16 +254,98 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         raise InvalidInputError(f"record_every must be a positive integer, got {record_every}")
     states, values = _sources(model, n, schedule_states, fixed_params)
     custom = callable(scheduling)
-    est = None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()]
-    r = _tpkit.simulate(plant, model._native, np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(K, dtype=float),
-                        np.ascontiguousarray(np.atleast_2d(Cm), dtype=float),
-                        x0=[float(v) for v in np.asarray(x0, dtype=float).ravel()], t_final=float(t_final), dt=float(dt),
-                        scheduling="custom" if custom else str(scheduling), param_states=states, param_values=values,
-                        schedule_fn=scheduling if custom else None, x0_estimate=est,
-                        saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
-                        disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
-                        record_every=int(record_every), divergence_bound=float(divergence_bound))
-    return ClosedLoopResponse._of(r)
+    return dict(
+        plant=plant, f=np.ascontiguousarray(F, dtype=float), k=np.ascontiguousarray(K, dtype=float),
+        c=np.ascontiguousarray(np.atleast_2d(Cm), dtype=float), t_final=float(t_final), dt=float(dt),
+        scheduling="custom" if custom else str(scheduling), param_states=states, param_values=values,
+        schedule_fn=scheduling if custom else None,
+        x0_estimate=None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()],
+        saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
+        disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
+        record_every=int(record_every), divergence_bound=float(divergence_bound))
+
+
+@dataclass
+class BatchResult:
+    """The runs of :func:`simulate_batch`, one entry per initial state, in order.
+
+    Attributes
+    ----------
+    x0 : numpy.ndarray, shape (k, n)
+        The initial states.
+    status : list of SimStatus
+        How each run ended.
+    stopped_at : list of float or None
+        When a run stopped early.
+    final_states : numpy.ndarray, shape (k, n)
+        The last state of each run.
+    peak_states : numpy.ndarray, shape (k, n)
+        max |x_i| of each run.
+    peak_inputs : numpy.ndarray, shape (k, m)
+        max |u_j| of each run.
+    time_outside_domain : numpy.ndarray, shape (k,)
+        Time each run's p spent outside Omega, s.
+    responses : list of ClosedLoopResponse or None
+        The trajectories, when kept.
+    """
+
+    x0: np.ndarray
+    status: list
+    stopped_at: list
+    final_states: np.ndarray
+    peak_states: np.ndarray
+    peak_inputs: np.ndarray
+    time_outside_domain: np.ndarray
+    responses: Optional[list]
+
+    @property
+    def success(self) -> np.ndarray:
+        """Whether each run reached the horizon, shape (k,)."""
+        return np.array([s is SimStatus.COMPLETED for s in self.status])
+
+
+def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False, **options) -> BatchResult:
+    """:func:`simulate` from many initial states, in parallel (the GIL is released; a Python plant
+    takes it per call, which serialises the runs: use a built-in plant for speed).
+
+    Parameters
+    ----------
+    plant, model, design
+        As in :func:`simulate`.
+    x0s : array_like, shape (k, n)
+        One initial state per row.
+    keep_trajectories : bool
+        Keep every run's :class:`ClosedLoopResponse` (memory: k trajectories).
+    **options
+        Every keyword option of :func:`simulate` (``t_final``, ``dt``, ``scheduling``, ...).
+
+    Returns
+    -------
+    BatchResult
+
+    Examples
+    --------
+    >>> import numpy as np, tpkit
+    >>> tp = tpkit.transform(lambda p: [[-1 + 0.5 * p[0], 1.0]], [(-1, 1)], 21).hull("cno")
+    >>> design = tpkit.output_feedback(*tpkit.vertex_systems(tp, 1, 1, C=[[1.0]]), 1.0, 3.0, model=tp)
+    >>> b = tpkit.simulate_batch("qlpv", tp, design, [[0.5], [-0.5], [0.9]], t_final=2.0, dt=1e-3)
+    >>> b.success.tolist()
+    [True, True, True]
+    """
+    X = np.ascontiguousarray(np.atleast_2d(np.asarray(x0s, dtype=float)))
+    defaults = dict(C=None, t_final=5.0, dt=1e-4, scheduling="true_state", schedule_states=None, fixed_params=None,
+                    x0_estimate=None, saturation=None, disturbance=None, noise=None, stop_outside_domain=False,
+                    record_every=10, divergence_bound=1e3)
+    unknown = set(options) - set(defaults)
+    if unknown:
+        raise TypeError(f"simulate_batch got unexpected options {sorted(unknown)}")
+    args = _loop_args(plant, model, design, **{**defaults, **options})
+    runs = _tpkit.simulate_batch(model._native, [list(map(float, r)) for r in X], bool(keep_trajectories), args)
+    return BatchResult(
+        x0=X, status=[SimStatus(r[0]) for r in runs], stopped_at=[r[1] for r in runs],
+        final_states=np.array([r[2] for r in runs]), peak_states=np.array([r[3] for r in runs]),
+        peak_inputs=np.array([r[4] for r in runs]), time_outside_domain=np.array([r[5] for r in runs]),
+        responses=[ClosedLoopResponse._of(r[6]) for r in runs] if keep_trajectories else None)
 
 
 def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 0.0), t_final: float = 5.0,
@@ -372,5 +464,5 @@ def response_metrics(resp: ClosedLoopResponse, *, settling_band: float = 0.02) -
     }
 
 
-__all__ = ["ClosedLoopResponse", "SignalMetrics", "Plant", "wing_plant", "simulate", "simulate_wing", "signal_metrics",
-           "response_metrics"]
+__all__ = ["ClosedLoopResponse", "SignalMetrics", "Plant", "wing_plant", "simulate", "simulate_batch", "BatchResult",
+           "simulate_wing", "signal_metrics", "response_metrics"]

@@ -11,6 +11,19 @@ fn wing_c() -> Mat<f64> {
     Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j])
 }
 
+/// The wing's loop under true-state scheduling, without saturation or signals.
+fn wing_spec<'a>(model: &'a tpkit::core::TpModel, gains: &'a tpkit::core::Gains, plant: &WingPlant) -> LoopSpec<'a> {
+    LoopSpec {
+        model,
+        c: wing_c(),
+        gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    }
+}
+
 #[test]
 fn the_generic_loop_reproduces_the_fixed_size_loop_on_the_wing() {
     let art = common::coarse_wing_design();
@@ -114,15 +127,7 @@ fn a_recording_beyond_memory_is_refused_before_it_starts() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().unwrap();
     let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
-    let spec = LoopSpec {
-        model: &art.model,
-        c: wing_c(),
-        gains: &gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = wing_spec(&art.model, &gains, &plant);
     let s = LoopSettings { t_final: 1e4, record_every: 1, ..Default::default() };
     match simulate_loop(&plant, &spec, &[0.01, 0.1, 0.0, 0.0], &s) {
         Err(SimError::TooLarge { unit: "bytes", hint, .. }) => assert!(hint.contains("record_every"), "{hint}"),
@@ -135,15 +140,7 @@ fn a_batch_is_the_runs_one_by_one_in_order() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().unwrap();
     let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
-    let spec = LoopSpec {
-        model: &art.model,
-        c: wing_c(),
-        gains: &gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = wing_spec(&art.model, &gains, &plant);
     let s = LoopSettings { t_final: 0.5, ..Default::default() };
     let x0s: Vec<Vec<f64>> = (0..8).map(|k| vec![0.002 * k as f64, 0.1 - 0.02 * k as f64, 0.0, 0.0]).collect();
     let batch = tpkit::sim::simulate_batch(&plant, &spec, &x0s, &s, true).unwrap();

@@ -133,3 +133,20 @@ def test_a_batch_is_the_single_runs_in_order(scalar):
         assert b.peak_inputs[k, 0] == np.abs(one.inputs).max()
     with pytest.raises(TypeError, match="unexpected"):
         tpkit.simulate_batch("qlpv", tp, d, x0s, t_finale=1.0)
+
+
+def test_to_iosystem_interconnected_with_the_plant_agrees_with_simulate(scalar):
+    control = pytest.importorskip("control")
+    tp, d = scalar
+    ctrl = d.to_iosystem()
+    plant_sys = control.nlsys(lambda t, x, u, params: plant(t, x, u), lambda t, x, u, params: x, states=1,
+                              inputs=["u[0]"], outputs=["y[0]"], name="plant")
+    loop = control.interconnect([plant_sys, ctrl], inplist=[], outlist=["y[0]", "u[0]"])
+    T = np.linspace(0, 2.0, 201)
+    x0 = [0.8, 0.1]  # plant, then controller (estimate) states
+    resp = control.input_output_response(loop, T, 0, x0, solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12, max_step=1e-2))
+    ours = tpkit.simulate(plant, tp, d, x0=[0.8], x0_estimate=[0.1], t_final=2.0, dt=1e-3, scheduling="estimated", record_every=10)
+    np.testing.assert_allclose(ours.time, T, atol=1e-12)
+    scale = np.abs(ours.states).max()
+    assert np.abs(resp.states[0] - ours.states[:, 0]).max() < 1e-6 * scale
+    assert np.abs(resp.states[1] - ours.estimates[:, 0]).max() < 1e-6 * scale

@@ -299,6 +299,70 @@ class Synthesis:
         """
         return self._scheduled(self.observer_gains, "observer", p)
 
+    def to_iosystem(self, model=None, *, schedule_states=None, fixed_params=None, C=None, name: str = "tp_controller"):
+        """The TP observer and controller as a python-control ``NonlinearIOSystem``.
+
+        States x_hat (n), input the measurement y (q), output u = -F(p) x_hat (m), with
+        ``x_hat' = A(p) x_hat + B(p) u + K(p) (y - C x_hat)`` and p from the estimate (the only
+        state a controller has): connect it to your plant with ``control.interconnect``.
+
+        Parameters
+        ----------
+        model : TPModel, optional
+            The model to bind to (default: the bound one).
+        schedule_states : sequence of int, optional
+            The estimate's index of each parameter that is not fixed (default 0, 1, ...).
+        fixed_params : dict, optional
+            Parameters held constant, by parameter index.
+        C : array_like, optional
+            The measured output matrix (default: the design's).
+        name : str
+            The system's name in an interconnection.
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+
+        Raises
+        ------
+        ImportError
+            With an install hint when python-control is not installed.
+        DesignMismatchError
+            When ``model``'s vertices are not the design's.
+        """
+        try:
+            import control
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("to_iosystem needs python-control: pip install control") from e
+        from .sim import _sources
+
+        bound = self if model is None and self.model is not None else self.bind(model if model is not None else self.model, C=C)
+        tp = bound.model
+        F, K = bound.controller_gains, bound.observer_gains
+        n, m, q = F.shape[2], F.shape[1], K.shape[2]
+        Cm = np.atleast_2d(bound.C[0] if C is None else np.asarray(C, dtype=float))
+        V = np.asarray(tp.vertices)
+        A, B = V[:, :n, :n], V[:, :n, n:n + m]
+        states, values = _sources(tp, n, schedule_states, fixed_params)
+
+        def weights(xh):
+            p = [values[k] if s is None else float(xh[s]) for k, s in enumerate(states)]
+            return tp.vertex_weights(p, clamp=True)
+
+        def control_law(xh, w):
+            return -np.tensordot(w, F, axes=1) @ xh
+
+        def update(t, xh, y, params):
+            w = weights(xh)
+            u = control_law(xh, w)
+            return np.tensordot(w, A, axes=1) @ xh + np.tensordot(w, B, axes=1) @ u + np.tensordot(w, K, axes=1) @ (np.atleast_1d(y) - Cm @ xh)
+
+        def output(t, xh, y, params):
+            return control_law(xh, weights(xh))
+
+        return control.nlsys(update, output, states=n, inputs=[f"y[{i}]" for i in range(q)],
+                             outputs=[f"u[{j}]" for j in range(m)], name=name)
+
     def save(self, path) -> None:
         """Writes the design to a file (JSON, format ``tpkit.design``).
 

@@ -32,3 +32,12 @@ def test_friction_example_runs(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "vertices [2]" in out.stdout and "vertices [3, 2]" in out.stdout
     assert any(tmp_path.iterdir())
+
+
+def test_worked_systems_example_runs(tmp_path):
+    script = Path(__file__).resolve().parents[1] / "examples" / "worked_systems.py"
+    out = subprocess.run([sys.executable, str(script), "15", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    for name in ("pendulum", "tora"):
+        line = next(l for l in out.stdout.splitlines() if l.startswith(name))
+        assert "completed" in line and "decay rate" in line, line

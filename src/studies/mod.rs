@@ -1,6 +1,8 @@
 //! The paper's studies, end to end: the aeroelastic wing ([`wing`], paper §5: transformation,
-//! hull, Theorem 1, closed loop, figures) and the friction models' TP forms ([`friction`], §4).
+//! hull, Theorem 1, closed loop, figures), the friction models' TP forms ([`friction`], §4), and
+//! worked systems beyond the paper ([`systems`]: the pendulum on a cart, TORA).
 //! Re-exported at the crate root as `tpkit::study` and `tpkit::friction`.
 
 pub mod friction;
+pub mod systems;
 pub mod wing;

@@ -176,8 +176,9 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
     Parameters
     ----------
     plant : callable, Plant or "qlpv"
-        ``f(t, x, u) -> dx`` (numpy arrays; called with the GIL, about a microsecond of overhead
-        per call, four calls per step), a built-in plant (:func:`wing_plant`), or ``"qlpv"``:
+        ``f(t, x, u) -> dx`` (numpy arrays; called with the GIL four times per step, about 15 us
+        per call on the development machine, ``py/examples/plant_call_cost.py``), a built-in plant
+        (:func:`wing_plant`), or ``"qlpv"``:
         the model's own qLPV form ``dx = S(p)[x; u]`` with p from the true state.
     model : TPModel
         The convex TP model whose S(p) starts with [A(p) B(p)] (n rows, n + m columns).

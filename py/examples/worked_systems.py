@@ -4,6 +4,7 @@ hulled (CNO), designed at the largest verified output-feedback decay rate (cappe
 simulated as a nonlinear Python plant.
 
     python py/examples/worked_systems.py [grid points per axis] [output directory]
+    python py/examples/worked_systems.py --wide-tora   # why the TORA's Omega is [-0.5, 0.5] x [-1, 1]
 """
 import sys
 from pathlib import Path
@@ -81,7 +82,19 @@ def run(name, grid, out):
     return 0 if r.success else 1
 
 
+def wide_tora(grid=21):
+    """The largest state-feedback decay rate of the TORA's CNO model on a wider and on the used Omega."""
+    for omega in ([(-np.pi / 3, np.pi / 3), (-1.0, 1.0)], [(-0.5, 0.5), (-0.5, 0.5)], [(-0.5, 0.5), (-1.0, 1.0)]):
+        cno = tpkit.transform(tora_qlpv, omega, grid, accuracy_points=0).hull("cno")
+        A, B, C = tpkit.vertex_systems(cno, 4, 1, C=[[1, 0, 0, 0], [0, 0, 1, 0]])
+        r = tpkit.max_decay_rate(A, B, C, design="state_feedback", max_rate=5.0)
+        print(f"TORA on Omega = {[(round(a, 4), round(b, 4)) for a, b in omega]}: {r.outcome.value}, rate {r.rate}")
+    return 0
+
+
 if __name__ == "__main__":
+    if "--wide-tora" in sys.argv:
+        sys.exit(wide_tora())
     grid = int(sys.argv[1]) if len(sys.argv) > 1 else 41
     out = sys.argv[2] if len(sys.argv) > 2 else "out/worked_systems"
     sys.exit(max(run(name, grid, out) for name in SYSTEMS))

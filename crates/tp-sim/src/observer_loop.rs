@@ -495,23 +495,28 @@ impl<M: tp_core::QlpvModel + ?Sized> Dynamics for QlpvPlant<'_, M> {
         self.m
     }
     fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), ModelError> {
-        let p: Vec<f64> = self
-            .params
-            .iter()
-            .map(|s| match *s {
+        // Scratch for p and S(p), one per thread (batches run plants on many threads): no
+        // allocation per call once warm.
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+        }
+        let (rows, cols) = self.model.shape();
+        SCRATCH.with(|cell| {
+            let (p, s) = &mut *cell.borrow_mut();
+            p.clear();
+            p.extend(self.params.iter().map(|src| match *src {
                 ParamSource::State(i) => x[i],
                 ParamSource::Constant(c) => c,
-            })
-            .collect();
-        let (rows, cols) = self.model.shape();
-        let mut s = vec![0.0; rows * cols];
-        self.model.eval(&p, &mut s)?;
-        for (i, d) in dx.iter_mut().enumerate() {
-            let row = &s[i * cols..(i + 1) * cols];
-            *d =
-                row[..self.n].iter().zip(x).map(|(a, b)| a * b).sum::<f64>() + row[self.n..].iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
-        }
-        Ok(())
+            }));
+            s.resize(rows * cols, 0.0);
+            self.model.eval(p, s)?;
+            for (i, d) in dx.iter_mut().enumerate() {
+                let row = &s[i * cols..(i + 1) * cols];
+                *d = row[..self.n].iter().zip(x).map(|(a, b)| a * b).sum::<f64>()
+                    + row[self.n..].iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
+            }
+            Ok(())
+        })
     }
 }
 

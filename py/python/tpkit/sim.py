@@ -1,6 +1,7 @@
 """Closed-loop simulation of the wing under a TP controller and observer, and response metrics."""
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Optional
 
@@ -334,9 +335,8 @@ def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False
     [True, True, True]
     """
     X = np.ascontiguousarray(np.atleast_2d(np.asarray(x0s, dtype=float)))
-    defaults = dict(C=None, t_final=5.0, dt=1e-4, scheduling="true_state", schedule_states=None, fixed_params=None,
-                    x0_estimate=None, saturation=None, disturbance=None, noise=None, stop_outside_domain=False,
-                    record_every=10, divergence_bound=1e3)
+    # simulate's options and defaults, read from its signature (one list of them).
+    defaults = {k: p.default for k, p in inspect.signature(simulate).parameters.items() if p.kind is p.KEYWORD_ONLY and k != "x0"}
     unknown = set(options) - set(defaults)
     if unknown:
         raise TypeError(f"simulate_batch got unexpected options {sorted(unknown)}")

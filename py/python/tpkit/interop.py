@@ -4,6 +4,15 @@ from __future__ import annotations
 import numpy as np
 
 
+def python_control(feature: str):
+    """The ``control`` module, or ImportError saying that ``feature`` needs it and how to install it."""
+    try:
+        import control
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError(f"{feature} needs python-control: pip install control") from e
+    return control
+
+
 def to_control(model, n_states: int, n_inputs: int, C=None, D=None):
     """The vertex systems of a TP model as python-control state-space systems.
 
@@ -28,10 +37,7 @@ def to_control(model, n_states: int, n_inputs: int, C=None, D=None):
     ImportError
         With an install hint when python-control is not installed.
     """
-    try:
-        import control
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError("to_control needs python-control: pip install control") from e
+    control = python_control("to_control")
     from .lmi import vertex_systems
 
     A, B, Cs = vertex_systems(model, n_states, n_inputs, C)

@@ -330,11 +330,10 @@ class Synthesis:
         DesignMismatchError
             When ``model``'s vertices are not the design's.
         """
-        try:
-            import control
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("to_iosystem needs python-control: pip install control") from e
+        from .interop import python_control
         from .sim import _sources
+
+        control = python_control("to_iosystem")
 
         bound = self if model is None and self.model is not None else self.bind(model if model is not None else self.model, C=C)
         tp = bound.model

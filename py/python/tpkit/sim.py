@@ -89,11 +89,9 @@ class ClosedLoopResponse:
         ImportError
             With an install hint when python-control is not installed.
         """
-        try:
-            import control
-        except ImportError as e:  # pragma: no cover - depends on the environment
-            raise ImportError("to_control needs python-control: pip install control") from e
-        return control.TimeResponseData(self.time, self.outputs.T, self.states.T, self.inputs.T, title=self.message)
+        from .interop import python_control
+
+        return python_control("to_control").TimeResponseData(self.time, self.outputs.T, self.states.T, self.inputs.T, title=self.message)
 
     def ensure_completed(self) -> "ClosedLoopResponse":
         """This response, or :class:`SimulationError` when the run stopped early.

@@ -157,3 +157,69 @@ fn a_batch_is_the_runs_one_by_one_in_order() {
     assert!(lean.iter().all(|b| b.response.is_none()));
     assert!(tpkit::sim::simulate_batch(&plant, &spec, &[vec![0.0; 3]], &s, false).is_err());
 }
+
+/// The wing evaluated for a whole batch per call, counting its calls and the runs it is given.
+struct VectorWing {
+    plant: WingPlant,
+    calls: std::sync::atomic::AtomicUsize,
+    runs: std::sync::Mutex<Vec<usize>>,
+}
+
+impl tpkit::sim::BatchDynamics for VectorWing {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        use tpkit::sim::Dynamics;
+        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.runs.lock().unwrap().push(us.len());
+        for (j, dx) in dxs.chunks_exact_mut(4).enumerate() {
+            self.plant.rhs(t, &xs[4 * j..4 * j + 4], &us[j..j + 1], dx)?;
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_vectorised_plant_is_called_once_per_stage_and_gives_the_point_wise_runs() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = wing_spec(&art.model, &gains, &plant);
+    let s = LoopSettings { t_final: 0.2, dt: 1e-3, stop_outside_domain: true, ..Default::default() };
+    // Runs that complete, one that starts outside Ω (α = 0.15 > 0.1), one that leaves it later
+    // (α̇(0) = 2.4 drives α out) and one beyond the divergence bound from the start.
+    let x0s = vec![
+        vec![0.01, 0.1, 0.0, 0.0],
+        vec![0.0, 0.15, 0.0, 0.0],
+        vec![-0.01, 0.05, 0.0, 0.0],
+        vec![0.0, 0.09, 0.0, 2.4],
+        vec![2e3, 0.0, 0.0, 0.0],
+        vec![0.005, -0.08, 0.1, 0.0],
+    ];
+    let vw = VectorWing { plant: plant.clone(), calls: 0.into(), runs: Default::default() };
+    let lock = tpkit::sim::simulate_vectorized(&vw, &spec, &x0s, &s, true).unwrap();
+    let each = tpkit::sim::simulate_batch(&plant, &spec, &x0s, &s, true).unwrap();
+    let names: Vec<&str> = lock.iter().map(|b| b.status.name()).collect();
+    assert_eq!(names, ["Completed", "LeftDomain", "Completed", "LeftDomain", "Diverged", "Completed"]);
+    assert!(lock[3].status.stopped_at().unwrap() > 0.0, "{:?}", lock[3].status);
+    for (a, b) in lock.iter().zip(&each) {
+        assert_eq!(a.status, b.status);
+        assert_eq!(a.final_state, b.final_state);
+        assert_eq!(a.peak_state, b.peak_state);
+        assert_eq!(a.peak_input, b.peak_input);
+        let (ra, rb) = (a.response.as_ref().unwrap(), b.response.as_ref().unwrap());
+        assert_eq!((&ra.time, &ra.states, &ra.estimates, &ra.inputs), (&rb.time, &rb.states, &rb.estimates, &rb.inputs));
+    }
+    // 200 steps × 4 stages, each call with the runs still going: 5 at first (one diverged at
+    // t = 0 before its first stage), 4 after the start outside Ω, 3 after the later exit.
+    assert_eq!(vw.calls.into_inner(), 800);
+    let sizes = vw.runs.into_inner().unwrap();
+    assert_eq!(sizes[0], 5);
+    assert_eq!(sizes[1], 4);
+    assert_eq!(*sizes.last().unwrap(), 3);
+    assert!(sizes.windows(2).all(|w| w[1] <= w[0]));
+}

@@ -202,25 +202,101 @@ pub fn wing_plant(
     Ok(PyPlant { wing: WingPlant { wing: AeroelasticWing { params: p, plant_sign: option::<SignModel>(py, plant_sign)? }, speed } })
 }
 
-/// A Python callable f(t, x, u) → ẋ as a plant.
+/// A Python callable f(t, x, u) → ẋ as a plant. A batch of runs calls it run by run under one
+/// acquisition of the GIL per RK4 stage (in lock step on one thread: threads would only queue
+/// for the GIL).
 struct PyDynamics {
     func: Py<PyAny>,
     n: usize,
     m: usize,
 }
 
-impl tpkit::sim::Dynamics for PyDynamics {
+impl tpkit::sim::BatchDynamics for PyDynamics {
     fn n_states(&self) -> usize {
         self.n
     }
     fn n_inputs(&self) -> usize {
         self.m
     }
-    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        let (n, m) = (self.n, self.m);
         Python::attach(|py| {
-            let r = self.func.bind(py).call1((t, vector(py, x), vector(py, u))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
-            crate::model::copy_result(py, r, &[self.n], dx)
+            let f = self.func.bind(py);
+            for ((x, u), dx) in xs.chunks_exact(n).zip(us.chunks_exact(m)).zip(dxs.chunks_exact_mut(n)) {
+                let r = f.call1((t, vector(py, x), vector(py, u))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+                crate::model::copy_result(py, r, &[n], dx)?;
+            }
+            Ok(())
         })
+    }
+}
+
+/// A vectorised Python callable f(t, X, U) → dX with X (n, k), U (m, k) and dX (n, k), one
+/// column per run (scipy's `vectorized` convention), as a batch plant.
+struct PyBatchDynamics {
+    func: Py<PyAny>,
+    n: usize,
+    m: usize,
+}
+
+impl tpkit::sim::BatchDynamics for PyBatchDynamics {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+    fn n_inputs(&self) -> usize {
+        self.m
+    }
+    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        use numpy::IntoPyArray;
+        let (n, m) = (self.n, self.m);
+        let k = us.len() / m;
+        Python::attach(|py| {
+            let x = numpy::ndarray::Array2::from_shape_fn((n, k), |(i, j)| xs[j * n + i]).into_pyarray(py);
+            let u = numpy::ndarray::Array2::from_shape_fn((m, k), |(i, j)| us[j * m + i]).into_pyarray(py);
+            let r = self.func.bind(py).call1((t, x, u)).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+            let mut by_state = vec![0.0; n * k];
+            crate::model::copy_result(py, r, &[n, k], &mut by_state)?;
+            for (j, dx) in dxs.chunks_exact_mut(n).enumerate() {
+                for (i, d) in dx.iter_mut().enumerate() {
+                    *d = by_state[i * k + j];
+                }
+            }
+            Ok(())
+        })
+    }
+}
+
+/// The plant of a loop: evaluated run by run, or for all runs at once.
+pub enum AnyPlant<'a> {
+    /// f(t, x, u) per run.
+    Point(&'a dyn tpkit::sim::Dynamics),
+    /// f(t, X, U) for every run still going, once per RK4 stage.
+    Batch(&'a dyn tpkit::sim::BatchDynamics),
+}
+
+impl AnyPlant<'_> {
+    fn one(&self, spec: &tpkit::sim::LoopSpec<'_>, x0: &[f64], s: &tpkit::sim::LoopSettings) -> Result<Response, tpkit::sim::SimError> {
+        match self {
+            AnyPlant::Point(p) => tpkit::sim::simulate_loop(*p, spec, x0, s),
+            AnyPlant::Batch(p) => {
+                match tpkit::sim::simulate_vectorized(*p, spec, &[x0.to_vec()], s, true)?.pop().and_then(|r| r.response) {
+                    Some(r) => Ok(r),
+                    None => Err(tpkit::sim::SimError::Settings("the loop returned no response for its one run".into())),
+                }
+            }
+        }
+    }
+    fn many(
+        &self,
+        spec: &tpkit::sim::LoopSpec<'_>,
+        x0s: &[Vec<f64>],
+        s: &tpkit::sim::LoopSettings,
+        keep: bool,
+    ) -> Result<Vec<tpkit::sim::BatchRun>, tpkit::sim::SimError> {
+        match self {
+            AnyPlant::Point(p) => tpkit::sim::simulate_batch(*p, spec, x0s, s, keep),
+            AnyPlant::Batch(p) => tpkit::sim::simulate_vectorized(*p, spec, x0s, s, keep),
+        }
     }
 }
 
@@ -269,6 +345,7 @@ pub struct LoopArgs<'py> {
     stop_outside_domain: bool,
     record_every: usize,
     divergence_bound: f64,
+    vectorized: bool,
 }
 
 /// Builds the plant, the loop and its settings from `args` and runs `body` on them natively.
@@ -276,7 +353,7 @@ fn with_loop<R: Send>(
     py: Python<'_>,
     tp: &PyTpModel,
     args: LoopArgs<'_>,
-    body: impl FnOnce(&dyn tpkit::sim::Dynamics, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> Result<R, tpkit::sim::SimError> + Send,
+    body: impl FnOnce(AnyPlant<'_>, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> Result<R, tpkit::sim::SimError> + Send,
 ) -> PyResult<R> {
     use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule};
     let gains = tpkit::core::Gains::from_rows(&nested(&args.f), &nested(&args.k)).map_err(|e| to_py(py, e.into()))?;
@@ -323,9 +400,12 @@ fn with_loop<R: Send>(
         initial_estimate: args.x0_estimate,
     };
     let plant = args.plant;
+    if args.vectorized && !plant.is_callable() {
+        return Err(tpkit_error(py, "InvalidInputError", "vectorized=True needs a plant callable f(t, X, U) -> dX"));
+    }
     if let Ok(p) = plant.cast::<PyPlant>() {
         let w = p.get().wing.clone();
-        native(py, || Ok(body(&w, &spec, &settings)?))
+        native(py, || Ok(body(AnyPlant::Point(&w), &spec, &settings)?))
     } else if plant.extract::<String>().is_ok_and(|s| s == "qlpv") {
         let handle = tp.model.as_ref().ok_or_else(|| {
             tpkit_error(
@@ -336,10 +416,13 @@ fn with_loop<R: Send>(
         })?;
         let model = handle.as_model();
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
-        native(py, || Ok(body(&qp, &spec, &settings)?))
+        native(py, || Ok(body(AnyPlant::Point(&qp), &spec, &settings)?))
+    } else if plant.is_callable() && args.vectorized {
+        let dynamics = PyBatchDynamics { func: plant.unbind(), n, m };
+        native(py, || Ok(body(AnyPlant::Batch(&dynamics), &spec, &settings)?))
     } else if plant.is_callable() {
         let dynamics = PyDynamics { func: plant.unbind(), n, m };
-        native(py, || Ok(body(&dynamics, &spec, &settings)?))
+        native(py, || Ok(body(AnyPlant::Batch(&dynamics), &spec, &settings)?))
     } else {
         Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))
     }
@@ -348,7 +431,7 @@ fn with_loop<R: Send>(
 /// The generic closed loop (see `tpkit.simulate`).
 #[pyfunction]
 pub fn simulate(py: Python<'_>, tp: PyRef<'_, PyTpModel>, x0: Vec<f64>, args: LoopArgs<'_>) -> PyResult<PyResponse> {
-    with_loop(py, &tp, args, |plant, spec, settings| tpkit::sim::simulate_loop(plant, spec, &x0, settings)).map(PyResponse)
+    with_loop(py, &tp, args, |plant, spec, settings| plant.one(spec, &x0, settings)).map(PyResponse)
 }
 
 /// One run of a batch: (status, stopped at, final state, peak |x| per state, peak |u| per input,
@@ -364,8 +447,7 @@ pub fn simulate_batch(
     keep_trajectories: bool,
     args: LoopArgs<'_>,
 ) -> PyResult<Vec<BatchTuple>> {
-    let runs =
-        with_loop(py, &tp, args, |plant, spec, settings| tpkit::sim::simulate_batch(plant, spec, &x0s, settings, keep_trajectories))?;
+    let runs = with_loop(py, &tp, args, |plant, spec, settings| plant.many(spec, &x0s, settings, keep_trajectories))?;
     Ok(runs
         .into_iter()
         .map(|b| {

@@ -135,6 +135,33 @@ def test_a_batch_is_the_single_runs_in_order(scalar):
         tpkit.simulate_batch("qlpv", tp, d, x0s, t_finale=1.0)
 
 
+def test_a_vectorised_plant_is_called_once_per_stage_for_the_whole_batch(scalar):
+    tp, d = scalar
+    x0s = np.array([[0.9], [-0.4], [0.1], [5e3], [-0.95]])
+    shapes = []
+
+    def vplant(t, X, U):
+        shapes.append((X.shape, U.shape))
+        return (-1.0 + 0.5 * X) * X + U
+
+    opts = dict(t_final=0.5, dt=1e-3, keep_trajectories=True)
+    v = tpkit.simulate_batch(vplant, tp, d, x0s, vectorized=True, **opts)
+    each = tpkit.simulate_batch(plant, tp, d, x0s, **opts)
+    assert [s.value for s in v.status] == ["Completed", "Completed", "Completed", "Diverged", "Completed"]
+    assert v.status == each.status
+    for a, b in zip(v.responses, each.responses):
+        np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-15)
+    # 500 steps x 4 stages, one call each, with the 4 runs still going (x0 = 5e3 is beyond the
+    # divergence bound at t = 0, before any call).
+    assert len(shapes) == 2000 and set(shapes) == {((1, 4), (1, 4))}
+    one = tpkit.simulate(vplant, tp, d, x0=[0.9], t_final=0.5, dt=1e-3, vectorized=True)
+    np.testing.assert_array_equal(one.states, v.responses[0].states)
+    with pytest.raises(tpkit.ShapeError, match="shape"):
+        tpkit.simulate_batch(lambda t, X, U: X[:, :1], tp, d, x0s[:3], vectorized=True, t_final=0.01, dt=1e-3)
+    with pytest.raises(tpkit.InvalidInputError, match="vectorized"):
+        tpkit.simulate_batch("qlpv", tp, d, x0s, vectorized=True, t_final=0.01)
+
+
 def test_to_iosystem_interconnected_with_the_plant_agrees_with_simulate(scalar):
     control = pytest.importorskip("control")
     tp, d = scalar

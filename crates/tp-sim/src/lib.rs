@@ -9,6 +9,7 @@
 //! plant's weights), so the loop needs only the [`tp_core::TpModel`] and the gain matrices.
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod closed_loop;
 pub mod control;
 pub mod error;
@@ -18,13 +19,12 @@ pub mod observer_loop;
 pub mod response;
 pub mod rk4;
 
+pub use batch::{BatchDynamics, BatchRun, simulate_batch, simulate_vectorized};
 pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
 pub use control::{ExactScheduler, Scheduling, TpScheduler, VertexWeights};
 pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
 pub use models::friction::{Friction, LuGre, LuGreStatic};
 pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
-pub use observer_loop::{
-    BatchRun, Dynamics, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_batch, simulate_loop,
-};
+pub use observer_loop::{Dynamics, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_loop};
 pub use response::{Response, SimStatus};

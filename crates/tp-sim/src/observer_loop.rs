@@ -11,6 +11,7 @@
 //! user's rule), d a disturbance and v measurement noise. Integrated by RK4 with a fixed step;
 //! no allocation per step.
 
+use crate::batch::{BatchDynamics, BatchRun, Pointwise};
 use crate::control::{TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
@@ -194,39 +195,35 @@ fn mul_add(m: &[f64], cols: usize, x: &[f64], y: &mut [f64], sign: f64) {
     }
 }
 
-/// Buffers of one evaluation of the loop's right-hand side.
+/// Buffers of one evaluation of the loop's right-hand side (one per run).
 struct Work {
     p: Vec<f64>,
     w: Vec<f64>,
     /// The blended [A | B | F | K].
     blended: Vec<f64>,
     u: Vec<f64>,
-    up: Vec<f64>,
-    dist: Vec<f64>,
     y: Vec<f64>,
     innov: Vec<f64>,
 }
 
-struct Loop<'s, 'a> {
-    plant: &'s dyn Dynamics,
+/// What every run of a loop shares: the spec, the fused vertex stack, C and the sizes.
+struct Shared<'s, 'a> {
     spec: &'s LoopSpec<'a>,
-    scheduler: TpScheduler,
     /// [A_r | B_r | F_r | K_r] of each vertex, row-major each, side by side: one blend pass.
     fused: Stack,
     c: Vec<f64>,
     n: usize,
     m: usize,
     q: usize,
-    work: Work,
 }
 
-impl Loop<'_, '_> {
-    /// u at (t, x, x̂) with the weights; returns whether p was inside Ω.
-    fn control(&mut self, t: f64, z: &[f64]) -> Result<bool, ModelError> {
+impl Shared<'_, '_> {
+    /// u at (t, x, x̂) into `wk.u` (and the blend into `wk.blended`); returns whether p was
+    /// inside Ω.
+    fn control(&self, wk: &mut Work, sched: &mut TpScheduler, t: f64, z: &[f64]) -> Result<bool, ModelError> {
         let (x, xh) = z.split_at(self.n);
-        let wk = &mut self.work;
         self.spec.schedule.eval(t, x, xh, &mut wk.p)?;
-        let inside = self.scheduler.vertex_weights(&wk.p, &mut wk.w);
+        let inside = sched.vertex_weights(&wk.p, &mut wk.w);
         self.fused.blend(&wk.w, &mut wk.blended);
         let (n, m) = (self.n, self.m);
         let f = &wk.blended[n * n + n * m..n * n + 2 * n * m];
@@ -239,33 +236,19 @@ impl Loop<'_, '_> {
         }
         Ok(inside)
     }
-    /// y = C x + v(t) into `work.y`.
-    fn measure(&mut self, t: f64, x: &[f64]) -> Result<(), ModelError> {
-        let wk = &mut self.work;
+    /// y = C x + v into `wk.y` (v the noise at this time, when there is noise).
+    fn measure(&self, wk: &mut Work, x: &[f64], noise: Option<&[f64]>) {
         wk.y.iter_mut().for_each(|v| *v = 0.0);
         mul_add(&self.c, self.n, x, &mut wk.y, 1.0);
-        if let Some(noise) = &self.spec.noise {
-            noise(t, &mut wk.innov)?;
-            wk.y.iter_mut().zip(&wk.innov).for_each(|(y, v)| *y += v);
+        if let Some(v) = noise {
+            wk.y.iter_mut().zip(v).for_each(|(y, v)| *y += v);
         }
-        Ok(())
     }
-    /// dz = (ẋ, x̂'); returns whether p was inside Ω.
-    fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) -> Result<bool, ModelError> {
-        let n = self.n;
-        let inside = self.control(t, z)?;
+    /// x̂' = A x̂ + B u + K (y − C x̂) with the blend and u of the last [`Shared::control`].
+    fn observer(&self, wk: &mut Work, z: &[f64], noise: Option<&[f64]>, dxh: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
         let (x, xh) = z.split_at(n);
-        let (dx, dxh) = dz.split_at_mut(n);
-        self.work.up.copy_from_slice(&self.work.u);
-        if let Some(d) = &self.spec.disturbance {
-            d(t, &mut self.work.dist)?;
-            let wk = &mut self.work;
-            wk.up.iter_mut().zip(&wk.dist).for_each(|(u, v)| *u += v);
-        }
-        self.plant.rhs(t, x, &self.work.up, dx)?;
-        self.measure(t, x)?;
-        let wk = &mut self.work;
-        let m = self.m;
+        self.measure(wk, x, noise);
         let (a, rest) = wk.blended.split_at(n * n);
         let (b, rest) = rest.split_at(n * m);
         let k = &rest[m * n..];
@@ -276,23 +259,53 @@ impl Loop<'_, '_> {
         mul_add(a, n, xh, dxh, 1.0);
         mul_add(b, m, &wk.u, dxh, 1.0);
         mul_add(k, self.q, &wk.innov, dxh, 1.0);
-        Ok(inside)
     }
+}
+
+/// The running summary of one run's recorded points (what a batch keeps without trajectories).
+#[derive(Clone, Debug, Default)]
+struct Peaks {
+    last: Vec<f64>,
+    state: Vec<f64>,
+    input: Vec<f64>,
+}
+
+impl Peaks {
+    fn push(&mut self, x: &[f64], u: &[f64]) {
+        let fold = |peak: &mut Vec<f64>, v: &[f64]| {
+            peak.resize(v.len(), 0.0);
+            peak.iter_mut().zip(v).for_each(|(p, v)| *p = p.max(v.abs()));
+        };
+        fold(&mut self.state, x);
+        fold(&mut self.input, u);
+        self.last.clear();
+        self.last.extend_from_slice(x);
+    }
+}
+
+/// One run of a lock-step batch: its state (x, x̂), RK4 stages, buffers and record.
+struct Run {
+    z: Vec<f64>,
+    stages: [Vec<f64>; 4],
+    tmp: Vec<f64>,
+    work: Work,
+    sched: TpScheduler,
+    peaks: Peaks,
+    response: Option<Response>,
+    outside: f64,
+    /// `Some` once the run has ended early.
+    status: Option<SimStatus>,
 }
 
 fn model_error(t: f64, e: ModelError) -> SimError {
     SimError::Model { time: t, source: e }
 }
 
-/// Simulates the loop from plant state `x0`.
-///
-/// # Errors
-/// [`SimError`] for invalid settings or sizes that disagree (plant, model, C, gains, schedule),
-/// and errors the plant or a user's function reports. Divergence is **not** an error: the
-/// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
-pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
-    let s = settings;
-    let (n, m) = (plant.n_states(), plant.n_inputs());
+/// Checks the loop against the plant's sizes and the settings; returns (n, m, q, N).
+fn check_loop(n: usize, m: usize, spec: &LoopSpec<'_>, s: &LoopSettings) -> Result<(usize, usize, usize, usize), SimError> {
+    if n == 0 || m == 0 {
+        return Err(shape("plant sizes (states, inputs)", "at least one state and one input", format!("({n}, {m})")));
+    }
     let (rows, cols) = spec.model.shape();
     if rows < n || cols != n + m {
         return Err(shape(
@@ -343,6 +356,16 @@ pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], sett
             hint: "shorten the horizon or enlarge the step".into(),
         });
     }
+    match &s.initial_estimate {
+        Some(e) if e.len() != n => return Err(shape("initial estimate", n, e.len())),
+        Some(e) if e.iter().any(|v| !v.is_finite()) => return Err(SimError::Settings(format!("the initial estimate {e:?} is not finite"))),
+        _ => {}
+    }
+    Ok((n, m, q, np))
+}
+
+/// The initial (x, x̂) of a run from x0.
+fn initial(x0: &[f64], n: usize, s: &LoopSettings) -> Result<Vec<f64>, SimError> {
     if x0.len() != n {
         return Err(shape("initial state", n, x0.len()));
     }
@@ -351,107 +374,214 @@ pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], sett
     }
     let mut z = vec![0.0; 2 * n];
     z[..n].copy_from_slice(x0);
-    match &s.initial_estimate {
-        Some(e) if e.len() != n => return Err(shape("initial estimate", n, e.len())),
-        Some(e) => z[n..].copy_from_slice(e),
-        None => {}
+    if let Some(e) = &s.initial_estimate {
+        z[n..].copy_from_slice(e);
     }
+    Ok(z)
+}
+
+/// Evaluates an optional signal at `t` into `buf`; returns it when there is one.
+fn signal<'b>(f: Option<&SignalFn<'_>>, t: f64, buf: &'b mut [f64]) -> Result<Option<&'b [f64]>, SimError> {
+    match f {
+        Some(f) => {
+            f(t, buf).map_err(|e| model_error(t, e))?;
+            Ok(Some(buf))
+        }
+        None => Ok(None),
+    }
+}
+
+/// RK4 stage k's (time offset, step fraction of the previous stage): the classic tableau.
+const STAGE: [(f64, f64); 4] = [(0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0)];
+
+/// The loop from every initial state of `x0s` in lock step: at each RK4 stage the plant is
+/// called once for all runs still going (one call of a vectorised model per stage). Runs that
+/// stop early (diverged, left Ω) leave the batch; the others go on.
+pub(crate) fn run_lockstep(
+    plant: &dyn BatchDynamics,
+    spec: &LoopSpec<'_>,
+    x0s: &[Vec<f64>],
+    s: &LoopSettings,
+    keep: bool,
+) -> Result<Vec<BatchRun>, SimError> {
+    let (n, m, q, np) = check_loop(plant.n_states(), plant.n_inputs(), spec, s)?;
+    let zs = x0s.iter().map(|x0| initial(x0, n, s)).collect::<Result<Vec<_>, _>>()?;
+    let every = s.record_every.max(1);
+    let full = (s.t_final / s.dt + 1e-9).floor();
+    let steps = if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize };
     let verts = spec.model.vertices();
     let rv = verts.len();
-    let mut lp = Loop {
-        plant,
+    if keep {
+        // What is recorded per point: t, x, x̂, u, y, p, w.
+        let per_point = 1 + 2 * n + m + q + np + rv;
+        let points = (steps / every + 2) as f64;
+        let bytes = points * per_point as f64 * std::mem::size_of::<f64>() as f64 * zs.len() as f64;
+        if bytes > MAX_RECORDED_BYTES {
+            return Err(SimError::TooLarge {
+                needed: bytes,
+                unit: "bytes",
+                limit: MAX_RECORDED_BYTES,
+                hint: format!("{} runs of {points} recorded points; record fewer with record_every (now {every})", zs.len()),
+            });
+        }
+    }
+    let shared = Shared {
         spec,
-        scheduler: TpScheduler::new(spec.model),
         fused: Stack::fused(&verts, spec.gains, n, m, q),
         c: (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect(),
         n,
         m,
         q,
-        work: Work {
-            p: vec![0.0; np],
-            w: vec![0.0; rv],
-            blended: vec![0.0; n * n + 2 * n * m + n * q],
-            u: vec![0.0; m],
-            up: vec![0.0; m],
-            dist: vec![0.0; m],
-            y: vec![0.0; q],
-            innov: vec![0.0; q],
-        },
     };
-    let every = s.record_every.max(1);
-    let full = (s.t_final / s.dt + 1e-9).floor();
-    let steps = if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize };
-    // What is recorded per point: t, x, x̂, u, y, p, w.
-    let per_point = 1 + 2 * n + m + q + np + rv;
-    let bytes = (steps / every + 2) as f64 * per_point as f64 * std::mem::size_of::<f64>() as f64;
-    if bytes > MAX_RECORDED_BYTES {
-        return Err(SimError::TooLarge {
-            needed: bytes,
-            unit: "bytes",
-            limit: MAX_RECORDED_BYTES,
-            hint: format!("{} recorded points; record fewer with record_every (now {every})", steps / every + 2),
-        });
-    }
-    let time = |k: usize| if k >= steps { s.t_final } else { k as f64 * s.dt };
-    let mut resp = Response::with_capacity((steps / every + 2).min(1 << 16));
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) =
-        (vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n]);
-    let mut outside = 0.0;
-    let mut status = SimStatus::Completed;
-    let record = |lp: &mut Loop<'_, '_>, resp: &mut Response, t: f64, z: &[f64]| -> Result<(), SimError> {
-        lp.control(t, z).map_err(|e| model_error(t, e))?;
-        lp.measure(t, &z[..n]).map_err(|e| model_error(t, e))?;
-        resp.push(t, &z[..n], &z[n..], &lp.work.u, &lp.work.y);
-        resp.params.push(lp.work.p.clone());
-        resp.weights.push(lp.work.w.clone());
-        Ok(())
-    };
+    let scheduler = TpScheduler::new(spec.model);
+    let capacity = (steps / every + 2).min(1 << 16);
+    let mut runs: Vec<Run> = zs
+        .into_iter()
+        .map(|z| Run {
+            z,
+            stages: std::array::from_fn(|_| vec![0.0; 2 * n]),
+            tmp: vec![0.0; 2 * n],
+            work: Work {
+                p: vec![0.0; np],
+                w: vec![0.0; rv],
+                blended: vec![0.0; n * n + 2 * n * m + n * q],
+                u: vec![0.0; m],
+                y: vec![0.0; q],
+                innov: vec![0.0; q],
+            },
+            sched: scheduler.clone(),
+            peaks: Peaks::default(),
+            response: keep.then(|| Response::with_capacity(capacity)),
+            outside: 0.0,
+            status: None,
+        })
+        .collect();
+    let k = runs.len();
+    let (mut xs, mut us, mut dxs) = (vec![0.0; k * n], vec![0.0; k * m], vec![0.0; k * n]);
+    let (mut dist, mut noise) = (vec![0.0; m], vec![0.0; q]);
+    let mut active: Vec<usize> = (0..k).collect();
+    let mut still = Vec::with_capacity(k);
+    let time = |j: usize| if j >= steps { s.t_final } else { j as f64 * s.dt };
     for step in 0..=steps {
         let t = time(step);
         if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
             return Err(SimError::Interrupted { time: t });
         }
-        let bad = (0..2 * n).find(|&i| !z[i].is_finite() || z[i].abs() > s.divergence_bound);
-        if step % every == 0 || step == steps || bad.is_some() {
-            record(&mut lp, &mut resp, t, &z)?;
+        let recording = step % every == 0 || step == steps;
+        let mut noise_now = None;
+        still.clear();
+        for &j in &active {
+            let r = &mut runs[j];
+            let bad = (0..2 * n).find(|&i| !r.z[i].is_finite() || r.z[i].abs() > s.divergence_bound);
+            if recording || bad.is_some() {
+                if noise_now.is_none() {
+                    noise_now = Some(signal(spec.noise.as_deref(), t, &mut noise)?.map(<[f64]>::to_vec));
+                }
+                shared.control(&mut r.work, &mut r.sched, t, &r.z).map_err(|e| model_error(t, e))?;
+                shared.measure(&mut r.work, &r.z[..n], noise_now.as_ref().and_then(|v| v.as_deref()));
+                r.peaks.push(&r.z[..n], &r.work.u);
+                if let Some(resp) = &mut r.response {
+                    resp.push(t, &r.z[..n], &r.z[n..], &r.work.u, &r.work.y);
+                    resp.params.push(r.work.p.clone());
+                    resp.weights.push(r.work.w.clone());
+                }
+            }
+            if let Some(i) = bad {
+                let z = &r.z;
+                let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
+                let reason = format!("{what} beyond the divergence bound {:.1e}", s.divergence_bound);
+                r.status = Some(SimStatus::Diverged { time: t, reason });
+            } else {
+                still.push(j);
+            }
         }
-        if let Some(i) = bad {
-            let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
-            status = SimStatus::Diverged { time: t, reason: format!("{what} beyond the divergence bound {:.1e}", s.divergence_bound) };
-            break;
-        }
-        if step == steps {
+        std::mem::swap(&mut active, &mut still);
+        if step == steps || active.is_empty() {
             break;
         }
         let h = time(step + 1) - t;
-        let err = |e| model_error(t, e);
-        let inside = lp.rhs(t, &z, &mut k1).map_err(err)?;
-        if !inside {
-            if s.stop_outside_domain {
-                status = SimStatus::LeftDomain { time: t, params: lp.work.p.clone() };
-                break;
+        for (stage, &(c_t, c_z)) in STAGE.iter().enumerate() {
+            let ts = t + c_t * h;
+            let d = signal(spec.disturbance.as_deref(), ts, &mut dist)?;
+            for (slot, &j) in active.iter().enumerate() {
+                let r = &mut runs[j];
+                if stage > 0 {
+                    let prev = &r.stages[stage - 1];
+                    for i in 0..2 * n {
+                        r.tmp[i] = r.z[i] + c_z * h * prev[i];
+                    }
+                }
+                let zs = if stage == 0 { &r.z } else { &r.tmp };
+                let inside = shared.control(&mut r.work, &mut r.sched, ts, zs).map_err(|e| model_error(t, e))?;
+                if stage == 0 && !inside {
+                    if s.stop_outside_domain {
+                        r.status = Some(SimStatus::LeftDomain { time: t, params: r.work.p.clone() });
+                    } else {
+                        r.outside += h;
+                    }
+                }
+                xs[slot * n..(slot + 1) * n].copy_from_slice(&zs[..n]);
+                let up = &mut us[slot * m..(slot + 1) * m];
+                up.copy_from_slice(&r.work.u);
+                if let Some(d) = d {
+                    up.iter_mut().zip(d).for_each(|(u, v)| *u += v);
+                }
             }
-            outside += h;
+            let na = active.len();
+            plant.rhs_batch(ts, &xs[..na * n], &us[..na * m], &mut dxs[..na * n]).map_err(|e| model_error(t, e))?;
+            let v = signal(spec.noise.as_deref(), ts, &mut noise)?;
+            for (slot, &j) in active.iter().enumerate() {
+                let r = &mut runs[j];
+                let (dx, dxh) = r.stages[stage].split_at_mut(n);
+                dx.copy_from_slice(&dxs[slot * n..(slot + 1) * n]);
+                shared.observer(&mut r.work, if stage == 0 { &r.z } else { &r.tmp }, v, dxh);
+            }
+            if stage == 0 {
+                // Runs that left Ω stop here (their stage-1 derivative was computed, as a
+                // single run computes it before it looks at the domain).
+                active.retain(|&j| runs[j].status.is_none());
+            }
         }
-        for i in 0..2 * n {
-            tmp[i] = z[i] + 0.5 * h * k1[i];
-        }
-        lp.rhs(t + 0.5 * h, &tmp, &mut k2).map_err(err)?;
-        for i in 0..2 * n {
-            tmp[i] = z[i] + 0.5 * h * k2[i];
-        }
-        lp.rhs(t + 0.5 * h, &tmp, &mut k3).map_err(err)?;
-        for i in 0..2 * n {
-            tmp[i] = z[i] + h * k3[i];
-        }
-        lp.rhs(t + h, &tmp, &mut k4).map_err(err)?;
-        for i in 0..2 * n {
-            z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        for &j in &active {
+            let r = &mut runs[j];
+            let [k1, k2, k3, k4] = &r.stages;
+            for i in 0..2 * n {
+                r.z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
         }
     }
-    resp.status = status;
-    resp.time_outside_domain = outside;
-    Ok(resp)
+    Ok(runs
+        .into_iter()
+        .map(|r| {
+            let status = r.status.unwrap_or(SimStatus::Completed);
+            let response = r.response.map(|mut resp| {
+                resp.status = status.clone();
+                resp.time_outside_domain = r.outside;
+                resp
+            });
+            BatchRun {
+                status,
+                final_state: r.peaks.last,
+                peak_state: r.peaks.state,
+                peak_input: r.peaks.input,
+                time_outside_domain: r.outside,
+                response,
+            }
+        })
+        .collect())
+}
+
+/// Simulates the loop from plant state `x0`.
+///
+/// # Errors
+/// [`SimError`] for invalid settings or sizes that disagree (plant, model, C, gains, schedule),
+/// and errors the plant or a user's function reports. Divergence is **not** an error: the
+/// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
+pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
+    match run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop().and_then(|r| r.response) {
+        Some(r) => Ok(r),
+        None => Err(SimError::Settings("the loop returned no response for its one run".into())),
+    }
 }
 
 /// The qLPV model itself as the plant: ẋ = A(p) x + B(p) u with [A(p) B(p)] the first n rows of
@@ -518,51 +648,4 @@ impl<M: tp_core::QlpvModel + ?Sized> Dynamics for QlpvPlant<'_, M> {
             Ok(())
         })
     }
-}
-
-/// What a batch keeps of one run.
-#[derive(Clone, Debug)]
-pub struct BatchRun {
-    /// How the run ended.
-    pub status: SimStatus,
-    /// The last state reached.
-    pub final_state: Vec<f64>,
-    /// max |xᵢ| over the run, per state.
-    pub peak_state: Vec<f64>,
-    /// max |uⱼ| over the run, per input.
-    pub peak_input: Vec<f64>,
-    /// Time p spent outside Ω, s.
-    pub time_outside_domain: f64,
-    /// The trajectory, when asked for.
-    pub response: Option<Response>,
-}
-
-fn summary(r: Response, keep: bool) -> BatchRun {
-    let peak = |rows: &[Vec<f64>]| -> Vec<f64> {
-        let k = rows.first().map_or(0, Vec::len);
-        (0..k).map(|i| rows.iter().fold(0.0f64, |m, v| m.max(v[i].abs()))).collect()
-    };
-    BatchRun {
-        status: r.status.clone(),
-        final_state: r.states.last().cloned().unwrap_or_default(),
-        peak_state: peak(&r.states),
-        peak_input: peak(&r.inputs),
-        time_outside_domain: r.time_outside_domain,
-        response: keep.then_some(r),
-    }
-}
-
-/// [`simulate_loop`] from every initial state of `x0s`, in parallel (rayon), in order.
-///
-/// # Errors
-/// The first error of any run (set-up errors are the same for every run).
-pub fn simulate_batch(
-    plant: &dyn Dynamics,
-    spec: &LoopSpec<'_>,
-    x0s: &[Vec<f64>],
-    settings: &LoopSettings,
-    keep_trajectories: bool,
-) -> Result<Vec<BatchRun>, SimError> {
-    use rayon::prelude::*;
-    x0s.par_iter().map(|x0| simulate_loop(plant, spec, x0, settings).map(|r| summary(r, keep_trajectories))).collect()
 }

@@ -165,7 +165,7 @@ def _sources(model, n_states: int, schedule_states, fixed_params):
 def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4, scheduling="true_state",
              schedule_states=None, fixed_params=None, C=None, x0_estimate=None, saturation=None, disturbance=None,
              noise=None, stop_outside_domain: bool = False, record_every: int = 10,
-             divergence_bound: float = 1e3) -> ClosedLoopResponse:
+             divergence_bound: float = 1e3, vectorized: bool = False) -> ClosedLoopResponse:
     """RK4 simulation of a nonlinear plant under the observer-based TP controller of a design.
 
     ``u = sat(-F(p) x_hat)``, ``x_hat' = A(p) x_hat + B(p) u + K(p) (y - C x_hat)``,
@@ -178,7 +178,9 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         ``f(t, x, u) -> dx`` (numpy arrays; called with the GIL four times per step, about 15 us
         per call on the development machine, ``py/examples/plant_call_cost.py``), a built-in plant
         (:func:`wing_plant`), or ``"qlpv"``:
-        the model's own qLPV form ``dx = S(p)[x; u]`` with p from the true state.
+        the model's own qLPV form ``dx = S(p)[x; u]`` with p from the true state. With
+        ``vectorized=True``: ``f(t, X, U) -> dX`` with one column per run (X of shape (n, k),
+        U (m, k), dX (n, k), scipy's ``vectorized`` convention).
     model : TPModel
         The convex TP model whose S(p) starts with [A(p) B(p)] (n rows, n + m columns).
     design : Synthesis
@@ -209,6 +211,10 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         Keep every k-th step.
     divergence_bound : float
         Stop as diverged when any |x_i| or |x_hat_i| exceeds it.
+    vectorized : bool
+        Call ``plant`` as ``f(t, X, U)`` for many runs at once. It pays in
+        :func:`simulate_batch`, where the runs advance in lock step and each RK4 stage makes one
+        call for all of them instead of one per run; a single run is a batch of one.
 
     Returns
     -------
@@ -235,12 +241,12 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
     args = _loop_args(plant, model, design, C=C, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=schedule_states,
                       fixed_params=fixed_params, x0_estimate=x0_estimate, saturation=saturation, disturbance=disturbance,
                       noise=noise, stop_outside_domain=stop_outside_domain, record_every=record_every,
-                      divergence_bound=divergence_bound)
+                      divergence_bound=divergence_bound, vectorized=vectorized)
     return ClosedLoopResponse._of(_tpkit.simulate(model._native, [float(v) for v in np.asarray(x0, dtype=float).ravel()], args))
 
 
 def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_states, fixed_params, x0_estimate, saturation,
-               disturbance, noise, stop_outside_domain, record_every, divergence_bound) -> dict:
+               disturbance, noise, stop_outside_domain, record_every, divergence_bound, vectorized) -> dict:
     """The native loop's arguments, checked (the design against the model by fingerprint)."""
     bound = design.bind(model, C=C)
     F, K = bound.controller_gains, bound.observer_gains
@@ -262,7 +268,7 @@ def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_sta
         x0_estimate=None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()],
         saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
         disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
-        record_every=int(record_every), divergence_bound=float(divergence_bound))
+        record_every=int(record_every), divergence_bound=float(divergence_bound), vectorized=bool(vectorized))
 
 
 @dataclass
@@ -305,8 +311,13 @@ class BatchResult:
 
 
 def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False, **options) -> BatchResult:
-    """:func:`simulate` from many initial states, in parallel (the GIL is released; a Python plant
-    takes it per call, which serialises the runs: use a built-in plant for speed).
+    """:func:`simulate` from many initial states (a built-in plant's runs in parallel).
+
+    The GIL is released; with a Python plant the runs advance in lock step on one thread (they
+    would only queue for the GIL), the GIL taken once per RK4 stage and the plant called per run.
+    A vectorised plant (``vectorized=True``, ``f(t, X, U)`` with one column per run) is called
+    once per RK4 stage for all runs still going, which divides the per-call cost by the number
+    of runs (``py/examples/plant_call_cost.py`` measures both); a built-in plant is faster still.
 
     Parameters
     ----------

@@ -1,0 +1,95 @@
+//! Many runs of the generic loop ([`crate::observer_loop`]): in parallel for a point-wise plant
+//! ([`simulate_batch`]), or in lock step for a vectorised plant that evaluates every run's
+//! derivative in one call ([`simulate_vectorized`]) — the form that makes an interpreted plant
+//! (a Python callable) affordable, since its cost is per call, not per run.
+
+use crate::error::SimError;
+use crate::observer_loop::{Dynamics, LoopSettings, LoopSpec, run_lockstep};
+use crate::response::{Response, SimStatus};
+use tp_core::ModelError;
+
+/// A plant evaluated for many runs at once: ẋ_j = f(t, x_j, u_j) for j = 1..k in one call.
+pub trait BatchDynamics: Sync {
+    /// States n.
+    fn n_states(&self) -> usize;
+    /// Inputs m.
+    fn n_inputs(&self) -> usize;
+    /// For k runs: `xs` holds k states of n (run after run), `us` k inputs of m; writes the k
+    /// derivatives (n each, run after run) into `dxs`.
+    ///
+    /// # Errors
+    /// Whatever the model reports.
+    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), ModelError>;
+}
+
+/// A point-wise plant as a batch plant, run by run.
+pub(crate) struct Pointwise<'a>(pub(crate) &'a dyn Dynamics);
+
+impl BatchDynamics for Pointwise<'_> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn n_inputs(&self) -> usize {
+        self.0.n_inputs()
+    }
+    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), ModelError> {
+        let (n, m) = (self.n_states(), self.n_inputs());
+        for ((x, u), dx) in xs.chunks_exact(n).zip(us.chunks_exact(m)).zip(dxs.chunks_exact_mut(n)) {
+            self.0.rhs(t, x, u, dx)?;
+        }
+        Ok(())
+    }
+}
+
+/// What a batch keeps of one run.
+#[derive(Clone, Debug)]
+pub struct BatchRun {
+    /// How the run ended.
+    pub status: SimStatus,
+    /// The last recorded state.
+    pub final_state: Vec<f64>,
+    /// max |xᵢ| over the recorded points, per state.
+    pub peak_state: Vec<f64>,
+    /// max |uⱼ| over the recorded points, per input.
+    pub peak_input: Vec<f64>,
+    /// Time p spent outside Ω, s.
+    pub time_outside_domain: f64,
+    /// The trajectory, when asked for.
+    pub response: Option<Response>,
+}
+
+/// [`crate::simulate_loop`] from every initial state of `x0s`, in parallel (rayon), in order.
+/// Without `keep_trajectories` a run keeps only its summary (no trajectory is stored).
+///
+/// # Errors
+/// The first error of any run (set-up errors are the same for every run).
+pub fn simulate_batch(
+    plant: &dyn Dynamics,
+    spec: &LoopSpec<'_>,
+    x0s: &[Vec<f64>],
+    settings: &LoopSettings,
+    keep_trajectories: bool,
+) -> Result<Vec<BatchRun>, SimError> {
+    use rayon::prelude::*;
+    let runs: Vec<Vec<BatchRun>> = x0s
+        .par_iter()
+        .map(|x0| run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(x0), settings, keep_trajectories))
+        .collect::<Result<_, _>>()?;
+    Ok(runs.into_iter().flatten().collect())
+}
+
+/// The runs from every initial state of `x0s` in lock step on one thread: at each RK4 stage
+/// `plant` is called once with the states of all runs still going (those that diverged or left
+/// Ω drop out). The results equal [`simulate_batch`]'s for the same plant evaluated point-wise.
+///
+/// # Errors
+/// As [`simulate_batch`].
+pub fn simulate_vectorized(
+    plant: &dyn BatchDynamics,
+    spec: &LoopSpec<'_>,
+    x0s: &[Vec<f64>],
+    settings: &LoopSettings,
+    keep_trajectories: bool,
+) -> Result<Vec<BatchRun>, SimError> {
+    run_lockstep(plant, spec, x0s, settings, keep_trajectories)
+}

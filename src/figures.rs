@@ -5,6 +5,7 @@
 //! drawn and [`write_figure`] says so.
 
 use crate::error::{Error, Result};
+use crate::studies::region::{Observed, RegionMap};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -117,8 +118,8 @@ where
     Ok(())
 }
 
-/// Writes `stem.png` and `stem.svg`; returns the files written.
-pub fn write_figure(stem: &Path, title: &str, panels: &[Panel<'_>], cols: usize, size: (u32, u32)) -> Result<Vec<PathBuf>> {
+/// Creates the figure's directory and checks that labels can be drawn.
+fn prepare(stem: &Path) -> Result<()> {
     if let Some(dir) = stem.parent() {
         std::fs::create_dir_all(dir).map_err(err)?;
     }
@@ -127,6 +128,12 @@ pub fn write_figure(stem: &Path, title: &str, panels: &[Panel<'_>], cols: usize,
             "no TrueType font for the figure labels: set TPKIT_FONT to a .ttf file or install fonts-dejavu-core (looked in {FONT_CANDIDATES:?})"
         )));
     }
+    Ok(())
+}
+
+/// Writes `stem.png` and `stem.svg`; returns the files written.
+pub fn write_figure(stem: &Path, title: &str, panels: &[Panel<'_>], cols: usize, size: (u32, u32)) -> Result<Vec<PathBuf>> {
+    prepare(stem)?;
     let svg = stem.with_extension("svg");
     draw(SVGBackend::new(&svg, size).into_drawing_area(), title, panels, cols)?;
     let png = stem.with_extension("png");
@@ -153,4 +160,85 @@ pub fn weighting_functions(tp: &TpModel, names: &[&str], title: &str, stem: &Pat
     let cols = if panels.len() > 1 { 2 } else { 1 };
     let rows = panels.len().div_ceil(cols) as u32;
     write_figure(stem, title, &panels, cols, (520 * cols as u32, 360 * rows + 40))
+}
+
+/// The colour and legend of each observed outcome of a stability map.
+fn outcome_style(o: Observed) -> (RGBColor, &'static str) {
+    match o {
+        Observed::Converged => (RGBColor(44, 160, 44), "converged"),
+        Observed::NotConverged => (RGBColor(255, 127, 14), "completed, not converged"),
+        Observed::LeftDomain => (RGBColor(148, 103, 189), "left Ω"),
+        Observed::Diverged => (RGBColor(214, 39, 40), "diverged"),
+    }
+}
+
+fn draw_region<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &RegionMap, labels: [&str; 2], title: &str) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let [xs, ys] = &map.values;
+    let pad = |v: &[f64]| {
+        let (lo, hi) = (v[0], v[v.len() - 1]);
+        let d = 0.04 * (hi - lo);
+        (lo - d)..(hi + d)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(pad(xs), pad(ys))
+        .map_err(err)?;
+    chart.configure_mesh().x_desc(labels[0]).y_desc(labels[1]).label_style(("sans-serif", 12)).draw().map_err(err)?;
+    let ny = ys.len();
+    for o in [Observed::Converged, Observed::NotConverged, Observed::LeftDomain, Observed::Diverged] {
+        let (color, label) = outcome_style(o);
+        let pts: Vec<(f64, f64)> = (0..map.observed.len()).filter(|&k| map.observed[k] == o).map(|k| (xs[k / ny], ys[k % ny])).collect();
+        if pts.is_empty() {
+            continue;
+        }
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .map_err(err)?
+            .label(label)
+            .legend(move |(x, y)| Circle::new((x + 8, y), 4, color.filled()));
+    }
+    if !map.certified_boundary.is_empty() {
+        chart
+            .draw_series(LineSeries::new(map.certified_boundary.iter().copied(), BLACK.stroke_width(2)))
+            .map_err(err)?
+            .label("boundary of the certified region")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+    }
+    let certified: Vec<(f64, f64)> = (0..map.observed.len()).filter(|&k| map.certified(k)).map(|k| (xs[k / ny], ys[k % ny])).collect();
+    if !certified.is_empty() {
+        chart
+            .draw_series(certified.iter().map(|&p| Circle::new(p, 7, BLACK.stroke_width(1))))
+            .map_err(err)?
+            .label("certified (inside the invariant ellipsoid)")
+            .legend(|(x, y)| Circle::new((x + 8, y), 7, BLACK.stroke_width(1)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The certified-against-observed stability map of a slice of initial states: one dot per
+/// initial state coloured by what the simulation showed, ringed when the certificate covers it.
+pub fn stability_region(map: &RegionMap, labels: [&str; 2], title: &str, stem: &Path) -> Result<Vec<PathBuf>> {
+    prepare(stem)?;
+    let size = (760, 620);
+    let svg = stem.with_extension("svg");
+    draw_region(SVGBackend::new(&svg, size).into_drawing_area(), map, labels, title)?;
+    let png = stem.with_extension("png");
+    draw_region(BitMapBackend::new(&png, size).into_drawing_area(), map, labels, title)?;
+    Ok(vec![png, svg])
 }

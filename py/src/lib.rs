@@ -29,6 +29,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyResponse>()?;
     m.add_class::<sim::PySignalMetrics>()?;
     m.add_class::<sim::PyPlant>()?;
+    m.add_class::<sim::PyRegionMap>()?;
     m.add_function(wrap_pyfunction!(convert::option_names, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform_samples, m)?)?;
@@ -41,6 +42,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::signal_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::stability_region, m)?)?;
     m.add_function(wrap_pyfunction!(sim::wing_plant, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_study, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_params, m)?)?;

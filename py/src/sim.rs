@@ -4,7 +4,7 @@
 use crate::convert::{nested, option, patched, rows, vector};
 use crate::core::PyTpModel;
 use crate::errors::{native, to_py, tpkit_error};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tpkit::sim::{AeroelasticWing, Response, Scheduling, SignModel, SimStatus, WingParams, WingPlant};
@@ -247,7 +247,6 @@ impl tpkit::sim::BatchDynamics for PyBatchDynamics {
         self.m
     }
     fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
-        use numpy::IntoPyArray;
         let (n, m) = (self.n, self.m);
         let k = us.len() / m;
         Python::attach(|py| {
@@ -263,40 +262,6 @@ impl tpkit::sim::BatchDynamics for PyBatchDynamics {
             }
             Ok(())
         })
-    }
-}
-
-/// The plant of a loop: evaluated run by run, or for all runs at once.
-pub enum AnyPlant<'a> {
-    /// f(t, x, u) per run.
-    Point(&'a dyn tpkit::sim::Dynamics),
-    /// f(t, X, U) for every run still going, once per RK4 stage.
-    Batch(&'a dyn tpkit::sim::BatchDynamics),
-}
-
-impl AnyPlant<'_> {
-    fn one(&self, spec: &tpkit::sim::LoopSpec<'_>, x0: &[f64], s: &tpkit::sim::LoopSettings) -> Result<Response, tpkit::sim::SimError> {
-        match self {
-            AnyPlant::Point(p) => tpkit::sim::simulate_loop(*p, spec, x0, s),
-            AnyPlant::Batch(p) => {
-                match tpkit::sim::simulate_vectorized(*p, spec, &[x0.to_vec()], s, true)?.pop().and_then(|r| r.response) {
-                    Some(r) => Ok(r),
-                    None => Err(tpkit::sim::SimError::Settings("the loop returned no response for its one run".into())),
-                }
-            }
-        }
-    }
-    fn many(
-        &self,
-        spec: &tpkit::sim::LoopSpec<'_>,
-        x0s: &[Vec<f64>],
-        s: &tpkit::sim::LoopSettings,
-        keep: bool,
-    ) -> Result<Vec<tpkit::sim::BatchRun>, tpkit::sim::SimError> {
-        match self {
-            AnyPlant::Point(p) => tpkit::sim::simulate_batch(*p, spec, x0s, s, keep),
-            AnyPlant::Batch(p) => tpkit::sim::simulate_vectorized(*p, spec, x0s, s, keep),
-        }
     }
 }
 
@@ -353,7 +318,7 @@ fn with_loop<R: Send>(
     py: Python<'_>,
     tp: &PyTpModel,
     args: LoopArgs<'_>,
-    body: impl FnOnce(AnyPlant<'_>, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> Result<R, tpkit::sim::SimError> + Send,
+    body: impl FnOnce(tpkit::sim::LoopPlant<'_>, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> tpkit::Result<R> + Send,
 ) -> PyResult<R> {
     use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule};
     let gains = tpkit::core::Gains::from_rows(&nested(&args.f), &nested(&args.k)).map_err(|e| to_py(py, e.into()))?;
@@ -405,7 +370,7 @@ fn with_loop<R: Send>(
     }
     if let Ok(p) = plant.cast::<PyPlant>() {
         let w = p.get().wing.clone();
-        native(py, || Ok(body(AnyPlant::Point(&w), &spec, &settings)?))
+        native(py, || body(tpkit::sim::LoopPlant::PointWise(&w), &spec, &settings))
     } else if plant.extract::<String>().is_ok_and(|s| s == "qlpv") {
         let handle = tp.model.as_ref().ok_or_else(|| {
             tpkit_error(
@@ -416,13 +381,13 @@ fn with_loop<R: Send>(
         })?;
         let model = handle.as_model();
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
-        native(py, || Ok(body(AnyPlant::Point(&qp), &spec, &settings)?))
+        native(py, || body(tpkit::sim::LoopPlant::PointWise(&qp), &spec, &settings))
     } else if plant.is_callable() && args.vectorized {
         let dynamics = PyBatchDynamics { func: plant.unbind(), n, m };
-        native(py, || Ok(body(AnyPlant::Batch(&dynamics), &spec, &settings)?))
+        native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else if plant.is_callable() {
         let dynamics = PyDynamics { func: plant.unbind(), n, m };
-        native(py, || Ok(body(AnyPlant::Batch(&dynamics), &spec, &settings)?))
+        native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else {
         Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))
     }
@@ -431,7 +396,7 @@ fn with_loop<R: Send>(
 /// The generic closed loop (see `tpkit.simulate`).
 #[pyfunction]
 pub fn simulate(py: Python<'_>, tp: PyRef<'_, PyTpModel>, x0: Vec<f64>, args: LoopArgs<'_>) -> PyResult<PyResponse> {
-    with_loop(py, &tp, args, |plant, spec, settings| plant.one(spec, &x0, settings)).map(PyResponse)
+    with_loop(py, &tp, args, |plant, spec, settings| Ok(plant.simulate(spec, &x0, settings)?)).map(PyResponse)
 }
 
 /// One run of a batch: (status, stopped at, final state, peak |x| per state, peak |u| per input,
@@ -447,7 +412,7 @@ pub fn simulate_batch(
     keep_trajectories: bool,
     args: LoopArgs<'_>,
 ) -> PyResult<Vec<BatchTuple>> {
-    let runs = with_loop(py, &tp, args, |plant, spec, settings| plant.many(spec, &x0s, settings, keep_trajectories))?;
+    let runs = with_loop(py, &tp, args, |plant, spec, settings| Ok(plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?))?;
     Ok(runs
         .into_iter()
         .map(|b| {
@@ -462,4 +427,100 @@ pub fn simulate_batch(
             )
         })
         .collect())
+}
+
+/// The certified-against-observed map of a slice of initial states (see `tpkit.stability_region`).
+#[pyclass(name = "RegionMap", module = "tpkit._tpkit", frozen)]
+pub struct PyRegionMap(tpkit::studies::region::RegionMap);
+
+#[pymethods]
+impl PyRegionMap {
+    /// The state index of each slice axis.
+    #[getter]
+    fn states(&self) -> (usize, usize) {
+        (self.0.axes[0].state, self.0.axes[1].state)
+    }
+    /// The values along axis 0 (n0,).
+    #[getter]
+    fn values0<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.values[0])
+    }
+    /// The values along axis 1 (n1,).
+    #[getter]
+    fn values1<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.values[1])
+    }
+    /// The observed outcome per point, axis 1 fastest (n0 · n1,).
+    #[getter]
+    fn observed(&self) -> Vec<&'static str> {
+        use tpkit::core::OptionName;
+        self.0.observed.iter().map(|o| o.name()).collect()
+    }
+    /// zᵀX⁻¹z per point (NaN without a certificate).
+    #[getter]
+    fn level<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.level.iter().map(|l| l.unwrap_or(f64::NAN)).collect::<Vec<_>>())
+    }
+    /// Time p spent outside Omega per point, s.
+    #[getter]
+    fn time_outside_domain<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector(py, &self.0.time_outside_domain)
+    }
+    /// The certificate's status name.
+    #[getter]
+    fn certificate(&self) -> &'static str {
+        self.0.certificate.name()
+    }
+    /// The certificate's X (2n, 2n) over z = (x, x - x_hat).
+    #[getter]
+    fn certificate_matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        crate::convert::mat(py, &self.0.certificate_matrix)
+    }
+    /// The largest t with X >= t R.
+    #[getter]
+    fn reference_scale(&self) -> f64 {
+        self.0.reference_scale
+    }
+    /// The certified share of the slice's corners.
+    #[getter]
+    fn corner_scale(&self) -> f64 {
+        self.0.corner_scale
+    }
+    /// The certified boundary on the slice (k, 2); empty when not a quadratic form.
+    #[getter]
+    fn boundary<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let b = &self.0.certified_boundary;
+        numpy::ndarray::Array2::from_shape_fn((b.len(), 2), |(i, j)| if j == 0 { b[i].0 } else { b[i].1 }).into_pyarray(py)
+    }
+    /// (points, certified, converged, certified but not converged).
+    #[getter]
+    fn counts(&self) -> (usize, usize, usize, usize) {
+        let c = self.0.counts;
+        (c.points, c.certified, c.converged, c.certified_not_converged)
+    }
+}
+
+/// One slice axis from Python: (state, lo, hi, points).
+type AxisTuple = (usize, f64, f64, usize);
+
+/// The certified and observed stability region over a slice (see `tpkit.stability_region`).
+#[pyfunction]
+#[pyo3(signature = (tp, axes, base, convergence, decay_rate, args))]
+pub fn stability_region(
+    py: Python<'_>,
+    tp: PyRef<'_, PyTpModel>,
+    axes: [AxisTuple; 2],
+    base: Option<Vec<f64>>,
+    convergence: f64,
+    decay_rate: f64,
+    args: LoopArgs<'_>,
+) -> PyResult<PyRegionMap> {
+    use tpkit::studies::region::{RegionSettings, SliceAxis, stability_region};
+    let settings = RegionSettings {
+        axes: axes.map(|(state, lo, hi, points)| SliceAxis { state, range: (lo, hi), points }),
+        base,
+        convergence,
+        invariant: tpkit::lmi::InvariantSettings { decay_rate, ..Default::default() },
+    };
+    with_loop(py, &tp, args, |plant, spec, ls| stability_region(plant, spec, ls, &settings)).map(PyRegionMap)
 }

@@ -18,7 +18,8 @@ LITERALS = {
     "observer_objective": options.ObserverObjective, "design": options.DesignKind, "method": options.SearchMethod,
     "scheduling": options.Scheduling, "sign": options.SignModel,
 }
-ENUMS = {"lmi_status": tpkit.LmiStatus, "search_outcome": tpkit.SearchOutcome, "sim_status": tpkit.SimStatus}
+ENUMS = {"lmi_status": tpkit.LmiStatus, "search_outcome": tpkit.SearchOutcome, "sim_status": tpkit.SimStatus,
+         "observed": tpkit.Observed}
 
 
 def test_every_option_and_status_is_spelt_as_rust_spells_it():

@@ -15,7 +15,7 @@ OPTIONS = {"objective", "observer_objective", "design", "method", "mask", "sched
 
 
 # Where a name is data, not an option: the design a simulation runs.
-DATA = {"tpkit.simulate": {"design"}, "tpkit.simulate_batch": {"design"}}
+DATA = {"tpkit.simulate": {"design"}, "tpkit.simulate_batch": {"design"}, "tpkit.stability_region": {"design"}}
 
 
 def documented(func):

@@ -1,8 +1,10 @@
 //! The paper's studies, end to end: the aeroelastic wing ([`wing`], paper §5: transformation,
-//! hull, Theorem 1, closed loop, figures), the friction models' TP forms ([`friction`], §4), and
-//! worked systems beyond the paper ([`systems`]: the pendulum on a cart, TORA).
+//! hull, Theorem 1, closed loop, figures), the friction models' TP forms ([`friction`], §4),
+//! worked systems beyond the paper ([`systems`]: the pendulum on a cart, TORA), and the certified
+//! against the observed stability region of a design over a slice of initial states ([`region`]).
 //! Re-exported at the crate root as `tpkit::study` and `tpkit::friction`.
 
 pub mod friction;
+pub mod region;
 pub mod systems;
 pub mod wing;

@@ -26,6 +26,7 @@ compile_error!("tp-lmi: enable one LAPACK provider, `faer-lapack` (the default) 
 pub mod certificate;
 pub mod error;
 pub mod expr;
+pub mod invariant;
 pub mod problem;
 pub mod scaling;
 pub mod search;
@@ -37,6 +38,7 @@ pub mod theorems;
 pub use certificate::certified_decay_rate;
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
+pub use invariant::{InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid};
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
 pub use scaling::{Scaling, StateScaling};
 pub use search::{

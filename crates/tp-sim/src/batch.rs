@@ -93,3 +93,44 @@ pub fn simulate_vectorized(
 ) -> Result<Vec<BatchRun>, SimError> {
     run_lockstep(plant, spec, x0s, settings, keep_trajectories)
 }
+
+/// A plant of the loop, evaluated run by run or for a whole batch at once.
+#[derive(Clone, Copy)]
+pub enum LoopPlant<'a> {
+    /// f(t, x, u) per run; batches run in parallel.
+    PointWise(&'a dyn Dynamics),
+    /// f(t, X, U) for every run still going, once per RK4 stage; batches run in lock step.
+    Vectorized(&'a dyn BatchDynamics),
+}
+
+impl LoopPlant<'_> {
+    /// One run from `x0` ([`crate::simulate_loop`], or a lock-step batch of one).
+    ///
+    /// # Errors
+    /// As [`crate::simulate_loop`].
+    pub fn simulate(&self, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
+        match self {
+            LoopPlant::PointWise(p) => crate::simulate_loop(*p, spec, x0, settings),
+            LoopPlant::Vectorized(p) => match run_lockstep(*p, spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
+                Some(BatchRun { response: Some(r), .. }) => Ok(r),
+                _ => Err(SimError::Settings("the loop returned no response for its one run".into())),
+            },
+        }
+    }
+    /// Runs from every initial state of `x0s` ([`simulate_batch`] or [`simulate_vectorized`]).
+    ///
+    /// # Errors
+    /// As [`simulate_batch`].
+    pub fn simulate_batch(
+        &self,
+        spec: &LoopSpec<'_>,
+        x0s: &[Vec<f64>],
+        settings: &LoopSettings,
+        keep_trajectories: bool,
+    ) -> Result<Vec<BatchRun>, SimError> {
+        match self {
+            LoopPlant::PointWise(p) => simulate_batch(*p, spec, x0s, settings, keep_trajectories),
+            LoopPlant::Vectorized(p) => simulate_vectorized(*p, spec, x0s, settings, keep_trajectories),
+        }
+    }
+}

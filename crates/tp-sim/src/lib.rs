@@ -19,7 +19,7 @@ pub mod observer_loop;
 pub mod response;
 pub mod rk4;
 
-pub use batch::{BatchDynamics, BatchRun, simulate_batch, simulate_vectorized};
+pub use batch::{BatchDynamics, BatchRun, LoopPlant, simulate_batch, simulate_vectorized};
 pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
 pub use control::{ExactScheduler, Scheduling, TpScheduler, VertexWeights};
 pub use error::SimError;

@@ -578,9 +578,9 @@ pub(crate) fn run_lockstep(
 /// and errors the plant or a user's function reports. Divergence is **not** an error: the
 /// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
 pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
-    match run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop().and_then(|r| r.response) {
-        Some(r) => Ok(r),
-        None => Err(SimError::Settings("the loop returned no response for its one run".into())),
+    match run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
+        Some(BatchRun { response: Some(r), .. }) => Ok(r),
+        _ => Err(SimError::Settings("the loop returned no response for its one run".into())),
     }
 }
 

@@ -16,9 +16,9 @@ from .interop import to_control
 from .io import load
 from .lmi import (DecayRateSearch, DesignPart, Synthesis, VertexSystems, max_decay_rate, observer, output_feedback,
                   state_feedback, vertex_systems)
-from .options import LmiStatus, SearchOutcome, SimStatus
-from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, response_metrics, signal_metrics, simulate, simulate_batch,
-                  simulate_wing, wing_plant)
+from .options import LmiStatus, Observed, SearchOutcome, SimStatus
+from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, StabilityRegion, response_metrics, signal_metrics, simulate,
+                  simulate_batch, simulate_wing, stability_region, wing_plant)
 from .study import wing_study
 
 __all__ = [
@@ -26,6 +26,6 @@ __all__ = [
     "transform", "transform_samples", "hull", "hull_weights", "load",
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
     "max_decay_rate", "DecayRateSearch", "LmiStatus", "SearchOutcome", "SimStatus",
-    "simulate", "simulate_batch", "BatchResult", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
+    "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
     "to_control", "models", "lmi", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

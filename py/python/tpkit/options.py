@@ -90,7 +90,23 @@ class SimStatus(str, enum.Enum):
         return self.value
 
 
+class Observed(str, enum.Enum):
+    """What a simulation showed from one initial state of a stability map."""
+
+    CONVERGED = "converged"
+    """Completed, and the state came within the convergence band of 0."""
+    NOT_CONVERGED = "not_converged"
+    """Completed without converging (slow, or a limit cycle)."""
+    LEFT_DOMAIN = "left_domain"
+    """Stopped because p left Omega (only with ``stop_outside_domain``)."""
+    DIVERGED = "diverged"
+    """Diverged."""
+
+    def __str__(self) -> str:
+        return self.value
+
+
 __all__ = [
     "HullKind", "MaskSource", "Objective", "ObserverObjective", "DesignKind", "SearchMethod", "Scheduling", "SignModel",
-    "LmiStatus", "SearchOutcome", "SimStatus",
+    "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
 ]

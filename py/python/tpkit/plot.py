@@ -137,5 +137,48 @@ def response(resp, *, state_names=None, title: str | None = None):
     return fig
 
 
-__all__ = ["weights", "compare_weights", "response"]
+def stability_region(region, *, labels=None, title: str | None = None):
+    """A certified-against-observed stability map: one dot per initial state coloured by what
+    the simulation showed, ringed when certified, and the certified boundary.
 
+    Parameters
+    ----------
+    region : StabilityRegion
+        From :func:`tpkit.stability_region`.
+    labels : (str, str), optional
+        Axis labels (default x<i>(0)).
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import numpy as np
+
+    from .options import Observed
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    g0, g1 = np.meshgrid(region.values0, region.values1, indexing="ij")
+    colors = {Observed.CONVERGED: "tab:green", Observed.NOT_CONVERGED: "tab:orange", Observed.LEFT_DOMAIN: "tab:purple",
+              Observed.DIVERGED: "tab:red"}
+    for outcome, color in colors.items():
+        sel = region.observed == outcome
+        if sel.any():
+            ax.scatter(g0[sel], g1[sel], s=18, color=color, label=outcome.value.replace("_", " "))
+    if region.certified.any():
+        ax.scatter(g0[region.certified], g1[region.certified], s=70, facecolors="none", edgecolors="black", label="certified")
+    if len(region.boundary):
+        ax.plot(region.boundary[:, 0], region.boundary[:, 1], color="black", lw=1.5, label="certified boundary")
+    s0, s1 = region.states
+    lab = labels or (f"x{s0}(0)", f"x{s1}(0)")
+    ax.set_xlabel(lab[0])
+    ax.set_ylabel(lab[1])
+    ax.legend(loc="upper right", fontsize="small")
+    ax.set_title(title or f"certified ({region.counts['certified']}) vs observed ({region.counts['converged']} converged)")
+    fig.tight_layout()
+    return fig
+
+
+__all__ = ["weights", "compare_weights", "response", "stability_region"]

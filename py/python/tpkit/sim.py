@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import DomainError, InvalidInputError, ShapeError, SimulationError
-from .options import Scheduling, SignModel, SimStatus
+from .options import Observed, Scheduling, SignModel, SimStatus
 
 SignalMetrics = _tpkit.SignalMetrics
 
@@ -358,6 +358,139 @@ def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False
         responses=[ClosedLoopResponse._of(r[6]) for r in runs] if keep_trajectories else None)
 
 
+@dataclass
+class StabilityRegion:
+    """Certified against observed stability over a 2-D slice of initial states.
+
+    Arrays are indexed ``[i, j]`` for ``values0[i]``, ``values1[j]``.
+
+    Attributes
+    ----------
+    states : tuple of int
+        The state index of each axis.
+    values0, values1 : numpy.ndarray
+        The initial values along each axis.
+    observed : numpy.ndarray of Observed, shape (n0, n1)
+        What the simulation showed from each initial state.
+    level : numpy.ndarray, shape (n0, n1)
+        The certificate's z^T X^-1 z with z = (x, x - x_hat) at t = 0 (<= 1: certified; NaN
+        without a certificate).
+    certified : numpy.ndarray of bool, shape (n0, n1)
+        ``level <= 1``.
+    time_outside_domain : numpy.ndarray, shape (n0, n1)
+        Time p spent outside Omega, s.
+    certificate : LmiStatus
+        Whether the invariant ellipsoid was found.
+    certificate_matrix : numpy.ndarray, shape (2n, 2n)
+        Its X.
+    reference_scale : float
+        The largest t with X >= t R, R the reference shape the ellipsoid is enlarged along
+        (``tp_lmi::invariant``).
+    corner_scale : float
+        The largest beta for which beta times each corner of the slice is certified.
+    boundary : numpy.ndarray, shape (k, 2)
+        The certified set's boundary on the slice (empty unless the base state and the
+        observer's initial state are 0).
+    counts : dict
+        ``points``, ``certified``, ``converged`` and ``certified_not_converged`` (should be 0:
+        a certified state that does not converge means the TP model misses the plant).
+    """
+
+    states: tuple
+    values0: np.ndarray
+    values1: np.ndarray
+    observed: np.ndarray
+    level: np.ndarray
+    certified: np.ndarray
+    time_outside_domain: np.ndarray
+    certificate: "LmiStatus"
+    certificate_matrix: np.ndarray
+    reference_scale: float
+    corner_scale: float
+    boundary: np.ndarray
+    counts: dict
+
+    def plot(self, **kwargs):
+        """The map as a figure; see :func:`tpkit.plot.stability_region`."""
+        from .plot import stability_region
+
+        return stability_region(self, **kwargs)
+
+
+def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, base=None, convergence: float = 0.02,
+                     decay_rate: float = 0.0, **options) -> StabilityRegion:
+    """Which initial states of a 2-D slice the design provably stabilises, and which it does.
+
+    The certificate is the largest ellipsoid E = {z : z^T X^-1 z <= 1}, z = (x, x - x_hat),
+    invariant for every vertex pair of the observer-based loop under true-state scheduling and
+    inside Omega's faces (``tp_lmi::invariant``; Boyd et al. 1994, Sec. 5.2): from z(0) in E the
+    TP model stays exact and the loop converges. The observation is a batch of simulations of
+    ``plant`` (:func:`simulate_batch`) from every grid point of the slice.
+
+    Parameters
+    ----------
+    plant, model, design
+        As in :func:`simulate` (the schedule must be ``"true_state"``).
+    states : (int, int)
+        The state indices of the two axes.
+    ranges : ((float, float), (float, float))
+        The initial values' range along each axis.
+    points : int or (int, int)
+        Grid points per axis (>= 2).
+    base : array_like, optional
+        The initial state off the slice (default 0).
+    convergence : float
+        A completed run has converged when max|x(t_final)| <= convergence * max|x(0)|.
+    decay_rate : float
+        The decay rate V must have on E (0: invariance and convergence).
+    **options
+        Keyword options of :func:`simulate` (``t_final``, ``dt``, ``schedule_states``,
+        ``fixed_params``, ``x0_estimate``, ...).
+
+    Returns
+    -------
+    StabilityRegion
+
+    Raises
+    ------
+    InvalidInputError
+        For a schedule the certificate does not cover, or bad slice settings.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> # x0' = x1, x1' = -(1 + p/2) x0 - x1 + u, scheduled on p = x0 in [-1, 1].
+    >>> tp = tpkit.transform(lambda p: [[0, 1, 0], [-1 - 0.5 * p[0], -1, 1]], [(-1, 1)], 21).hull("cno")
+    >>> design = tpkit.output_feedback(*tpkit.vertex_systems(tp, 2, 1, C=[[1.0, 0.0]]), 1.0, 3.0, model=tp)
+    >>> r = tpkit.stability_region("qlpv", tp, design, ranges=[(-2, 2), (-2, 2)], points=5, t_final=5.0, dt=1e-2)
+    >>> r.certificate, r.counts["certified_not_converged"], bool(r.certified[2, 2]), bool(r.certified[0, 0])
+    (<LmiStatus.SOLVED: 'Solved'>, 0, True, False)
+    """
+    n0, n1 = (points, points) if np.isscalar(points) else points
+    (a0, b0), (a1, b1) = ranges
+    axes = [(int(states[0]), float(a0), float(b0), int(n0)), (int(states[1]), float(a1), float(b1), int(n1))]
+    defaults = {k: p.default for k, p in inspect.signature(simulate).parameters.items() if p.kind is p.KEYWORD_ONLY and k != "x0"}
+    unknown = set(options) - set(defaults)
+    if unknown:
+        raise TypeError(f"stability_region got unexpected options {sorted(unknown)}")
+    args = _loop_args(plant, model, design, **{**defaults, **options})
+    b = None if base is None else [float(v) for v in np.asarray(base, dtype=float).ravel()]
+    m = _tpkit.stability_region(model._native, axes, b, float(convergence), float(decay_rate), args)
+    shape = (len(m.values0), len(m.values1))
+    level = m.level.reshape(shape)
+    from .options import LmiStatus
+
+    points_, certified, converged, bad = m.counts
+    return StabilityRegion(
+        states=m.states, values0=m.values0, values1=m.values1,
+        observed=np.array([Observed(o) for o in m.observed], dtype=object).reshape(shape), level=level,
+        certified=np.nan_to_num(level, nan=np.inf) <= 1.0, time_outside_domain=m.time_outside_domain.reshape(shape),
+        certificate=LmiStatus(m.certificate), certificate_matrix=m.certificate_matrix, reference_scale=m.reference_scale,
+        corner_scale=m.corner_scale,
+        boundary=m.boundary,
+        counts={"points": points_, "certified": certified, "converged": converged, "certified_not_converged": bad})
+
+
 def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 0.0), t_final: float = 5.0,
                   dt: float = 1e-4, scheduling: Scheduling = "true_state", plant_sign: SignModel = "smooth",
                   x0_estimate=None, record_every: int = 10, params: dict | None = None,
@@ -475,4 +608,5 @@ def response_metrics(resp: ClosedLoopResponse, *, settling_band: float = 0.02) -
 
 
 __all__ = ["ClosedLoopResponse", "SignalMetrics", "Plant", "wing_plant", "simulate", "simulate_batch", "BatchResult",
+           "stability_region", "StabilityRegion",
            "simulate_wing", "signal_metrics", "response_metrics"]

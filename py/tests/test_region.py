@@ -1,0 +1,88 @@
+"""The certified-against-observed stability map: the certificate checked with numpy on its own
+terms (every vertex-pair decrease block, the faces, the level), its optimum against cvxpy, and
+the map's outcomes against single simulations."""
+import numpy as np
+import pytest
+
+import tpkit
+
+RATE_MARGIN = 2.5e-4  # tp_lmi::theorems::default_rate_margin(0)
+
+
+def loop_matrices(A, B, C, F, K):
+    """M_rs = [[A_r - B_r F_s, B_r F_s], [0, A_r - K_s C_r]] of the (x, e) loop."""
+    R, n = A.shape[0], A.shape[1]
+    M = np.zeros((R, R, 2 * n, 2 * n))
+    for r in range(R):
+        for s in range(R):
+            bf, kc = B[r] @ F[s], K[s] @ C[r]
+            M[r, s] = np.block([[A[r] - bf, bf], [np.zeros((n, n)), A[r] - kc]])
+    return M
+
+
+def decrease_blocks(M):
+    R = M.shape[0]
+    for r in range(R):
+        for s in range(r, R):
+            yield (M[r, r], 2.0) if r == s else (M[r, s] + M[s, r], 4.0)
+
+
+def test_the_wing_certificate_holds_on_its_own_terms(wing_cno, wing_design):
+    A, B, C, s = wing_design
+    plant = tpkit.wing_plant(20.0, model=wing_cno)
+    opts = dict(t_final=2.0, dt=5e-4, schedule_states=(1, 2, 3), fixed_params={0: 20.0}, C=np.eye(2, 4))
+    r = tpkit.stability_region(plant, wing_cno, s, states=(0, 1), ranges=((-0.05, 0.05), (-1.2, 1.2)), points=7, **opts)
+    assert r.certificate is tpkit.LmiStatus.SOLVED
+    assert r.counts["certified"] >= 1 and r.counts["certified_not_converged"] == 0
+    X = r.certificate_matrix
+    assert np.linalg.eigvalsh(X).min() > 0
+    for S, k in decrease_blocks(loop_matrices(A, B, C, s.controller.gains, s.observer.gains)):
+        G = S @ X + X @ S.T
+        assert np.linalg.eigvalsh(G).max() < 0, k
+    for i, b in ((1, 0.1), (2, 2.5), (3, 2.5)):  # the faces of alpha, hdot, alphadot
+        assert X[i, i] <= b * b * (1 + 1e-9)
+    for i, h in enumerate(r.values0):
+        for j, a in enumerate(r.values1):
+            z = np.array([h, a, 0, 0, h, a, 0, 0])
+            np.testing.assert_allclose(r.level[i, j], z @ np.linalg.solve(X, z), rtol=1e-7, atol=1e-12)
+    # The observed outcomes are those of single runs.
+    i, j = 3, 6
+    one = tpkit.simulate(plant, wing_cno, s, x0=[r.values0[i], r.values1[j], 0, 0], **opts)
+    assert (r.observed[i, j] is tpkit.Observed.DIVERGED) == (one.status is tpkit.SimStatus.DIVERGED)
+    with pytest.raises(tpkit.InvalidInputError, match="true state"):
+        tpkit.stability_region(plant, wing_cno, s, ranges=((-0.05, 0.05), (-1, 1)), points=3, scheduling="estimated",
+                               **{**opts, "t_final": 0.01})
+
+
+def test_the_certificate_is_the_optimum_cvxpy_finds():
+    cp = pytest.importorskip("cvxpy")
+    tp = tpkit.transform(lambda p: [[0, 1, 0], [-1 - 0.5 * p[0], -1, 1]], [(-1, 1)], 21).hull("cno")
+    A, B, C = tpkit.vertex_systems(tp, 2, 1, C=[[1.0, 0.0]])
+    d = tpkit.output_feedback(A, B, C, 1.0, 3.0, model=tp)
+    ranges = ((-2.0, 2.0), (-1.0, 1.0))
+    r = tpkit.stability_region("qlpv", tp, d, ranges=ranges, points=3, t_final=1.0, dt=1e-2)
+    assert r.certificate is tpkit.LmiStatus.SOLVED
+    # The same problem written out (tp_lmi::invariant): max t, X >= t R, decrease at the rate
+    # margin, the face |x0| <= 1, R from the slice's four corners (observer from 0: z = (x, x)).
+    corners = [np.array([a, b, a, b]) for a in ranges[0] for b in ranges[1]]
+    rr = np.array([2.0, 1.0])  # max |v_i| per state
+    R = sum(np.outer(v, v) for v in corners) / 4 + 1e-2 * np.diag(np.concatenate([rr, rr]) ** 2)
+    X, t = cp.Variable((4, 4), symmetric=True), cp.Variable()
+    cons = [X >> t * R, X[0, 0] <= 1.0]
+    for S, k in decrease_blocks(loop_matrices(A, B, C, d.controller.gains, d.observer.gains)):
+        G = S @ X + X @ S.T + k * RATE_MARGIN * X
+        cons.append((G + G.T) / 2 << 0)
+    cp.Problem(cp.Maximize(t), cons).solve(solver="CLARABEL")
+    np.testing.assert_allclose(r.reference_scale, t.value, rtol=1e-4)
+
+
+def test_the_stability_region_example_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "stability_region.py"
+    out = subprocess.run([sys.executable, str(script), "--points", "3", "--grid", "14"], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "certificate Solved" in out.stdout and "'certified_not_converged': 0" in out.stdout, out.stdout

@@ -1,0 +1,133 @@
+//! The certified-against-observed stability map on the wing: the certificate is sound (every
+//! certified initial state converges, and V = zᵀX⁻¹z never grows along a loop whose plant is the
+//! TP model itself), its boundary lies at level 1, and bad settings are errors.
+
+#[allow(dead_code)]
+mod common;
+
+use faer::Mat;
+use tpkit::lmi::{InvariantSettings, LmiStatus};
+use tpkit::sim::{Dynamics, LoopPlant, LoopSettings, LoopSpec, Schedule, TpScheduler, VertexWeights, WingPlant};
+use tpkit::studies::region::{Observed, RegionSettings, SliceAxis, certified_scale, stability_region};
+
+fn wing_c() -> Mat<f64> {
+    let c = tpkit::sim::AeroelasticWing::c_matrix();
+    Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j])
+}
+
+fn slice(points: usize) -> RegionSettings {
+    RegionSettings {
+        axes: [SliceAxis { state: 0, range: (-0.05, 0.05), points }, SliceAxis { state: 1, range: (-1.2, 1.2), points }],
+        base: None,
+        convergence: 0.02,
+        invariant: InvariantSettings::default(),
+    }
+}
+
+/// The TP model itself as the plant: ẋ = Σ_r w_r(p) [A_r B_r] [x; u], p = (U, α, ḣ, α̇).
+struct TpPlant {
+    vertices: Vec<Mat<f64>>,
+    scheduler: std::sync::Mutex<TpScheduler>,
+    speed: f64,
+}
+
+impl Dynamics for TpPlant {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        let mut w = vec![0.0; self.vertices.len()];
+        self.scheduler.lock().unwrap().vertex_weights(&[self.speed, x[1], x[2], x[3]], &mut w);
+        for (i, d) in dx.iter_mut().enumerate() {
+            *d = w.iter().zip(&self.vertices).map(|(wr, v)| wr * ((0..4).map(|j| v[(i, j)] * x[j]).sum::<f64>() + v[(i, 4)] * u[0])).sum();
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn the_certified_region_is_sound_and_inside_the_observed_one() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let ls = LoopSettings { t_final: 3.0, dt: 2e-4, record_every: 50, ..Default::default() };
+    let map = stability_region(LoopPlant::PointWise(&plant), &spec, &ls, &slice(11)).unwrap();
+    assert_eq!(map.certificate, LmiStatus::Solved);
+    let c = map.counts;
+    assert_eq!(c.points, 121);
+    assert!(c.certified >= 3, "{c:?}");
+    assert_eq!(c.certified_not_converged, 0, "{c:?}");
+    // The observed region is far larger than the certified one, and not everything converges
+    // (|α(0)| = 1.2 rad diverges).
+    assert!(c.converged > 2 * c.certified && c.converged < c.points, "{c:?}");
+    assert!(map.observed.contains(&Observed::Diverged));
+    // The boundary is at level 1 and encloses the certified points.
+    assert!(map.certified_boundary.len() > 100);
+    let (lo, hi) = (0..map.observed.len()).filter(|&k| map.certified(k)).fold((f64::INFINITY, 0.0f64), |(lo, hi), k| {
+        let h = map.values[0][k / 11].abs();
+        (lo.min(h), hi.max(h))
+    });
+    let reach = map.certified_boundary.iter().fold(0.0f64, |m, p| m.max(p.0.abs()));
+    assert!(lo == 0.0 && hi <= reach, "{hi} {reach}");
+
+    // V = zᵀX⁻¹z along a run of the TP model itself from a certified state on the boundary's
+    // inside: never grows (up to rounding) and ends near 0.
+    let (status, beta) = certified_scale(&spec, &[0.01, 0.1, 0.0, 0.0], None, &InvariantSettings::default()).unwrap();
+    assert_eq!(status, LmiStatus::Solved);
+    assert!(beta > 0.05 && beta < 5.0, "{beta}");
+    let faces = tpkit::studies::region::state_faces(&spec, 4).unwrap();
+    let sys = tpkit::lmi::PolytopicSystem::from_tp(&art.model, 4, 1, Some(&wing_c())).unwrap();
+    let paper = [0.01, 0.1, 0.0, 0.0];
+    let z0: Vec<f64> = paper.iter().chain(paper.iter()).copied().collect();
+    let e = tpkit::lmi::invariant_ellipsoid(&sys, &gains, &faces, &[z0], &InvariantSettings::default()).unwrap();
+    assert_eq!(e.scale, beta);
+    let x0 = paper.map(|v| 0.99 * beta * v);
+    assert!((e.level(&x0, &[0.0; 4]).unwrap() - 0.99 * 0.99).abs() < 1e-9);
+    let tp_plant = TpPlant { vertices: art.model.vertices(), scheduler: TpScheduler::new(&art.model).into(), speed: 20.0 };
+    let r =
+        tpkit::sim::simulate_loop(&tp_plant, &spec, &x0, &LoopSettings { t_final: 3.0, dt: 1e-3, record_every: 1, ..Default::default() })
+            .unwrap();
+    let levels: Vec<f64> = r.states.iter().zip(&r.estimates).map(|(x, xh)| e.level(x, xh).unwrap()).collect();
+    assert!(levels[0] < 1.0);
+    for w in levels.windows(2) {
+        assert!(w[1] <= w[0] * (1.0 + 1e-9) + 1e-14, "V grew: {} -> {}", w[0], w[1]);
+    }
+    assert!(*levels.last().unwrap() < 1e-3 * levels[0], "{:?}", levels.last());
+    assert_eq!(r.time_outside_domain, 0.0);
+}
+
+#[test]
+fn settings_the_certificate_cannot_cover_are_errors() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec =
+        |schedule| LoopSpec { model: &art.model, c: wing_c(), gains: &gains, schedule, saturation: None, disturbance: None, noise: None };
+    let ls = LoopSettings { t_final: 0.01, ..Default::default() };
+    let run = |spec: &LoopSpec<'_>, s: &RegionSettings| {
+        stability_region(LoopPlant::PointWise(&plant), spec, &ls, s).map(|_| ()).unwrap_err().to_string()
+    };
+    assert!(run(&spec(Schedule::Estimated(plant.schedule())), &slice(3)).contains("true state"));
+    let true_state = spec(Schedule::TrueState(plant.schedule()));
+    let mut same = slice(3);
+    same.axes[1].state = 0;
+    assert!(run(&true_state, &same).contains("both slice axes"));
+    let mut one = slice(3);
+    one.axes[0].points = 1;
+    assert!(run(&true_state, &one).contains("points"));
+    let mut bad = slice(3);
+    bad.base = Some(vec![0.0; 3]);
+    assert!(run(&true_state, &bad).contains("base state"));
+}

@@ -223,3 +223,53 @@ fn a_vectorised_plant_is_called_once_per_stage_and_gives_the_point_wise_runs() {
     assert_eq!(*sizes.last().unwrap(), 3);
     assert!(sizes.windows(2).all(|w| w[1] <= w[0]));
 }
+
+/// The wing with a biased sensor of its own: y = (h, α) + 0.01.
+struct BiasedWing(WingPlant);
+
+impl tpkit::sim::Dynamics for BiasedWing {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
+        self.0.rhs(t, x, u, dx)
+    }
+    fn output(&self, _t: f64, x: &[f64], y: &mut [f64]) -> Result<bool, tpkit::core::ModelError> {
+        y[0] = x[0] + 0.01;
+        y[1] = x[1] + 0.01;
+        Ok(true)
+    }
+}
+
+#[test]
+fn a_plants_own_output_is_measured_and_every_method_runs() {
+    use tpkit::sim::{Dynamics, Integrator};
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let s = LoopSettings { t_final: 0.3, ..Default::default() };
+    let x0 = [0.01, 0.1, 0.0, 0.0];
+    let biased = simulate_loop(&BiasedWing(plant.clone()), &wing_spec(&art.model, &gains, &plant), &x0, &s).unwrap();
+    let offset = LoopSpec {
+        noise: Some(Box::new(|_t, v: &mut [f64]| {
+            v.fill(0.01);
+            Ok(())
+        })),
+        ..wing_spec(&art.model, &gains, &plant)
+    };
+    let noisy = simulate_loop(&plant, &offset, &x0, &s).unwrap();
+    assert_eq!(biased.states, noisy.states);
+    assert_eq!(biased.outputs, noisy.outputs);
+    assert!(!plant.output(0.0, &x0, &mut [0.0; 2]).unwrap(), "the wing measures y = C x");
+    // Every method ends close to RK4 at this small step (the methods' orders are checked in
+    // py/tests/test_simulate.py against an exact LTI loop).
+    let rk4 = simulate_loop(&plant, &wing_spec(&art.model, &gains, &plant), &x0, &s).unwrap();
+    for m in [Integrator::Midpoint, Integrator::Heun, Integrator::Euler] {
+        let r = simulate_loop(&plant, &wing_spec(&art.model, &gains, &plant), &x0, &LoopSettings { integrator: m, ..s.clone() }).unwrap();
+        let err = r.states.last().unwrap().iter().zip(rk4.states.last().unwrap()).fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+        assert!(err < if m == Integrator::Euler { 1e-2 } else { 1e-5 }, "{m:?}: {err}");
+    }
+}

@@ -207,8 +207,11 @@ pub fn wing_plant(
 /// for the GIL).
 struct PyDynamics {
     func: Py<PyAny>,
+    /// h(t, x) -> y, when the plant has its own output.
+    output: Option<Py<PyAny>>,
     n: usize,
     m: usize,
+    q: usize,
 }
 
 impl tpkit::sim::BatchDynamics for PyDynamics {
@@ -229,14 +232,29 @@ impl tpkit::sim::BatchDynamics for PyDynamics {
             Ok(())
         })
     }
+    fn output_batch(&self, t: f64, xs: &[f64], ys: &mut [f64]) -> Result<bool, tpkit::core::ModelError> {
+        let Some(h) = &self.output else { return Ok(false) };
+        let (n, q) = (self.n, self.q);
+        Python::attach(|py| {
+            let h = h.bind(py);
+            for (x, y) in xs.chunks_exact(n).zip(ys.chunks_exact_mut(q)) {
+                let r = h.call1((t, vector(py, x))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+                crate::model::copy_result(py, r, &[q], y)?;
+            }
+            Ok(true)
+        })
+    }
 }
 
 /// A vectorised Python callable f(t, X, U) → dX with X (n, k), U (m, k) and dX (n, k), one
 /// column per run (scipy's `vectorized` convention), as a batch plant.
 struct PyBatchDynamics {
     func: Py<PyAny>,
+    /// h(t, X) -> Y with one column per run, when the plant has its own output.
+    output: Option<Py<PyAny>>,
     n: usize,
     m: usize,
+    q: usize,
 }
 
 impl tpkit::sim::BatchDynamics for PyBatchDynamics {
@@ -261,6 +279,23 @@ impl tpkit::sim::BatchDynamics for PyBatchDynamics {
                 }
             }
             Ok(())
+        })
+    }
+    fn output_batch(&self, t: f64, xs: &[f64], ys: &mut [f64]) -> Result<bool, tpkit::core::ModelError> {
+        let Some(h) = &self.output else { return Ok(false) };
+        let (n, q) = (self.n, self.q);
+        let k = xs.len() / n;
+        Python::attach(|py| {
+            let x = numpy::ndarray::Array2::from_shape_fn((n, k), |(i, j)| xs[j * n + i]).into_pyarray(py);
+            let r = h.bind(py).call1((t, x)).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
+            let mut by_output = vec![0.0; q * k];
+            crate::model::copy_result(py, r, &[q, k], &mut by_output)?;
+            for (j, y) in ys.chunks_exact_mut(q).enumerate() {
+                for (i, v) in y.iter_mut().enumerate() {
+                    *v = by_output[i * k + j];
+                }
+            }
+            Ok(true)
         })
     }
 }
@@ -311,6 +346,8 @@ pub struct LoopArgs<'py> {
     record_every: usize,
     divergence_bound: f64,
     vectorized: bool,
+    method: String,
+    output: Option<Bound<'py, PyAny>>,
 }
 
 /// Builds the plant, the loop and its settings from `args` and runs `body` on them natively.
@@ -363,11 +400,19 @@ fn with_loop<R: Send>(
         divergence_bound: args.divergence_bound,
         stop_outside_domain: args.stop_outside_domain,
         initial_estimate: args.x0_estimate,
+        integrator: option::<tpkit::sim::Integrator>(py, &args.method)?,
     };
     let plant = args.plant;
     if args.vectorized && !plant.is_callable() {
         return Err(tpkit_error(py, "InvalidInputError", "vectorized=True needs a plant callable f(t, X, U) -> dX"));
     }
+    if args.output.is_some() && !plant.is_callable() {
+        return Err(tpkit_error(py, "InvalidInputError", "output= needs a plant callable (a built-in plant measures y = C x)"));
+    }
+    let output = match args.output {
+        Some(h) if !h.is_callable() => return Err(tpkit_error(py, "InvalidInputError", "output must be a callable h(t, x) -> y")),
+        h => h.map(Bound::unbind),
+    };
     if let Ok(p) = plant.cast::<PyPlant>() {
         let w = p.get().wing.clone();
         native(py, || body(tpkit::sim::LoopPlant::PointWise(&w), &spec, &settings))
@@ -383,10 +428,10 @@ fn with_loop<R: Send>(
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
         native(py, || body(tpkit::sim::LoopPlant::PointWise(&qp), &spec, &settings))
     } else if plant.is_callable() && args.vectorized {
-        let dynamics = PyBatchDynamics { func: plant.unbind(), n, m };
+        let dynamics = PyBatchDynamics { func: plant.unbind(), output, n, m, q };
         native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else if plant.is_callable() {
-        let dynamics = PyDynamics { func: plant.unbind(), n, m };
+        let dynamics = PyDynamics { func: plant.unbind(), output, n, m, q };
         native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else {
         Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))

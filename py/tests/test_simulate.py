@@ -177,3 +177,51 @@ def test_to_iosystem_interconnected_with_the_plant_agrees_with_simulate(scalar):
     scale = np.abs(ours.states).max()
     assert np.abs(resp.states[0] - ours.states[:, 0]).max() < 1e-6 * scale
     assert np.abs(resp.states[1] - ours.estimates[:, 0]).max() < 1e-6 * scale
+
+
+def test_each_method_has_its_order_against_the_exact_lti_loop():
+    """On an LTI plant the loop is z' = M z: expm gives the exact answer, and halving dt must
+    cut each method's error by 2^order."""
+    from scipy.linalg import expm
+
+    tp = tpkit.transform(lambda p: [[0.0 * p[0], 1.0, 0.0], [-2.0, -0.5, 1.0]], [(-1, 1)], 5).hull("cno")
+    assert tp.ranks == [1]
+    A, B, C = tpkit.vertex_systems(tp, 2, 1, C=[[1.0, 0.0]])
+    d = tpkit.output_feedback(A, B, C, 0.5, 1.5, model=tp)
+    F, K = d.controller.gains[0], d.observer.gains[0]
+    M = np.block([[A[0], -B[0] @ F], [K @ C[0], A[0] - B[0] @ F - K @ C[0]]])  # (x, x_hat)
+    z0 = np.array([0.5, -0.2, 0.0, 0.0])
+    exact = expm(M * 2.0) @ z0
+
+    def lti(t, x, u):
+        return A[0] @ x + B[0] @ u
+
+    orders = {"euler": 1, "midpoint": 2, "heun": 2, "rk4": 4}
+    for method, p in orders.items():
+        err = []
+        for dt in (0.02, 0.01):
+            r = tpkit.simulate(lti, tp, d, x0=z0[:2], t_final=2.0, dt=dt, method=method, record_every=1)
+            err.append(np.abs(np.concatenate([r.states[-1], r.estimates[-1]]) - exact).max())
+        assert 2 ** p * 0.8 < err[0] / err[1] < 2 ** p * 1.25, (method, err)
+    with pytest.raises(tpkit.InvalidInputError, match="rk4"):
+        tpkit.simulate(lti, tp, d, x0=z0[:2], t_final=0.1, method="rk45")
+
+
+def test_a_plants_own_output_is_what_the_observer_measures(scalar):
+    tp, d = scalar
+    base = tpkit.simulate(plant, tp, d, x0=[0.5], t_final=1.0, dt=1e-3)
+    same = tpkit.simulate(plant, tp, d, x0=[0.5], t_final=1.0, dt=1e-3, output=lambda t, x: x)
+    np.testing.assert_array_equal(base.states, same.states)
+    # A sensor with an offset is the same loop as y = C x with a constant noise of that offset.
+    biased = tpkit.simulate(plant, tp, d, x0=[0.5], t_final=1.0, dt=1e-3, output=lambda t, x: x + 0.05)
+    noisy = tpkit.simulate(plant, tp, d, x0=[0.5], t_final=1.0, dt=1e-3, noise=[0.05])
+    np.testing.assert_allclose(biased.states, noisy.states, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(biased.outputs, noisy.outputs, rtol=0, atol=1e-15)
+    assert np.abs(biased.states - base.states).max() > 1e-3
+    # Vectorised: h(t, X) with one column per run.
+    x0s = [[0.5], [-0.3]]
+    vb = tpkit.simulate_batch(lambda t, X, U: (-1.0 + 0.5 * X) * X + U, tp, d, x0s, vectorized=True, t_final=1.0, dt=1e-3,
+                              output=lambda t, X: X + 0.05, keep_trajectories=True)
+    np.testing.assert_allclose(vb.responses[0].states, biased.states, rtol=0, atol=1e-15)
+    with pytest.raises(tpkit.InvalidInputError, match="output"):
+        tpkit.simulate("qlpv", tp, d, x0=[0.5], t_final=0.01, output=lambda t, x: x)

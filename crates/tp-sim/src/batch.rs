@@ -20,6 +20,14 @@ pub trait BatchDynamics: Sync {
     /// # Errors
     /// Whatever the model reports.
     fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), ModelError>;
+    /// The plant's own measured outputs of k runs (q each, run after run) into `ys`; returns
+    /// whether it has them. The default has none (see [`Dynamics::output`]).
+    ///
+    /// # Errors
+    /// Whatever the model reports.
+    fn output_batch(&self, _t: f64, _xs: &[f64], _ys: &mut [f64]) -> Result<bool, ModelError> {
+        Ok(false)
+    }
 }
 
 /// A point-wise plant as a batch plant, run by run.
@@ -38,6 +46,20 @@ impl BatchDynamics for Pointwise<'_> {
             self.0.rhs(t, x, u, dx)?;
         }
         Ok(())
+    }
+    fn output_batch(&self, t: f64, xs: &[f64], ys: &mut [f64]) -> Result<bool, ModelError> {
+        let n = self.n_states();
+        let k = xs.len() / n;
+        if k == 0 {
+            return Ok(false);
+        }
+        let q = ys.len() / k;
+        for (x, y) in xs.chunks_exact(n).zip(ys.chunks_exact_mut(q.max(1))) {
+            if !self.0.output(t, x, y)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
     }
 }
 

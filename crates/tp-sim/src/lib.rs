@@ -26,5 +26,7 @@ pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
 pub use models::friction::{Friction, LuGre, LuGreStatic};
 pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
-pub use observer_loop::{Dynamics, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_loop};
+pub use observer_loop::{
+    Dynamics, Integrator, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_loop,
+};
 pub use response::{Response, SimStatus};

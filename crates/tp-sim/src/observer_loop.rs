@@ -29,6 +29,15 @@ pub trait Dynamics: Sync {
     /// # Errors
     /// Whatever the model reports (for example an exception of a Python callable).
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), ModelError>;
+    /// The plant's own measured output y = h(t, x) (a nonlinear sensor, say), written into `y`
+    /// (q entries, q the observer's outputs); returns whether it has one. The default has none:
+    /// the loop measures y = C x with the C of its [`LoopSpec`] (which the observer always uses).
+    ///
+    /// # Errors
+    /// Whatever the model reports.
+    fn output(&self, _t: f64, _x: &[f64], _y: &mut [f64]) -> Result<bool, ModelError> {
+        Ok(false)
+    }
 }
 
 /// A scheduling parameter taken from a state or held constant.
@@ -138,11 +147,61 @@ pub struct LoopSettings {
     pub stop_outside_domain: bool,
     /// x̂(0); `None` = 0.
     pub initial_estimate: Option<Vec<f64>>,
+    /// The fixed-step method. Default RK4.
+    pub integrator: Integrator,
+}
+
+/// A fixed-step explicit Runge–Kutta method whose stages each use only the previous one
+/// (Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, §II.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Integrator {
+    /// The classic fourth-order method. (Default.)
+    #[default]
+    Rk4,
+    /// The explicit midpoint rule (second order).
+    Midpoint,
+    /// Heun's method (second order, the trapezoidal predictor–corrector).
+    Heun,
+    /// Forward Euler (first order).
+    Euler,
+}
+
+tp_core::option_names!(Integrator, "integrator", { "rk4" => Rk4, "midpoint" => Midpoint, "heun" => Heun, "euler" => Euler });
+
+impl Integrator {
+    /// Per stage: (time offset c, the previous stage's coefficient a), as fractions of the step.
+    fn stages(self) -> &'static [(f64, f64)] {
+        match self {
+            Integrator::Rk4 => &[(0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0)],
+            Integrator::Midpoint => &[(0.0, 0.0), (0.5, 0.5)],
+            Integrator::Heun => &[(0.0, 0.0), (1.0, 1.0)],
+            Integrator::Euler => &[(0.0, 0.0)],
+        }
+    }
+    /// z += h Σ b_s k_s.
+    fn advance(self, z: &mut [f64], k: &[Vec<f64>], h: f64) {
+        for (i, zi) in z.iter_mut().enumerate() {
+            *zi += match self {
+                Integrator::Rk4 => h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]),
+                Integrator::Midpoint => h * k[1][i],
+                Integrator::Heun => 0.5 * h * (k[0][i] + k[1][i]),
+                Integrator::Euler => h * k[0][i],
+            };
+        }
+    }
 }
 
 impl Default for LoopSettings {
     fn default() -> Self {
-        LoopSettings { dt: 1e-4, t_final: 5.0, record_every: 10, divergence_bound: 1e3, stop_outside_domain: false, initial_estimate: None }
+        LoopSettings {
+            dt: 1e-4,
+            t_final: 5.0,
+            record_every: 10,
+            divergence_bound: 1e3,
+            stop_outside_domain: false,
+            initial_estimate: None,
+            integrator: Integrator::Rk4,
+        }
     }
 }
 
@@ -236,19 +295,25 @@ impl Shared<'_, '_> {
         }
         Ok(inside)
     }
-    /// y = C x + v into `wk.y` (v the noise at this time, when there is noise).
-    fn measure(&self, wk: &mut Work, x: &[f64], noise: Option<&[f64]>) {
-        wk.y.iter_mut().for_each(|v| *v = 0.0);
-        mul_add(&self.c, self.n, x, &mut wk.y, 1.0);
+    /// y = h(x) + v into `wk.y`: h the plant's own output when it has one (`own`), else C x; v
+    /// the noise at this time, when there is noise.
+    fn measure(&self, wk: &mut Work, x: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>) {
+        match own {
+            Some(y) => wk.y.copy_from_slice(y),
+            None => {
+                wk.y.iter_mut().for_each(|v| *v = 0.0);
+                mul_add(&self.c, self.n, x, &mut wk.y, 1.0);
+            }
+        }
         if let Some(v) = noise {
             wk.y.iter_mut().zip(v).for_each(|(y, v)| *y += v);
         }
     }
     /// x̂' = A x̂ + B u + K (y − C x̂) with the blend and u of the last [`Shared::control`].
-    fn observer(&self, wk: &mut Work, z: &[f64], noise: Option<&[f64]>, dxh: &mut [f64]) {
+    fn observer(&self, wk: &mut Work, z: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>, dxh: &mut [f64]) {
         let (n, m) = (self.n, self.m);
         let (x, xh) = z.split_at(n);
-        self.measure(wk, x, noise);
+        self.measure(wk, x, own, noise);
         let (a, rest) = wk.blended.split_at(n * n);
         let (b, rest) = rest.split_at(n * m);
         let k = &rest[m * n..];
@@ -286,7 +351,7 @@ impl Peaks {
 /// One run of a lock-step batch: its state (x, x̂), RK4 stages, buffers and record.
 struct Run {
     z: Vec<f64>,
-    stages: [Vec<f64>; 4],
+    stages: Vec<Vec<f64>>,
     tmp: Vec<f64>,
     work: Work,
     sched: TpScheduler,
@@ -391,8 +456,33 @@ fn signal<'b>(f: Option<&SignalFn<'_>>, t: f64, buf: &'b mut [f64]) -> Result<Op
     }
 }
 
-/// RK4 stage k's (time offset, step fraction of the previous stage): the classic tableau.
-const STAGE: [(f64, f64); 4] = [(0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0)];
+/// Records one point of run `r` at time t (and its summary).
+fn record_point(
+    shared: &Shared<'_, '_>,
+    plant: &dyn BatchDynamics,
+    r: &mut Run,
+    t: f64,
+    noise: Option<&[f64]>,
+    y: &mut [f64],
+) -> Result<(), SimError> {
+    let n = shared.n;
+    shared.control(&mut r.work, &mut r.sched, t, &r.z).map_err(|e| model_error(t, e))?;
+    let own = plant.output_batch(t, &r.z[..n], y).map_err(|e| model_error(t, e))?;
+    shared.measure(&mut r.work, &r.z[..n], own.then_some(&*y), noise);
+    r.peaks.push(&r.z[..n], &r.work.u);
+    if let Some(resp) = &mut r.response {
+        resp.push(t, &r.z[..n], &r.z[n..], &r.work.u, &r.work.y);
+        resp.params.push(r.work.p.clone());
+        resp.weights.push(r.work.w.clone());
+    }
+    Ok(())
+}
+
+/// The status of a run whose (x, x̂) entry i is non-finite or beyond the bound.
+fn diverged(z: &[f64], i: usize, n: usize, t: f64, bound: f64) -> SimStatus {
+    let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
+    SimStatus::Diverged { time: t, reason: format!("{what} beyond the divergence bound {bound:.1e}") }
+}
 
 /// The loop from every initial state of `x0s` in lock step: at each RK4 stage the plant is
 /// called once for all runs still going (one call of a vectorised model per stage). Runs that
@@ -439,7 +529,7 @@ pub(crate) fn run_lockstep(
         .into_iter()
         .map(|z| Run {
             z,
-            stages: std::array::from_fn(|_| vec![0.0; 2 * n]),
+            stages: (0..s.integrator.stages().len()).map(|_| vec![0.0; 2 * n]).collect(),
             tmp: vec![0.0; 2 * n],
             work: Work {
                 p: vec![0.0; np],
@@ -462,37 +552,29 @@ pub(crate) fn run_lockstep(
     let mut active: Vec<usize> = (0..k).collect();
     let mut still = Vec::with_capacity(k);
     let time = |j: usize| if j >= steps { s.t_final } else { j as f64 * s.dt };
+    let mut ys = vec![0.0; k * q];
+    let mut bad: Vec<Option<usize>> = Vec::with_capacity(k);
     for step in 0..=steps {
         let t = time(step);
         if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
             return Err(SimError::Interrupted { time: t });
         }
         let recording = step % every == 0 || step == steps;
-        let mut noise_now = None;
-        still.clear();
-        for &j in &active {
-            let r = &mut runs[j];
-            let bad = (0..2 * n).find(|&i| !r.z[i].is_finite() || r.z[i].abs() > s.divergence_bound);
-            if recording || bad.is_some() {
-                if noise_now.is_none() {
-                    noise_now = Some(signal(spec.noise.as_deref(), t, &mut noise)?.map(<[f64]>::to_vec));
-                }
-                shared.control(&mut r.work, &mut r.sched, t, &r.z).map_err(|e| model_error(t, e))?;
-                shared.measure(&mut r.work, &r.z[..n], noise_now.as_ref().and_then(|v| v.as_deref()));
-                r.peaks.push(&r.z[..n], &r.work.u);
-                if let Some(resp) = &mut r.response {
-                    resp.push(t, &r.z[..n], &r.z[n..], &r.work.u, &r.work.y);
-                    resp.params.push(r.work.p.clone());
-                    resp.weights.push(r.work.w.clone());
+        bad.clear();
+        bad.extend(active.iter().map(|&j| (0..2 * n).find(|&i| !runs[j].z[i].is_finite() || runs[j].z[i].abs() > s.divergence_bound)));
+        if recording || bad.iter().any(Option::is_some) {
+            let v = signal(spec.noise.as_deref(), t, &mut noise)?;
+            for (&j, b) in active.iter().zip(&bad) {
+                if recording || b.is_some() {
+                    record_point(&shared, plant, &mut runs[j], t, v, &mut ys[..q])?;
                 }
             }
-            if let Some(i) = bad {
-                let z = &r.z;
-                let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
-                let reason = format!("{what} beyond the divergence bound {:.1e}", s.divergence_bound);
-                r.status = Some(SimStatus::Diverged { time: t, reason });
-            } else {
-                still.push(j);
+        }
+        still.clear();
+        for (&j, b) in active.iter().zip(&bad) {
+            match *b {
+                Some(i) => runs[j].status = Some(diverged(&runs[j].z, i, n, t, s.divergence_bound)),
+                None => still.push(j),
             }
         }
         std::mem::swap(&mut active, &mut still);
@@ -500,7 +582,7 @@ pub(crate) fn run_lockstep(
             break;
         }
         let h = time(step + 1) - t;
-        for (stage, &(c_t, c_z)) in STAGE.iter().enumerate() {
+        for (stage, &(c_t, c_z)) in s.integrator.stages().iter().enumerate() {
             let ts = t + c_t * h;
             let d = signal(spec.disturbance.as_deref(), ts, &mut dist)?;
             for (slot, &j) in active.iter().enumerate() {
@@ -529,12 +611,14 @@ pub(crate) fn run_lockstep(
             }
             let na = active.len();
             plant.rhs_batch(ts, &xs[..na * n], &us[..na * m], &mut dxs[..na * n]).map_err(|e| model_error(t, e))?;
+            let own = plant.output_batch(ts, &xs[..na * n], &mut ys[..na * q]).map_err(|e| model_error(t, e))?;
             let v = signal(spec.noise.as_deref(), ts, &mut noise)?;
             for (slot, &j) in active.iter().enumerate() {
                 let r = &mut runs[j];
                 let (dx, dxh) = r.stages[stage].split_at_mut(n);
                 dx.copy_from_slice(&dxs[slot * n..(slot + 1) * n]);
-                shared.observer(&mut r.work, if stage == 0 { &r.z } else { &r.tmp }, v, dxh);
+                let y = own.then(|| &ys[slot * q..(slot + 1) * q]);
+                shared.observer(&mut r.work, if stage == 0 { &r.z } else { &r.tmp }, y, v, dxh);
             }
             if stage == 0 {
                 // Runs that left Ω stop here (their stage-1 derivative was computed, as a
@@ -544,10 +628,7 @@ pub(crate) fn run_lockstep(
         }
         for &j in &active {
             let r = &mut runs[j];
-            let [k1, k2, k3, k4] = &r.stages;
-            for i in 0..2 * n {
-                r.z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            s.integrator.advance(&mut r.z, &r.stages, h);
         }
     }
     Ok(runs

@@ -25,6 +25,8 @@ SearchMethod = Literal["margin", "bisection"]
 """How the largest decay rate is searched."""
 Scheduling = Literal["true_state", "estimated"]
 """Which state schedules the controller and observer."""
+Integrator = Literal["rk4", "midpoint", "heun", "euler"]
+"""The fixed-step method of a closed-loop simulation."""
 SignModel = Literal["smooth", "true"]
 """The sign function of the plant's friction."""
 
@@ -108,5 +110,5 @@ class Observed(str, enum.Enum):
 
 __all__ = [
     "HullKind", "MaskSource", "Objective", "ObserverObjective", "DesignKind", "SearchMethod", "Scheduling", "SignModel",
-    "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
+    "Integrator", "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
 ]

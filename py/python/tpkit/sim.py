@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import DomainError, InvalidInputError, ShapeError, SimulationError
-from .options import Observed, Scheduling, SignModel, SimStatus
+from .options import Integrator, LmiStatus, Observed, Scheduling, SignModel, SimStatus
 
 SignalMetrics = _tpkit.SignalMetrics
 
@@ -165,7 +165,8 @@ def _sources(model, n_states: int, schedule_states, fixed_params):
 def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4, scheduling="true_state",
              schedule_states=None, fixed_params=None, C=None, x0_estimate=None, saturation=None, disturbance=None,
              noise=None, stop_outside_domain: bool = False, record_every: int = 10,
-             divergence_bound: float = 1e3, vectorized: bool = False) -> ClosedLoopResponse:
+             divergence_bound: float = 1e3, vectorized: bool = False, method: Integrator = "rk4",
+             output=None) -> ClosedLoopResponse:
     """RK4 simulation of a nonlinear plant under the observer-based TP controller of a design.
 
     ``u = sat(-F(p) x_hat)``, ``x_hat' = A(p) x_hat + B(p) u + K(p) (y - C x_hat)``,
@@ -211,6 +212,12 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         Keep every k-th step.
     divergence_bound : float
         Stop as diverged when any |x_i| or |x_hat_i| exceeds it.
+    method : {"rk4", "midpoint", "heun", "euler"}
+        The fixed-step method (orders 4, 2, 2, 1).
+    output : callable, optional
+        The plant's own measurement ``h(t, x) -> y`` (q entries; with ``vectorized=True``
+        ``h(t, X) -> Y`` with one column per run), e.g. a nonlinear sensor; the observer still
+        uses C. Default: y = C x.
     vectorized : bool
         Call ``plant`` as ``f(t, X, U)`` for many runs at once. It pays in
         :func:`simulate_batch`, where the runs advance in lock step and each RK4 stage makes one
@@ -241,12 +248,12 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
     args = _loop_args(plant, model, design, C=C, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=schedule_states,
                       fixed_params=fixed_params, x0_estimate=x0_estimate, saturation=saturation, disturbance=disturbance,
                       noise=noise, stop_outside_domain=stop_outside_domain, record_every=record_every,
-                      divergence_bound=divergence_bound, vectorized=vectorized)
+                      divergence_bound=divergence_bound, vectorized=vectorized, method=method, output=output)
     return ClosedLoopResponse._of(_tpkit.simulate(model._native, [float(v) for v in np.asarray(x0, dtype=float).ravel()], args))
 
 
 def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_states, fixed_params, x0_estimate, saturation,
-               disturbance, noise, stop_outside_domain, record_every, divergence_bound, vectorized) -> dict:
+               disturbance, noise, stop_outside_domain, record_every, divergence_bound, vectorized, method, output) -> dict:
     """The native loop's arguments, checked (the design against the model by fingerprint)."""
     bound = design.bind(model, C=C)
     F, K = bound.controller_gains, bound.observer_gains
@@ -268,7 +275,8 @@ def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_sta
         x0_estimate=None if x0_estimate is None else [float(v) for v in np.asarray(x0_estimate, dtype=float).ravel()],
         saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
         disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
-        record_every=int(record_every), divergence_bound=float(divergence_bound), vectorized=bool(vectorized))
+        record_every=int(record_every), divergence_bound=float(divergence_bound), vectorized=bool(vectorized),
+        method=str(method), output=output)
 
 
 @dataclass
@@ -403,7 +411,7 @@ class StabilityRegion:
     level: np.ndarray
     certified: np.ndarray
     time_outside_domain: np.ndarray
-    certificate: "LmiStatus"
+    certificate: LmiStatus
     certificate_matrix: np.ndarray
     reference_scale: float
     corner_scale: float
@@ -478,8 +486,6 @@ def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, 
     m = _tpkit.stability_region(model._native, axes, b, float(convergence), float(decay_rate), args)
     shape = (len(m.values0), len(m.values1))
     level = m.level.reshape(shape)
-    from .options import LmiStatus
-
     points_, certified, converged, bad = m.counts
     return StabilityRegion(
         states=m.states, values0=m.values0, values1=m.values1,

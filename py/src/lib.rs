@@ -8,6 +8,7 @@ mod core;
 mod errors;
 mod lmi;
 mod model;
+mod performance;
 mod sim;
 mod study;
 
@@ -36,6 +37,8 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(core::tp_model_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(core::hull_weights, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::synthesize, m)?)?;
+    m.add_function(wrap_pyfunction!(performance::performance, m)?)?;
+    m.add_class::<performance::PyPerformanceDesign>()?;
     m.add_function(wrap_pyfunction!(lmi::decay_search, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::save_design, m)?)?;

@@ -15,7 +15,8 @@ OPTIONS = {"objective", "observer_objective", "design", "method", "mask", "sched
 
 
 # Where a name is data, not an option: the design a simulation runs.
-DATA = {"tpkit.simulate": {"design"}, "tpkit.simulate_batch": {"design"}, "tpkit.stability_region": {"design"}}
+DATA = {"tpkit.simulate": {"design"}, "tpkit.simulate_batch": {"design"}, "tpkit.stability_region": {"design"},
+        "tpkit.hinf_observer_loop": {"design"}}
 
 
 def documented(func):

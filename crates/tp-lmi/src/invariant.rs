@@ -148,7 +148,7 @@ impl InvariantEllipsoid {
 }
 
 /// M_rs of the loop in (x, e) coordinates.
-fn loop_matrix(sys: &PolytopicSystem, gains: &Gains, r: usize, s: usize) -> Mat<f64> {
+pub(crate) fn loop_matrix(sys: &PolytopicSystem, gains: &Gains, r: usize, s: usize) -> Mat<f64> {
     let n = sys.nstates();
     let (a, b, c) = (sys.a(r), sys.b(r), sys.c(r));
     let bf = b * &gains.controller()[s];

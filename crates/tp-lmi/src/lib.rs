@@ -27,6 +27,7 @@ pub mod certificate;
 pub mod error;
 pub mod expr;
 pub mod invariant;
+pub mod performance;
 pub mod problem;
 pub mod scaling;
 pub mod search;
@@ -39,6 +40,9 @@ pub use certificate::certified_decay_rate;
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
 pub use invariant::{InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid};
+pub use performance::{
+    PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
+};
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
 pub use scaling::{Scaling, StateScaling};
 pub use search::{

@@ -8,7 +8,7 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 >>> tp.ranks
 [1]
 """
-from . import exceptions, interop, lmi, models, options, plot, sim
+from . import exceptions, interop, lmi, models, options, performance, plot, sim
 from ._tpkit import __version__
 from .core import AccuracyReport, HullDiagnostics, Model, TPModel, TransformReport, hull, hull_weights, transform, transform_samples
 from .exceptions import *  # noqa: F401,F403
@@ -17,6 +17,7 @@ from .io import load
 from .lmi import (DecayRateSearch, DesignPart, Synthesis, VertexSystems, max_decay_rate, observer, output_feedback,
                   state_feedback, vertex_systems)
 from .options import LmiStatus, Observed, SearchOutcome, SimStatus
+from .performance import PerformanceDesign, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback
 from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, StabilityRegion, response_metrics, signal_metrics, simulate,
                   simulate_batch, simulate_wing, stability_region, wing_plant)
 from .study import wing_study
@@ -26,6 +27,7 @@ __all__ = [
     "transform", "transform_samples", "hull", "hull_weights", "load",
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
     "max_decay_rate", "DecayRateSearch", "LmiStatus", "SearchOutcome", "SimStatus",
+    "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop", "PerformanceDesign",
     "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
-    "to_control", "models", "lmi", "sim", "interop", "options", "plot", "exceptions",
+    "to_control", "models", "lmi", "performance", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

@@ -15,6 +15,7 @@ __all__ = [
     "DesignPart",
     "HullDiagnostics",
     "Model",
+    "PerformanceDesign",
     "Plant",
     "RegionMap",
     "Response",
@@ -30,6 +31,7 @@ __all__ = [
     "hull_weights",
     "load",
     "option_names",
+    "performance",
     "save_design",
     "signal_metrics",
     "simulate",
@@ -308,6 +310,21 @@ class Plant:
     def speed(self) -> float: ...
 
 @final
+class PerformanceDesign:
+    @property
+    def status(self) -> str: ...
+    @property
+    def bound(self) -> Optional[float]: ...
+    @property
+    def gains(self) -> Optional[np.ndarray]: ...
+    @property
+    def x(self) -> Optional[np.ndarray]: ...
+    @property
+    def solver_status(self) -> str: ...
+    @property
+    def solve_time(self) -> float: ...
+
+@final
 class RegionMap:
     @property
     def states(self) -> tuple[int, int]: ...
@@ -366,6 +383,9 @@ def synthesize(a: np.ndarray, b: np.ndarray, c: np.ndarray, decay_rate: float, o
 def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, objective: str, initial_state_bound: Optional[float],
                  observer_objective: str, observer_factor: float, pairs: bool, tol: float, max_rate: float, method: str,
                  scaling_on: bool) -> tuple[DecaySearchReport, Optional[DesignPart], Optional[DesignPart]]: ...
+def performance(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, kind: str, bw: np.ndarray, cz: Optional[np.ndarray],
+                dzu: Optional[np.ndarray], dzw: Optional[np.ndarray], q: Optional[np.ndarray], r: Optional[np.ndarray],
+                f: Optional[np.ndarray], k: Optional[np.ndarray], pairs: bool, scaling_on: bool) -> PerformanceDesign: ...
 def fingerprint(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> str: ...
 def save_design(path: _Path, *, fingerprint: str, status: str, message: str, pairs: bool, controller: Optional[DesignPart],
                 observer: Optional[DesignPart], model: Optional[_ModelInfo], c: Optional[np.ndarray]) -> None: ...

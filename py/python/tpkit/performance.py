@@ -1,0 +1,245 @@
+"""How well, not only how fast: H-infinity (L2 gain) and H2 state feedback on vertex systems, and
+the L2 gain of a given controller or observer-based loop (``tp_lmi::performance``).
+
+The vertex systems get a disturbance input w and a performance output z::
+
+    xdot = A(p) x + B(p) u + Bw(p) w,    z = Cz(p) x + Dzu(p) u + Dzw(p) w,    u = -F(p) x
+
+each of ``Bw``, ``Cz``, ``Dzu``, ``Dzw`` one matrix (constant) or one per vertex. By default the
+disturbance enters with the input (``Bw = B``) and ``z = (x, u)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from . import _tpkit
+from .exceptions import ShapeError
+from .lmi import _output_stack, _stack
+from .options import LmiStatus
+
+
+@dataclass
+class PerformanceDesign:
+    """An H-infinity / H2 design or analysis.
+
+    Attributes
+    ----------
+    kind : str
+        ``"hinf"``, ``"h2"``, ``"hinf_analysis"`` or ``"hinf_loop"``.
+    status : LmiStatus
+        Solved, or why not.
+    bound : float or None
+        The L2 gain bound gamma (H-infinity) or the H2 norm bound sqrt(tr W) (H2).
+    gains : numpy.ndarray or None, shape (R, m, n)
+        The state-feedback gains F_r (designed, or the analysed ones).
+    X : numpy.ndarray or None
+        The Lyapunov matrix P^-1 (n x n; 2n x 2n over (x, x - x_hat) for the observer loop).
+    solver_status : str
+        Clarabel's own status.
+    """
+
+    kind: str
+    status: LmiStatus
+    bound: Optional[float]
+    gains: Optional[np.ndarray]
+    X: Optional[np.ndarray]
+    solver_status: str
+
+    @property
+    def success(self) -> bool:
+        """Whether the LMIs were solved and verified."""
+        return self.status in (LmiStatus.SOLVED, LmiStatus.SOLVED_INACCURATE)
+
+
+def _channels(A, B, Bw, Cz, Dzu, Dzw):
+    """The four channels as (R or 1, rows, cols) stacks, with the defaults filled in."""
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
+    bw = B if Bw is None else _stack("Bw", Bw)
+    cz = np.vstack([np.eye(n), np.zeros((m, n))])[None] if Cz is None else _stack("Cz", Cz)
+    nz, nw = cz.shape[1], bw.shape[2]
+    if Dzu is None:
+        if cz.shape[1] != n + m:
+            raise ShapeError(f"give Dzu for a Cz of {cz.shape[1]} rows (the default Dzu = [0; I] fits z = (x, u))")
+        dzu = np.vstack([np.zeros((n, m)), np.eye(m)])[None]
+    else:
+        dzu = _stack("Dzu", Dzu)
+    dzw = np.zeros((1, nz, nw)) if Dzw is None else _stack("Dzw", Dzw)
+    return [np.ascontiguousarray(x) for x in (bw, cz, dzu, dzw)]
+
+
+def _run(kind, A, B, C, *, Bw=None, Cz=None, Dzu=None, Dzw=None, Q=None, R=None, F=None, K=None, pairs=True,
+         scaling=True) -> PerformanceDesign:
+    A, B = _stack("A", A), _stack("B", B)
+    Cs = _output_stack(C, A.shape[0], A.shape[1])
+    if Q is not None or R is not None:
+        if Q is None or R is None or any(v is not None for v in (Cz, Dzu, Dzw)):
+            raise ShapeError("give Q and R together, and not with Cz, Dzu, Dzw")
+        bw = np.eye(A.shape[1])[None] if Bw is None else _stack("Bw", Bw)
+        chans = dict(bw=np.ascontiguousarray(bw), cz=None, dzu=None, dzw=None,
+                     q=np.ascontiguousarray(np.atleast_2d(Q), dtype=float), r=np.ascontiguousarray(np.atleast_2d(R), dtype=float))
+    else:
+        bw, cz, dzu, dzw = _channels(A, B, Bw, Cz, Dzu, Dzw)
+        chans = dict(bw=bw, cz=cz, dzu=dzu, dzw=dzw, q=None, r=None)
+    d = _tpkit.performance(A, B, Cs, kind=kind, **chans, f=None if F is None else _stack("F", F),
+                           k=None if K is None else _stack("K", K), pairs=bool(pairs), scaling_on=bool(scaling))
+    return PerformanceDesign(kind=kind, status=LmiStatus(d.status), bound=d.bound, gains=d.gains, X=d.x,
+                             solver_status=d.solver_status)
+
+
+def hinf_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+                        scaling: bool = True) -> PerformanceDesign:
+    """H-infinity state feedback: the vertex gains minimising the L2 gain bound gamma from w to z.
+
+    The bounded real lemma on every vertex pair (Boyd et al. 1994, Sec. 7.5.1), with a decay
+    margin of 2.5e-4 1/s that makes the loop strictly stable; gamma holds for every admissible
+    p(t) (true-state scheduling).
+
+    Parameters
+    ----------
+    A, B : array_like, shape (R, n, n) and (R, n, m)
+        The vertex systems.
+    Bw : array_like, optional
+        (n, nw) or (R, n, nw). Default ``B`` (the disturbance enters with the input).
+    Cz, Dzu, Dzw : array_like, optional
+        The performance output z = Cz x + Dzu u + Dzw w. Default z = (x, u), Dzw = 0.
+    pairs : bool
+        Use the vertex-pair conditions (needed when B or the channels vary).
+    scaling : bool
+        Solve in the equilibrated state scaling (gamma is invariant).
+
+    Returns
+    -------
+    PerformanceDesign
+        ``bound`` is gamma, ``gains`` the F_r.
+
+    Raises
+    ------
+    ShapeError
+        For channels that do not fit the vertex systems.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> d = tpkit.hinf_state_feedback([[[-1.0]]], [[[1.0]]])  # xdot = -x + u + w, z = (x, u)
+    >>> round(d.bound, 3), round(float(d.gains[0, 0, 0]), 2)  # the optimum: 1/sqrt(2) at F = 1
+    (0.707, 1.0)
+    """
+    return _run("hinf", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, pairs=pairs, scaling=scaling)
+
+
+def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs: bool = True,
+                      scaling: bool = True) -> PerformanceDesign:
+    """H2 (guaranteed quadratic cost) state feedback: minimise tr W (Boyd et al. 1994, Sec. 7.2).
+
+    The H2 norm from w to z is below sqrt(tr W) at every frozen p. With cost matrices ``Q``,
+    ``R`` the output is z = (Q^1/2 x, R^1/2 u) and ``Bw`` defaults to the identity: tr W bounds the
+    cost integral of x'Qx + u'Ru summed over unit initial states.
+
+    Parameters
+    ----------
+    A, B : array_like, shape (R, n, n) and (R, n, m)
+        The vertex systems.
+    Bw : array_like, optional
+        Disturbance directions (default ``B``, or the identity with ``Q``/``R``).
+    Cz, Dzu : array_like, optional
+        The performance output z = Cz x + Dzu u (default z = (x, u)); not with ``Q``/``R``.
+    Q, R : array_like, optional
+        Cost matrices (Q >= 0, R > 0).
+    pairs : bool
+        Use the vertex-pair conditions.
+    scaling : bool
+        Solve in the equilibrated state scaling.
+
+    Returns
+    -------
+    PerformanceDesign
+        ``bound`` is sqrt(tr W).
+
+    Raises
+    ------
+    ShapeError
+        For channels or cost matrices that do not fit.
+    InvalidInputError
+        For Q not >= 0 or R not > 0.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> d = tpkit.h2_state_feedback([[[-1.0]]], [[[1.0]]], Q=[[1.0]], R=[[1.0]])
+    >>> round(d.bound ** 2, 4), round(float(d.gains[0, 0, 0]), 3)  # LQR: sqrt(2) - 1 both
+    (0.4142, 0.414)
+    """
+    return _run("h2", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Q=Q, R=R, pairs=pairs, scaling=scaling)
+
+
+def hinf_analysis(A, B, F, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+                  scaling: bool = True) -> PerformanceDesign:
+    """The L2 gain bound gamma of given state-feedback gains F_r (u = -F(p) x).
+
+    Parameters
+    ----------
+    A, B : array_like, shape (R, n, n) and (R, n, m)
+        The vertex systems.
+    F : array_like, shape (R, m, n)
+        The vertex gains (a decay-rate design's ``controller.gains``, say).
+    Bw, Cz, Dzu, Dzw : array_like, optional
+        The channels, as in :func:`hinf_state_feedback`.
+    pairs : bool
+        Use the vertex-pair conditions.
+    scaling : bool
+        Solve in the equilibrated state scaling.
+
+    Returns
+    -------
+    PerformanceDesign
+
+    Raises
+    ------
+    ShapeError
+        For gains or channels that do not fit.
+    """
+    return _run("hinf_analysis", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, pairs=pairs, scaling=scaling)
+
+
+def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+                       scaling: bool = True) -> PerformanceDesign:
+    """The L2 gain bound gamma of an observer-based TP loop (paper eqs. 25-26) from w to z.
+
+    Analysed in (x, e), e = x - x_hat, over every vertex pair of plant and gains, with
+    true-state scheduling; the observer does not see w. With an H-infinity state feedback as the
+    controller this is the gamma of an observer-based H-infinity design built by separation: a
+    valid bound of the loop as it runs, needing no structure of B, C or D.
+
+    Parameters
+    ----------
+    A, B, C : array_like
+        The vertex systems (R, n, n), (R, n, m), (R, q, n) or one (q, n).
+    design : Synthesis
+        An output-feedback design with controller and observer gains.
+    Bw, Cz, Dzu, Dzw : array_like, optional
+        The channels, as in :func:`hinf_state_feedback` (z = (x, u) by default).
+    pairs : bool
+        Use the vertex-pair conditions.
+    scaling : bool
+        Solve in a balanced scaling of the loop.
+
+    Returns
+    -------
+    PerformanceDesign
+        ``X`` is 2n x 2n.
+
+    Raises
+    ------
+    ShapeError
+        When the design lacks controller or observer gains, or sizes disagree.
+    """
+    F, K = getattr(design, "controller_gains", None), getattr(design, "observer_gains", None)
+    if F is None or K is None:
+        raise ShapeError("the observer-based loop needs a design with controller and observer gains")
+    return _run("hinf_loop", A, B, C, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, K=K, pairs=pairs, scaling=scaling)
+
+
+__all__ = ["PerformanceDesign", "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop"]

@@ -1,0 +1,106 @@
+//! H∞ and H2 designs across the boundary (tp_lmi::performance): typed results with arrays.
+
+use crate::convert::{mat, mats, stack};
+use crate::errors::{native, to_py, tpkit_error};
+use faer::Mat;
+use numpy::{PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
+use pyo3::prelude::*;
+use tpkit::lmi::{PerformanceChannels, PerformanceDesign, PerformanceSettings, PolytopicSystem};
+
+/// An H∞ / H2 design or analysis as Rust computed it.
+#[pyclass(name = "PerformanceDesign", module = "tpkit._tpkit", frozen)]
+pub struct PyPerformanceDesign(PerformanceDesign);
+
+#[pymethods]
+impl PyPerformanceDesign {
+    /// The status name (see `tpkit.LmiStatus`).
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.0.status.name()
+    }
+    /// γ (H∞) or the H2 bound, None when not feasible.
+    #[getter]
+    fn bound(&self) -> Option<f64> {
+        self.0.bound.is_finite().then_some(self.0.bound)
+    }
+    /// The gains F_r (R, m, n), when feasible.
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray3<f64>>> {
+        self.0.gains.as_ref().map(|g| {
+            let nested: Vec<Vec<Vec<f64>>> =
+                g.iter().map(|m| (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()).collect();
+            stack(py, &nested)
+        })
+    }
+    /// The Lyapunov matrix X = P⁻¹, when feasible.
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        self.0.x.as_ref().map(|x| mat(py, x))
+    }
+    /// Clarabel's own status.
+    #[getter]
+    fn solver_status(&self) -> String {
+        self.0.solution.solver_status.clone()
+    }
+    /// Clarabel's solve time, s.
+    #[getter]
+    fn solve_time(&self) -> f64 {
+        self.0.solution.solve_time
+    }
+}
+
+/// The H∞ / H2 designs and analyses on vertex systems A (R,n,n), B (R,n,m), C (R,q,n):
+/// `kind` is "hinf", "h2", "hinf_analysis" (gains `f`) or "hinf_loop" (gains `f`, `k`).
+#[pyfunction]
+#[pyo3(signature = (a, b, c, *, kind, bw, cz, dzu, dzw, q, r, f, k, pairs, scaling_on))]
+#[allow(clippy::too_many_arguments)]
+pub fn performance<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    c: PyReadonlyArray3<'py, f64>,
+    kind: &str,
+    bw: PyReadonlyArray3<'py, f64>,
+    cz: Option<PyReadonlyArray3<'py, f64>>,
+    dzu: Option<PyReadonlyArray3<'py, f64>>,
+    dzw: Option<PyReadonlyArray3<'py, f64>>,
+    q: Option<PyReadonlyArray2<'py, f64>>,
+    r: Option<PyReadonlyArray2<'py, f64>>,
+    f: Option<PyReadonlyArray3<'py, f64>>,
+    k: Option<PyReadonlyArray3<'py, f64>>,
+    pairs: bool,
+    scaling_on: bool,
+) -> PyResult<PyPerformanceDesign> {
+    let sys = PolytopicSystem::new(mats(&a), mats(&b), mats(&c)).map_err(|e| to_py(py, e.into()))?;
+    let bwm = mats(&bw);
+    let channels = match (q, r, cz, dzu, dzw) {
+        (Some(q), Some(r), None, None, None) => {
+            let (qa, ra) = (q.as_array(), r.as_array());
+            let qm = Mat::from_fn(qa.nrows(), qa.ncols(), |i, j| qa[[i, j]]);
+            let rm = Mat::from_fn(ra.nrows(), ra.ncols(), |i, j| ra[[i, j]]);
+            let bw0 = bwm.first().cloned().unwrap_or_else(|| Mat::zeros(0, 0));
+            PerformanceChannels::quadratic_cost(&sys, qm.as_ref(), rm.as_ref(), bw0)
+        }
+        (None, None, Some(cz), Some(dzu), Some(dzw)) => PerformanceChannels::new(&sys, bwm, mats(&cz), mats(&dzu), mats(&dzw)),
+        _ => return Err(tpkit_error(py, "InvalidInputError", "give either Q and R, or the performance output (Cz, Dzu, Dzw)")),
+    }
+    .map_err(|e| to_py(py, e.into()))?;
+    let s = PerformanceSettings { pairs, scaling: scaling_on, ..Default::default() };
+    let design = match kind {
+        "hinf" => native(py, || Ok(tpkit::lmi::hinf_state_feedback(&sys, &channels, &s)?))?,
+        "h2" => native(py, || Ok(tpkit::lmi::h2_state_feedback(&sys, &channels, &s)?))?,
+        "hinf_analysis" | "hinf_loop" => {
+            let f = f.ok_or_else(|| tpkit_error(py, "InvalidInputError", "an analysis needs the controller gains"))?;
+            let fm = mats(&f);
+            if kind == "hinf_analysis" {
+                native(py, || Ok(tpkit::lmi::hinf_analysis(&sys, &channels, &fm, &s)?))?
+            } else {
+                let k = k.ok_or_else(|| tpkit_error(py, "InvalidInputError", "the observer-based loop needs the observer gains"))?;
+                let gains = tpkit::core::Gains::new(fm, mats(&k)).map_err(|e| to_py(py, e.into()))?;
+                native(py, || Ok(tpkit::lmi::hinf_observer_loop(&sys, &channels, &gains, &s)?))?
+            }
+        }
+        other => return Err(tpkit_error(py, "InvalidInputError", &format!("unknown performance design {other:?}"))),
+    };
+    Ok(PyPerformanceDesign(design))
+}

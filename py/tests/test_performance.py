@@ -1,0 +1,135 @@
+"""H-infinity and H2 designs: against the same LMIs written in cvxpy + Clarabel (seeded random
+polytopes and the wing), against the closed loops' own norms (frequency sweeps of frozen
+vertex and blended systems), and against the analytic scalar optima in the doctests."""
+import numpy as np
+import pytest
+
+import tpkit
+
+cp = pytest.importorskip("cvxpy")
+DELTA = 2.5e-4  # the decay margin of the (1,1) blocks (tp_lmi::theorems::default_rate_margin(0))
+
+
+def random_polytope(seed, R=3, n=3, m=1):
+    """Vertices spread around a random centre (shifted to be stable, so that the optima are
+    attained at finite gains), as a TP model's are."""
+    rng = np.random.default_rng(seed)
+    A0, B0 = rng.normal(size=(n, n)), rng.normal(size=(n, m))
+    A0 -= (np.linalg.eigvals(A0).real.max() + 0.5) * np.eye(n)
+    return A0 + 0.3 * rng.normal(size=(R, n, n)), B0 + 0.1 * rng.normal(size=(R, n, m))
+
+
+def default_channels(A, B):
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
+    return B, np.vstack([np.eye(n), np.zeros((m, n))]), np.vstack([np.zeros((n, m)), np.eye(m)])
+
+
+def pairs(R):
+    return [(r, s) for r in range(R) for s in range(r, R)]
+
+
+TIGHT = dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, max_iter=500)
+
+
+def cvx_hinf(A, B, F=None, **tol):
+    """The H-infinity LMIs of tp_lmi::performance in cvxpy (z = (x, u), Bw = B, Dzw = 0)."""
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
+    _, Cz, Dzu = default_channels(A, B)
+    X, g = cp.Variable((n, n), symmetric=True), cp.Variable()
+    M = [cp.Variable((m, n)) for _ in range(R)] if F is None else [F[s] @ X for s in range(R)]
+    nz = n + m
+
+    def phi(r, s):
+        L = A[r] @ X - B[r] @ M[s]
+        O = Cz @ X - Dzu @ M[s]
+        return cp.bmat([[L + L.T + 2 * DELTA * X, B[r], O.T], [B[r].T, -g * np.eye(m), np.zeros((m, nz))],
+                        [O, np.zeros((nz, m)), -g * np.eye(nz)]])
+
+    cons = [X >> 0]
+    for r, s in pairs(R):
+        blk = phi(r, r) if r == s else phi(r, s) + phi(s, r)
+        cons.append((blk + blk.T) / 2 << 0)
+    cp.Problem(cp.Minimize(g), cons).solve(solver="CLARABEL", **tol)
+    return g.value
+
+
+def cvx_h2(A, B):
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
+    _, Cz, Dzu = default_channels(A, B)
+    X, W = cp.Variable((n, n), symmetric=True), cp.Variable((n + m, n + m), symmetric=True)
+    M = [cp.Variable((m, n)) for _ in range(R)]
+    cons = []
+    for r, s in pairs(R):
+        L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
+        O = lambda a, b: Cz @ X - Dzu @ M[b]  # noqa: E731
+        if r == s:
+            lyap, bw, k, o = L(r, r) + L(r, r).T, B[r], 1.0, O(r, r)
+        else:
+            lyap, bw, k, o = L(r, s) + L(r, s).T + L(s, r) + L(s, r).T, B[r] + B[s], 2.0, (O(r, s) + O(s, r)) / 2
+        blk = cp.bmat([[lyap + 2 * k * DELTA * X, bw], [bw.T, -k * np.eye(m)]])
+        cons.append((blk + blk.T) / 2 << 0)
+        cost = cp.bmat([[W, o], [o.T, X]])
+        cons.append((cost + cost.T) / 2 >> 0)
+    cp.Problem(cp.Minimize(cp.trace(W)), cons).solve(solver="CLARABEL")
+    return np.sqrt(np.trace(W.value))
+
+
+def peak_gain(A, Bw, C, D=None, omegas=np.logspace(-3, 4, 3000)):
+    """max over a frequency sweep of sigma_max(C (jw - A)^-1 Bw + D): a lower bound of the H-infinity norm."""
+    n = A.shape[0]
+    D = np.zeros((C.shape[0], Bw.shape[1])) if D is None else D
+    return max(np.linalg.svd(C @ np.linalg.solve(1j * w * np.eye(n) - A, Bw) + D, compute_uv=False)[0] for w in omegas)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 4])
+def test_hinf_and_h2_agree_with_cvxpy_on_random_polytopes(seed):
+    A, B = random_polytope(seed)
+    h = tpkit.hinf_state_feedback(A, B)
+    assert h.success, h.status
+    np.testing.assert_allclose(h.bound, cvx_hinf(A, B), rtol=1e-5)
+    a = tpkit.hinf_analysis(A, B, h.gains)
+    assert a.success and a.bound <= h.bound * (1 + 1e-5)
+    np.testing.assert_allclose(a.bound, cvx_hinf(A, B, F=h.gains), rtol=1e-5)
+    h2 = tpkit.h2_state_feedback(A, B)
+    assert h2.success, h2.status
+    np.testing.assert_allclose(h2.bound, cvx_h2(A, B), rtol=1e-5)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_gamma_bounds_every_frozen_closed_loop(seed):
+    A, B = random_polytope(seed)
+    h = tpkit.hinf_state_feedback(A, B)
+    F = h.gains
+    _, Cz, Dzu = default_channels(A, B)
+    rng = np.random.default_rng(seed + 100)
+    weights = [np.eye(A.shape[0])[r] for r in range(A.shape[0])] + [rng.dirichlet(np.ones(A.shape[0])) for _ in range(20)]
+    for w in weights:
+        Aw, Bw, Fw = (np.tensordot(w, X, axes=1) for X in (A, B, F))
+        Acl = Aw - Bw @ Fw
+        assert np.linalg.eigvals(Acl).real.max() < 0
+        assert peak_gain(Acl, Bw, Cz - Dzu @ Fw) <= h.bound * (1 + 1e-6)
+
+
+def test_the_wing_hinf_design_and_its_observer_loop(wing_cno, wing_design):
+    A, B, C, s = wing_design
+    h = tpkit.hinf_state_feedback(A, B)
+    assert h.success, h.status
+    # The wing's infimum is approached with unbounded gains (|F| ~ 1e9 where the solver stops):
+    # cvxpy on the unscaled data needs tight tolerances to get as close.
+    np.testing.assert_allclose(h.bound, cvx_hinf(A, B, **TIGHT), rtol=1e-5)
+    # The decay-rate design's controller has a larger gamma than the H-infinity optimum.
+    a = tpkit.hinf_analysis(A, B, s.controller.gains)
+    assert a.success and a.bound > h.bound
+    np.testing.assert_allclose(a.bound, cvx_hinf(A, B, F=s.controller.gains, **TIGHT), rtol=1e-5)
+    # The observer-based loop of the decay design: a valid gamma, checked on frozen vertex loops.
+    loop = tpkit.hinf_observer_loop(A, B, C, s)
+    assert loop.success, loop.status
+    F, K = s.controller.gains, s.observer.gains
+    n = 4
+    _, Cz, Dzu = default_channels(A, B)
+    for r in range(0, 24, 5):
+        bf, kc = B[r] @ F[r], K[r] @ C[r]
+        Acl = np.block([[A[r] - bf, bf], [np.zeros((n, n)), A[r] - kc]])
+        Bcl = np.vstack([B[r], B[r]])
+        Ccl = np.hstack([Cz - Dzu @ F[r], Dzu @ F[r]])
+        assert peak_gain(Acl, Bcl, Ccl) <= loop.bound * (1 + 1e-6)

@@ -131,3 +131,37 @@ fn settings_the_certificate_cannot_cover_are_errors() {
     bad.base = Some(vec![0.0; 3]);
     assert!(run(&true_state, &bad).contains("base state"));
 }
+
+#[test]
+fn the_study_reports_its_guarantee_when_asked() {
+    let s = tpkit::study::WingStudySettings {
+        grid_points: 14,
+        t_final: 0.01,
+        decay: tpkit::study::DecayChoice::Fixed(1.0),
+        guarantee: true,
+        ..Default::default()
+    };
+    let (rep, art) = tpkit::study::run_wing_study(&s, &mut |_, _| {}).unwrap();
+    let g = rep.guarantee.as_ref().expect("asked for");
+    assert_eq!(g.certificate, LmiStatus::Solved);
+    // The same number as the region's own call on the same design.
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let (_, beta) = certified_scale(&spec, &s.initial_state, None, &InvariantSettings::default()).unwrap();
+    assert_eq!(g.certified_scale, beta);
+    assert_eq!(g.initial_state_certified, beta >= 1.0);
+    assert!(g.l2_gain.is_some_and(|v| v.is_finite() && v > 1.0), "{:?}", g.l2_gain);
+    let json = serde_json::to_value(&rep).unwrap();
+    assert!(json["guarantee"]["certified_scale"].is_number());
+    let (plain, _) = tpkit::study::run_wing_study(&tpkit::study::WingStudySettings { guarantee: false, ..s }, &mut |_, _| {}).unwrap();
+    assert!(plain.guarantee.is_none() && serde_json::to_value(&plain).unwrap().get("guarantee").is_none());
+}

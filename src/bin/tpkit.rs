@@ -119,6 +119,10 @@ enum Command {
         /// Solve the LMIs on the vertex data as given (no exact power-of-two state scaling).
         #[arg(long)]
         no_scaling: bool,
+        /// Also report where the guarantee holds (the certified multiple of x(0)) and the loop's
+        /// L2 gain (about 10 s more).
+        #[arg(long)]
+        guarantee: bool,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -154,6 +158,7 @@ fn main() -> ExitCode {
             no_mask,
             exact_weights,
             no_scaling,
+            guarantee,
             out,
             report,
         } => {
@@ -172,6 +177,7 @@ fn main() -> ExitCode {
                 no_mask,
                 exact_weights,
                 scaling: !no_scaling,
+                guarantee,
                 ..Default::default()
             };
             wing(&s, &out, report)
@@ -361,6 +367,17 @@ fn print_summary(rep: &StudyReport) {
     part("observer", "gain bound κ", &l.observer);
     if let Some(h) = &l.hint {
         println!("  hint: {h}");
+    }
+    if let Some(g) = &rep.guarantee {
+        println!(
+            "\nGuarantee ({:.2} s): x(0) certified up to {:.4} times it ({}: {}), L2 gain from the input to (x, u) ≤ {} ({})",
+            g.seconds,
+            g.certified_scale,
+            g.certificate.name(),
+            if g.initial_state_certified { "x(0) is inside the invariant ellipsoid" } else { "x(0) itself is not covered" },
+            g.l2_gain.map_or("-".into(), |v| format!("{v:.4}")),
+            g.l2_gain_status.name()
+        );
     }
     if rep.metrics.len() < 2 {
         println!("\nno closed-loop simulation: the design is not usable");

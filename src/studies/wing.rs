@@ -71,6 +71,11 @@ pub struct WingStudySettings {
     /// Scale the vertex systems before the LMIs (exact power-of-two state scaling,
     /// [`tp_lmi::Scaling::Auto`]). Default true; false solves the data as given.
     pub scaling: bool,
+    /// Also compute where and how well the design's guarantee holds ([`GuaranteeReport`]: the
+    /// certified multiple of the initial state and the loop's L2 gain; about 10 s more).
+    /// Default false.
+    #[serde(default)]
+    pub guarantee: bool,
 }
 
 impl Default for WingStudySettings {
@@ -92,6 +97,7 @@ impl Default for WingStudySettings {
             no_mask: false,
             exact_weights: false,
             scaling: true,
+            guarantee: false,
         }
     }
 }
@@ -279,8 +285,30 @@ pub struct StudyReport {
     pub lmi: LmiReport,
     /// Metrics per scheduling mode.
     pub metrics: Vec<RunMetrics>,
+    /// Where and how well the guarantee holds (with `settings.guarantee`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guarantee: Option<GuaranteeReport>,
     /// Stage timings.
     pub timings: Timings,
+}
+
+/// Where and how well the design's guarantee holds, for the loop scheduled on the true state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GuaranteeReport {
+    /// The largest invariant ellipsoid inside Ω ([`tp_lmi::invariant`]): found or not.
+    pub certificate: LmiStatus,
+    /// The largest β for which β·x(0) (observer from 0) is certified to converge without p
+    /// leaving Ω (0 without a certificate).
+    pub certified_scale: f64,
+    /// Whether the study's own x(0) is certified (β ≥ 1).
+    pub initial_state_certified: bool,
+    /// The L2 gain bound γ of the observer-based loop from a disturbance at the input to
+    /// z = (x, u) ([`tp_lmi::hinf_observer_loop`]); `None` when not solved.
+    pub l2_gain: Option<f64>,
+    /// Its LMI status.
+    pub l2_gain_status: LmiStatus,
+    /// Time of both, s.
+    pub seconds: f64,
 }
 
 /// Everything the figures need besides the report.
@@ -348,7 +376,14 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         (Vec::new(), Vec::new())
     };
     let t_sim = t.elapsed().as_secs_f64();
+    let guarantee = if s.guarantee && design.status.is_feasible() {
+        progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain");
+        Some(guarantee_stage(s, &wing, &cvx, &design)?)
+    } else {
+        None
+    };
     let report = StudyReport {
+        guarantee,
         settings: s.clone(),
         vertices: cvx.vertex_count(),
         transform,
@@ -417,6 +452,35 @@ fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputF
         initial_state_bound: phi,
     };
     Ok((lmi, design))
+}
+
+/// The certified multiple of the initial state and the loop's L2 gain.
+fn guarantee_stage(s: &WingStudySettings, wing: &AeroelasticWing, cvx: &TpModel, design: &OutputFeedbackDesign) -> Result<GuaranteeReport> {
+    let t = Instant::now();
+    let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
+    let plant = WingPlant { wing: wing.clone(), speed: s.speed };
+    let spec = tp_sim::LoopSpec {
+        model: cvx,
+        c: output_matrix(),
+        gains: &gains,
+        schedule: tp_sim::Schedule::TrueState(plant.schedule()),
+        saturation: None,
+        disturbance: None,
+        noise: None,
+    };
+    let (certificate, certified_scale) =
+        super::region::certified_scale(&spec, &s.initial_state, None, &tp_lmi::InvariantSettings::default())?;
+    let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;
+    let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
+    let l2 = tp_lmi::hinf_observer_loop(&sys, &ch, &gains, &tp_lmi::PerformanceSettings::default())?;
+    Ok(GuaranteeReport {
+        certificate,
+        certified_scale,
+        initial_state_certified: certificate.is_feasible() && certified_scale >= 1.0,
+        l2_gain: l2.status.is_feasible().then_some(l2.bound),
+        l2_gain_status: l2.status,
+        seconds: t.elapsed().as_secs_f64(),
+    })
 }
 
 /// Both closed-loop runs (true-state and estimated scheduling) with their metrics.

@@ -41,6 +41,12 @@
 //!
 //! The LMIs are solved in the state scaling of [`StateScaling::equilibrate`] (exact powers of
 //! two; γ and tr W are invariant).
+//!
+//! **When the optimum is not attained.** With the disturbance entering at the input (B_w = B)
+//! and z = (x, u), the infimum of γ over open-loop unstable vertices is approached only as the
+//! gains grow without bound (u = −Fx can cancel w ever better): the solver then stops with huge
+//! gains (|F| ≈ 10⁹ on the wing). Bound a decay-rate design with [`hinf_analysis`] instead, or
+//! choose channels whose optimum is attained.
 
 use crate::error::{LmiError, Result};
 use crate::expr::{Expr, ScalarVar};

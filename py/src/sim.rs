@@ -550,7 +550,8 @@ type AxisTuple = (usize, f64, f64, usize);
 
 /// The certified and observed stability region over a slice (see `tpkit.stability_region`).
 #[pyfunction]
-#[pyo3(signature = (tp, axes, base, convergence, decay_rate, args))]
+#[pyo3(signature = (tp, axes, base, convergence, decay_rate, input_bound, args))]
+#[allow(clippy::too_many_arguments)]
 pub fn stability_region(
     py: Python<'_>,
     tp: PyRef<'_, PyTpModel>,
@@ -558,6 +559,7 @@ pub fn stability_region(
     base: Option<Vec<f64>>,
     convergence: f64,
     decay_rate: f64,
+    input_bound: Option<Vec<f64>>,
     args: LoopArgs<'_>,
 ) -> PyResult<PyRegionMap> {
     use tpkit::studies::region::{RegionSettings, SliceAxis, stability_region};
@@ -565,7 +567,7 @@ pub fn stability_region(
         axes: axes.map(|(state, lo, hi, points)| SliceAxis { state, range: (lo, hi), points }),
         base,
         convergence,
-        invariant: tpkit::lmi::InvariantSettings { decay_rate, ..Default::default() },
+        invariant: tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() },
     };
     with_loop(py, &tp, args, |plant, spec, ls| stability_region(plant, spec, ls, &settings)).map(PyRegionMap)
 }

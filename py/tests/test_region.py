@@ -86,3 +86,28 @@ def test_the_stability_region_example_runs(tmp_path):
                          timeout=600, cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "certificate Solved" in out.stdout and "'certified_not_converged': 0" in out.stdout, out.stdout
+
+
+def test_random_points_of_the_certified_ellipsoid_never_leave_omega(wing_cno, wing_design):
+    """1000 seeded initial states inside E (observer from 0) on the nonlinear wing: none leaves
+    Omega, and all converge; with an input bound, |u| stays below it."""
+    A, B, C, s = wing_design
+    plant = tpkit.wing_plant(20.0, model=wing_cno)
+    opts = dict(schedule_states=(1, 2, 3), fixed_params={0: 20.0}, C=np.eye(2, 4))
+    for bound in (None, [2.0]):
+        r = tpkit.stability_region(plant, wing_cno, s, ranges=((-0.05, 0.05), (-0.1, 0.1)), points=3, t_final=0.01,
+                                   input_bound=bound, **opts)
+        assert r.certificate in (tpkit.LmiStatus.SOLVED, tpkit.LmiStatus.SOLVED_INACCURATE), (bound, r.certificate)
+        X = r.certificate_matrix
+        J = np.vstack([np.eye(4), np.eye(4)])  # z = (x, x - 0)
+        L = np.linalg.cholesky(J.T @ np.linalg.solve(X, J))
+        rng = np.random.default_rng(7)
+        g = rng.normal(size=(1000, 4))
+        u = g / np.linalg.norm(g, axis=1, keepdims=True) * rng.uniform(size=(1000, 1)) ** 0.25
+        x0s = np.linalg.solve(L.T, u.T).T  # x0^T (J^T X^-1 J) x0 = |u|^2 <= 1
+        b = tpkit.simulate_batch(plant, wing_cno, s, x0s, t_final=2.0, dt=2e-4, stop_outside_domain=True, record_every=1,
+                                 **opts)
+        assert not any(st is tpkit.SimStatus.LEFT_DOMAIN for st in b.status)
+        assert b.success.all() and np.all(b.time_outside_domain == 0)
+        if bound is not None:
+            assert b.peak_inputs.max() <= bound[0]

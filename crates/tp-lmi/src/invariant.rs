@@ -87,13 +87,15 @@ impl StateFace {
 pub struct InvariantSettings {
     /// The decay rate α V must have on E (0 = invariance and convergence only). Default 0.
     pub decay_rate: f64,
+    /// |u_j| ≤ b_j on E, one bound per input (`None`: no input bound). Default none.
+    pub input_bound: Option<Vec<f64>>,
     /// Solver settings.
     pub lmi: LmiSettings,
 }
 
 impl Default for InvariantSettings {
     fn default() -> Self {
-        InvariantSettings { decay_rate: 0.0, lmi: LmiSettings::default() }
+        InvariantSettings { decay_rate: 0.0, input_bound: None, lmi: LmiSettings::default() }
     }
 }
 
@@ -121,11 +123,15 @@ pub struct InvariantEllipsoid {
 }
 
 impl InvariantEllipsoid {
-    /// zᵀX⁻¹z for z = (x, x − x̂): ≤ 1 means z(0) is certified; `None` when there is no
-    /// certificate (not solved, or X singular).
+    /// zᵀX⁻¹z for z = (x, x − x̂) (z = x for a state-feedback ellipsoid, where x̂ is ignored):
+    /// ≤ 1 means z(0) is certified; `None` when there is no certificate.
     pub fn level(&self, x: &[f64], x_hat: &[f64]) -> Option<f64> {
         if x_hat.len() != x.len() {
             return None;
+        }
+        if self.d.len() == x.len() {
+            // A state-feedback ellipsoid: z = x.
+            return self.level_z(x);
         }
         let z: Vec<f64> = x.iter().copied().chain(x.iter().zip(x_hat).map(|(a, b)| a - b)).collect();
         self.level_z(&z)
@@ -161,14 +167,28 @@ pub(crate) fn loop_matrix(sys: &PolytopicSystem, gains: &Gains, r: usize, s: usi
     })
 }
 
-fn check(sys: &PolytopicSystem, gains: &Gains, faces: &[StateFace], directions: &[Vec<f64>], s: &InvariantSettings) -> Result<()> {
+/// Checks sizes and settings; `blocks` is 2 for z = (x, e), 1 for z = x.
+fn check(
+    sys: &PolytopicSystem,
+    controller: &[Mat<f64>],
+    gains: Option<&Gains>,
+    faces: &[StateFace],
+    directions: &[Vec<f64>],
+    blocks: usize,
+    s: &InvariantSettings,
+) -> Result<()> {
     let (n, m, q) = (sys.nstates(), sys.ninputs(), sys.noutputs());
-    if gains.sizes() != (n, m, q) || gains.vertex_count() != sys.len() {
-        let (gn, gm, gq) = gains.sizes();
+    if let Some(g) = gains
+        && g.sizes() != (n, m, q)
+    {
+        let (gn, gm, gq) = g.sizes();
+        return Err(LmiError::shape("gains (n, m, q) of the vertex systems", format!("({n}, {m}, {q})"), format!("({gn}, {gm}, {gq})")));
+    }
+    if controller.len() != sys.len() || controller.iter().any(|f| (f.nrows(), f.ncols()) != (m, n)) {
         return Err(LmiError::shape(
-            "gains (vertices, n, m, q) of the vertex systems",
-            format!("({}, {n}, {m}, {q})", sys.len()),
-            format!("({}, {gn}, {gm}, {gq})", gains.vertex_count()),
+            "controller gains (one m × n per vertex)",
+            format!("{} of {m} × {n}", sys.len()),
+            format!("{}", controller.len()),
         ));
     }
     for (k, f) in faces.iter().enumerate() {
@@ -185,8 +205,8 @@ fn check(sys: &PolytopicSystem, gains: &Gains, faces: &[StateFace], directions: 
         return Err(LmiError::InvalidSetting { name: "directions", reason: "give at least one direction to enlarge E along".into() });
     }
     for (j, v) in directions.iter().enumerate() {
-        if v.len() != 2 * n {
-            return Err(LmiError::shape(format!("direction {j} (z = (x, x − x̂))"), (2 * n).to_string(), v.len().to_string()));
+        if v.len() != blocks * n {
+            return Err(LmiError::shape(format!("direction {j}"), (blocks * n).to_string(), v.len().to_string()));
         }
         if v.iter().any(|x| !x.is_finite()) || v.iter().all(|x| *x == 0.0) {
             return Err(LmiError::InvalidSetting { name: "directions", reason: format!("direction {j} = {v:?} is zero or not finite") });
@@ -195,12 +215,19 @@ fn check(sys: &PolytopicSystem, gains: &Gains, faces: &[StateFace], directions: 
     if !(s.decay_rate.is_finite() && s.decay_rate >= 0.0) {
         return Err(LmiError::InvalidSetting { name: "decay_rate", reason: format!("{} is not a rate ≥ 0", s.decay_rate) });
     }
+    if let Some(b) = &s.input_bound
+        && (b.len() != m || b.iter().any(|v| !(v.is_finite() && *v > 0.0)))
+    {
+        return Err(LmiError::InvalidSetting { name: "input_bound", reason: format!("{b:?}: one positive bound per input ({m})") });
+    }
     Ok(())
 }
 
 /// The largest invariant ellipsoid of the observer-based loop inside Ω's state faces, enlarged
 /// along `directions` (vectors z = (x, x − x̂) of 2n entries; with x̂(0) = 0 an initial state x0
-/// is the direction (x0, x0)). See the module documentation for the LMIs.
+/// is the direction (x0, x0)). See the module documentation for the LMIs. With
+/// `settings.input_bound`, also |u_j| ≤ b_j on E (u = −F_s x̂ = −F_s (x − e) at every vertex s:
+/// (F_s,j, −F_s,j)ᵀ X (F_s,j, −F_s,j) ≤ b_j²).
 ///
 /// # Errors
 /// [`LmiError`] for sizes that disagree or invalid faces, directions or settings. Infeasibility
@@ -212,48 +239,97 @@ pub fn invariant_ellipsoid(
     directions: &[Vec<f64>],
     settings: &InvariantSettings,
 ) -> Result<InvariantEllipsoid> {
-    check(sys, gains, faces, directions, settings)?;
-    let n = sys.nstates();
-    let rate = settings.decay_rate + default_rate_margin(settings.decay_rate);
-    let verts = sys.len();
+    check(sys, gains.controller(), Some(gains), faces, directions, 2, settings)?;
+    let (n, verts) = (sys.nstates(), sys.len());
     let m: Vec<Vec<Mat<f64>>> = (0..verts).map(|r| (0..verts).map(|s| loop_matrix(sys, gains, r, s)).collect()).collect();
+    let mut bounded: Vec<(Vec<f64>, f64)> =
+        faces.iter().map(|f| (f.c.iter().copied().chain(std::iter::repeat_n(0.0, n)).collect(), f.bound)).collect();
+    if let Some(b) = &settings.input_bound {
+        for f in gains.controller() {
+            for (j, bj) in b.iter().enumerate() {
+                bounded.push(((0..n).map(|i| f[(j, i)]).chain((0..n).map(|i| -f[(j, i)])).collect(), *bj));
+            }
+        }
+    }
+    ellipsoid(&m, n, &bounded, directions, settings)
+}
+
+/// The largest invariant ellipsoid {xᵀX⁻¹x ≤ 1} of the state-feedback loop u = −F(p) x
+/// (closed loops A_r − B_r F_s over vertices and pairs) inside Ω's state faces, enlarged along
+/// `directions` (n entries each); with `settings.input_bound`, |u_j| ≤ b_j on it.
+///
+/// # Errors
+/// As [`invariant_ellipsoid`].
+pub fn state_feedback_ellipsoid(
+    sys: &PolytopicSystem,
+    gains: &[Mat<f64>],
+    faces: &[StateFace],
+    directions: &[Vec<f64>],
+    settings: &InvariantSettings,
+) -> Result<InvariantEllipsoid> {
+    check(sys, gains, None, faces, directions, 1, settings)?;
+    let verts = sys.len();
+    let m: Vec<Vec<Mat<f64>>> = (0..verts).map(|r| (0..verts).map(|s| sys.a(r) - sys.b(r) * &gains[s]).collect()).collect();
+    let mut bounded: Vec<(Vec<f64>, f64)> = faces.iter().map(|f| (f.c.clone(), f.bound)).collect();
+    if let Some(b) = &settings.input_bound {
+        for f in gains {
+            for (j, bj) in b.iter().enumerate() {
+                bounded.push(((0..sys.nstates()).map(|i| f[(j, i)]).collect(), *bj));
+            }
+        }
+    }
+    ellipsoid(&m, sys.nstates(), &bounded, directions, settings)
+}
+
+/// The LMIs of the module documentation for loop matrices `m` (k × k, k = n or 2n), bounded
+/// functionals |cᵀz| ≤ b (faces, input bounds) and the directions.
+fn ellipsoid(
+    m: &[Vec<Mat<f64>>],
+    n: usize,
+    bounded: &[(Vec<f64>, f64)],
+    directions: &[Vec<f64>],
+    settings: &InvariantSettings,
+) -> Result<InvariantEllipsoid> {
+    let k = m[0][0].nrows();
+    let rate = settings.decay_rate + default_rate_margin(settings.decay_rate);
+    let verts = m.len();
     // z = D z̃ with D balancing the loop matrices (the wing's gains span five decades).
-    let d = balancing(&m)?;
-    let scaled = |a: &Mat<f64>| Mat::from_fn(2 * n, 2 * n, |i, j| a[(i, j)] * d[j] / d[i]);
+    let d = balancing(m)?;
+    let scaled = |a: &Mat<f64>| Mat::from_fn(k, k, |i, j| a[(i, j)] * d[j] / d[i]);
     let mut p = LmiProblem::new();
-    let xv = p.sym_var(2 * n);
+    let xv = p.sym_var(k);
     let tau = p.scalar_var();
     let x = Expr::sym(xv);
     p.psd(x.clone(), 0.0, "X ⪰ 0")?;
     let mut decrease = Vec::with_capacity(verts * (verts + 1) / 2);
     for r in 0..verts {
         for s in r..verts {
-            let (sum, k, label) = if r == s {
+            let (sum, c, label) = if r == s {
                 (scaled(&m[r][r]), 2.0, format!("decrease, vertex {r}"))
             } else {
                 (scaled(&(&m[r][s] + &m[s][r])), 4.0, format!("decrease, pair ({r}, {s})"))
             };
-            p.nsd(x.lmul(sum.as_ref()).plus_t().add(&x.scale(k * rate)), 0.0, label)?;
-            decrease.push((sum, k));
+            p.nsd(x.lmul(sum.as_ref()).plus_t().add(&x.scale(c * rate)), 0.0, label)?;
+            decrease.push((sum, c));
         }
     }
-    for (k, f) in faces.iter().enumerate() {
-        // cᵀx = (D c)ᵀ x̃ on the x part.
-        let c = Mat::from_fn(2 * n, 1, |i, _| if i < n { f.c[i] * d[i] } else { 0.0 });
-        let inside = Expr::identity(1, f.bound * f.bound).sub(&x.lmul(c.transpose()).rmul(c.as_ref()));
-        p.psd(inside, 0.0, format!("inside face {k}"))?;
+    // cᵀz = (D c)ᵀ z̃.
+    let scaled_bounded: Vec<(Vec<f64>, f64)> = bounded.iter().map(|(c, b)| (c.iter().zip(&d).map(|(c, d)| c * d).collect(), *b)).collect();
+    for (j, (c, b)) in scaled_bounded.iter().enumerate() {
+        let cm = Mat::from_fn(k, 1, |i, _| c[i]);
+        let inside = Expr::identity(1, b * b).sub(&x.lmul(cm.transpose()).rmul(cm.as_ref()));
+        p.psd(inside, 0.0, format!("bounded functional {j}"))?;
     }
     // E ⊇ √t·E_R for the reference ellipsoid E_R = {zᵀR⁻¹z ≤ 1}: X ⪰ t R, maximising t.
-    let r = reference_shape(directions, faces, n);
-    let rs = Mat::from_fn(2 * n, 2 * n, |i, j| r[(i, j)] / (d[i] * d[j]));
-    p.psd(x.sub(&Expr::scalar_identity(tau, 2 * n).lmul(rs.as_ref())), 0.0, "contains the reference ellipsoid")?;
+    let r = reference_shape(directions, bounded, n, k);
+    let rs = Mat::from_fn(k, k, |i, j| r[(i, j)] / (d[i] * d[j]));
+    p.psd(x.sub(&Expr::scalar_identity(tau, k).lmul(rs.as_ref())), 0.0, "contains the reference ellipsoid")?;
     p.maximize_scalar(tau);
     let solution = solve(&p, &settings.lmi)?;
     let returned_point = matches!(solution.status, LmiStatus::Solved | LmiStatus::SolvedInaccurate | LmiStatus::VerificationFailed);
     let mut xs = xv.value(&solution.x);
-    let shrink = if returned_point { certify(&mut xs, &decrease, faces, &d, settings.decay_rate) } else { None };
-    let certified = shrink.is_some();
-    let chol = if certified { cholesky(xs.as_ref()) } else { None };
+    let shrink = if returned_point { certify(&mut xs, &decrease, &scaled_bounded, settings.decay_rate) } else { None };
+    let chol = if shrink.is_some() { cholesky(xs.as_ref()) } else { None };
     let status = match (solution.status, chol.is_some()) {
         (LmiStatus::Solved, true) => LmiStatus::Solved,
         (_, true) => LmiStatus::SolvedInaccurate,
@@ -262,7 +338,7 @@ pub fn invariant_ellipsoid(
     };
     let mut e = InvariantEllipsoid {
         status,
-        x: Mat::from_fn(2 * n, 2 * n, |i, j| d[i] * xs[(i, j)] * d[j]),
+        x: Mat::from_fn(k, k, |i, j| d[i] * xs[(i, j)] * d[j]),
         scale: 0.0,
         reference_scale: 0.0,
         solution,
@@ -279,9 +355,9 @@ pub fn invariant_ellipsoid(
 
 /// Checks the solved X̃ as a certificate on its own, at the claimed rate α (not the margin's):
 /// every decrease block negative definite, X̃ positive definite; then shrinks X̃ (which keeps
-/// the homogeneous decrease blocks) until every face holds exactly. The shrink factor θ ≤ 1 when
-/// it certifies, else `None`.
-fn certify(xs: &mut Mat<f64>, decrease: &[(Mat<f64>, f64)], faces: &[StateFace], d: &[f64], rate: f64) -> Option<f64> {
+/// the homogeneous decrease blocks) until every bounded functional (scaled coordinates) holds
+/// exactly. The shrink factor θ ≤ 1 when it certifies, else `None`.
+fn certify(xs: &mut Mat<f64>, decrease: &[(Mat<f64>, f64)], bounded: &[(Vec<f64>, f64)], rate: f64) -> Option<f64> {
     cholesky(xs.as_ref())?;
     for (sum, k) in decrease {
         let g = sum * &*xs + &*xs * sum.transpose() + &*xs * faer::Scale(k * rate);
@@ -290,13 +366,12 @@ fn certify(xs: &mut Mat<f64>, decrease: &[(Mat<f64>, f64)], faces: &[StateFace],
             return None;
         }
     }
-    let n = d.len() / 2;
+    let k = xs.nrows();
     let mut shrink = 1.0f64;
-    for f in faces {
-        let c: Vec<f64> = (0..n).map(|i| f.c[i] * d[i]).collect();
-        let q: f64 = (0..n).map(|i| (0..n).map(|j| c[i] * xs[(i, j)] * c[j]).sum::<f64>()).sum();
+    for (c, b) in bounded {
+        let q: f64 = (0..k).map(|i| (0..k).map(|j| c[i] * xs[(i, j)] * c[j]).sum::<f64>()).sum();
         if q > 0.0 {
-            shrink = shrink.min(f.bound * f.bound / q);
+            shrink = shrink.min(b * b / q);
         }
     }
     if shrink < 1.0 {
@@ -309,19 +384,21 @@ fn certify(xs: &mut Mat<f64>, decrease: &[(Mat<f64>, f64)], faces: &[StateFace],
 const REFERENCE_AXES: f64 = 1e-2;
 
 /// R = (1/J) Σ_j v_j v_jᵀ + η diag(r_i²): mostly the directions, plus an axis-aligned part that
-/// keeps X well inside the positive definite cone (r_i: the directions' largest |v_ji|, else the
-/// face bound on x_i, else the largest r; the error part e takes its state's r).
-fn reference_shape(directions: &[Vec<f64>], faces: &[StateFace], n: usize) -> Mat<f64> {
-    let mut r: Vec<f64> = (0..n).map(|i| directions.iter().map(|v| v[i].abs().max(v[n + i].abs())).fold(0.0, f64::max)).collect();
+/// keeps X well inside the positive definite cone (r_i for state i: the directions' largest
+/// |v| over its coordinates — x_i and, in the observer loop, e_i — else the bound of a
+/// functional on x_i, else the largest r).
+fn reference_shape(directions: &[Vec<f64>], bounded: &[(Vec<f64>, f64)], n: usize, k: usize) -> Mat<f64> {
+    let mut r: Vec<f64> =
+        (0..n).map(|i| directions.iter().flat_map(|v| (i..k).step_by(n).map(move |c| v[c].abs())).fold(0.0, f64::max)).collect();
     for (i, ri) in r.iter_mut().enumerate() {
         if *ri == 0.0 {
-            *ri = faces.iter().filter(|f| f.c[i] != 0.0).map(|f| f.bound / f.c[i].abs()).fold(0.0, f64::max);
+            *ri = bounded.iter().filter(|(c, _)| c[i] != 0.0).map(|(c, b)| b / c[i].abs()).fold(0.0, f64::max);
         }
     }
     let largest = r.iter().copied().fold(0.0, f64::max).max(1.0);
     let r: Vec<f64> = r.into_iter().map(|v| if v > 0.0 { v } else { largest }).collect();
     let j = directions.len() as f64;
-    Mat::from_fn(2 * n, 2 * n, |a, b| {
+    Mat::from_fn(k, k, |a, b| {
         let dirs = directions.iter().map(|v| v[a] * v[b]).sum::<f64>() / j;
         dirs + if a == b { REFERENCE_AXES * r[a % n] * r[a % n] } else { 0.0 }
     })
@@ -386,6 +463,29 @@ mod tests {
         // The direction scaled by β sits on the boundary.
         let b = e.scale;
         assert!((e.level(&[b], &[0.0]).unwrap() - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_state_feedback_ellipsoid_meets_its_face_or_its_input_bound() {
+        // ẋ = x + u, u = −3x: E = {|x| ≤ r} with r = 1 (the face |x| ≤ 1), or r = 0.5 when
+        // |u| = 3|x| ≤ 1.5.
+        let (sys, _) = scalar(1.0, 3.0, 4.0);
+        let f = [Mat::from_fn(1, 1, |_, _| 3.0)];
+        let faces = StateFace::from_box(1, &[(0, (-1.0, 2.0))]).unwrap();
+        let free = state_feedback_ellipsoid(&sys, &f, &faces, &[vec![1.0]], &InvariantSettings::default()).unwrap();
+        assert_eq!(free.status, LmiStatus::Solved);
+        assert!((free.scale - 1.0).abs() < 1e-6, "{}", free.scale);
+        let s = InvariantSettings { input_bound: Some(vec![1.5]), ..Default::default() };
+        let bounded = state_feedback_ellipsoid(&sys, &f, &faces, &[vec![1.0]], &s).unwrap();
+        assert!((bounded.scale - 0.5).abs() < 1e-6, "{}", bounded.scale);
+        assert!((bounded.level(&[0.25], &[0.0]).unwrap() - 0.25).abs() < 1e-6);
+        // The observer loop with the same bound: u = −3x̂ = −3(x − e), so the region shrinks too.
+        let (sys, gains) = scalar(1.0, 3.0, 4.0);
+        let lo = invariant_ellipsoid(&sys, &gains, &faces, &[vec![1.0, 1.0]], &s).unwrap();
+        let hi = invariant_ellipsoid(&sys, &gains, &faces, &[vec![1.0, 1.0]], &InvariantSettings::default()).unwrap();
+        assert!(lo.scale < hi.scale && lo.scale > 0.0, "{} {}", lo.scale, hi.scale);
+        let bad = InvariantSettings { input_bound: Some(vec![1.0, 2.0]), ..Default::default() };
+        assert!(state_feedback_ellipsoid(&sys, &f, &faces, &[vec![1.0]], &bad).is_err());
     }
 
     #[test]

@@ -39,7 +39,7 @@ pub mod theorems;
 pub use certificate::certified_decay_rate;
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
-pub use invariant::{InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid};
+pub use invariant::{InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid, state_feedback_ellipsoid};
 pub use performance::{
     PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
 };

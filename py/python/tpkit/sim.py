@@ -426,7 +426,7 @@ class StabilityRegion:
 
 
 def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, base=None, convergence: float = 0.02,
-                     decay_rate: float = 0.0, **options) -> StabilityRegion:
+                     decay_rate: float = 0.0, input_bound=None, **options) -> StabilityRegion:
     """Which initial states of a 2-D slice the design provably stabilises, and which it does.
 
     The certificate is the largest ellipsoid E = {z : z^T X^-1 z <= 1}, z = (x, x - x_hat),
@@ -451,6 +451,8 @@ def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, 
         A completed run has converged when max|x(t_final)| <= convergence * max|x(0)|.
     decay_rate : float
         The decay rate V must have on E (0: invariance and convergence).
+    input_bound : sequence of float, optional
+        |u_j| <= input_bound[j] on E (u = -F(p) x_hat at every vertex), one per input.
     **options
         Keyword options of :func:`simulate` (``t_final``, ``dt``, ``schedule_states``,
         ``fixed_params``, ``x0_estimate``, ...).
@@ -483,7 +485,8 @@ def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, 
         raise TypeError(f"stability_region got unexpected options {sorted(unknown)}")
     args = _loop_args(plant, model, design, **{**defaults, **options})
     b = None if base is None else [float(v) for v in np.asarray(base, dtype=float).ravel()]
-    m = _tpkit.stability_region(model._native, axes, b, float(convergence), float(decay_rate), args)
+    ub = None if input_bound is None else [float(v) for v in np.ravel(input_bound)]
+    m = _tpkit.stability_region(model._native, axes, b, float(convergence), float(decay_rate), ub, args)
     shape = (len(m.values0), len(m.values1))
     level = m.level.reshape(shape)
     points_, certified, converged, bad = m.counts

@@ -162,6 +162,16 @@ impl PyPlant {
     fn speed(&self) -> f64 {
         self.wing.speed
     }
+    /// ẋ = f(t, x, u) of the plant (for a Python plant built on this one).
+    fn rhs<'py>(&self, py: Python<'py>, t: f64, x: Vec<f64>, u: Vec<f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        use tpkit::sim::Dynamics;
+        if x.len() != 4 || u.len() != 1 {
+            return Err(tpkit_error(py, "ShapeError", &format!("the wing has 4 states and 1 input, got {} and {}", x.len(), u.len())));
+        }
+        let mut dx = [0.0; 4];
+        self.wing.rhs(t, &x, &u, &mut dx).map_err(|e| tpkit_error(py, "ModelEvaluationError", &e.to_string()))?;
+        Ok(vector(py, &dx))
+    }
     fn __repr__(&self) -> String {
         format!("Plant(wing, speed={}, m_w={})", self.wing.speed, self.wing.wing.params.m_w)
     }

@@ -26,6 +26,7 @@ compile_error!("tp-lmi: enable one LAPACK provider, `faer-lapack` (the default) 
 pub mod certificate;
 pub mod error;
 pub mod expr;
+pub mod integral;
 pub mod invariant;
 pub mod performance;
 pub mod problem;
@@ -39,6 +40,7 @@ pub mod theorems;
 pub use certificate::certified_decay_rate;
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
+pub use integral::{IntegralGains, with_integrators};
 pub use invariant::{InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid, state_feedback_ellipsoid};
 pub use performance::{
     PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,

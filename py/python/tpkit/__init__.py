@@ -8,10 +8,11 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 >>> tp.ranks
 [1]
 """
-from . import exceptions, interop, lmi, models, options, performance, plot, sim
+from . import exceptions, integral, interop, lmi, models, options, performance, plot, sim
 from ._tpkit import __version__
 from .core import AccuracyReport, HullDiagnostics, Model, TPModel, TransformReport, hull, hull_weights, transform, transform_samples
 from .exceptions import *  # noqa: F401,F403
+from .integral import integral_action, split_integral_gains, with_integrators
 from .interop import to_control
 from .io import load
 from .lmi import (DecayRateSearch, DesignPart, Synthesis, VertexSystems, max_decay_rate, observer, output_feedback,
@@ -28,6 +29,7 @@ __all__ = [
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
     "max_decay_rate", "DecayRateSearch", "LmiStatus", "SearchOutcome", "SimStatus",
     "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop", "PerformanceDesign",
+    "integral_action", "with_integrators", "split_integral_gains",
     "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
-    "to_control", "models", "lmi", "performance", "sim", "interop", "options", "plot", "exceptions",
+    "to_control", "models", "lmi", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

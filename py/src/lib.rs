@@ -38,6 +38,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(core::hull_weights, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(performance::performance, m)?)?;
+    m.add_function(wrap_pyfunction!(performance::region_design, m)?)?;
     m.add_class::<performance::PyPerformanceDesign>()?;
     m.add_function(wrap_pyfunction!(lmi::decay_search, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::fingerprint, m)?)?;

@@ -104,3 +104,29 @@ pub fn performance<'py>(
     };
     Ok(PyPerformanceDesign(design))
 }
+
+/// State-feedback gains and an invariant ellipsoid inside the box faces that certify the largest
+/// multiple of x0 (tp_lmi::state_feedback_for_region); `faces` are (state, lo, hi).
+#[pyfunction]
+#[pyo3(signature = (a, b, *, faces, x0, decay_rate, input_bound, pairs))]
+#[allow(clippy::too_many_arguments)]
+pub fn region_design<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    faces: Vec<(usize, f64, f64)>,
+    x0: Vec<f64>,
+    decay_rate: f64,
+    input_bound: Option<Vec<f64>>,
+    pairs: bool,
+) -> PyResult<PyPerformanceDesign> {
+    let am = mats(&a);
+    let n = am.first().map_or(0, Mat::nrows);
+    let c: Vec<Mat<f64>> = am.iter().map(|_| Mat::zeros(1, n)).collect();
+    let sys = PolytopicSystem::new(am, mats(&b), c).map_err(|e| to_py(py, e.into()))?;
+    let intervals: Vec<(usize, (f64, f64))> = faces.into_iter().map(|(i, lo, hi)| (i, (lo, hi))).collect();
+    let faces = tpkit::lmi::StateFace::from_box(n, &intervals).map_err(|e| to_py(py, e.into()))?;
+    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
+    let d = native(py, || Ok(tpkit::lmi::state_feedback_for_region(&sys, &faces, &x0, pairs, &s)?))?;
+    Ok(PyPerformanceDesign(d))
+}

@@ -133,3 +133,40 @@ def test_the_wing_hinf_design_and_its_observer_loop(wing_cno, wing_design):
         Bcl = np.vstack([B[r], B[r]])
         Ccl = np.hstack([Cz - Dzu @ F[r], Dzu @ F[r]])
         assert peak_gain(Acl, Bcl, Ccl) <= loop.bound * (1 + 1e-6)
+
+
+def cvx_region(A, B, box, x0, input_bound=None):
+    """tp_lmi::state_feedback_for_region in cvxpy: max t."""
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
+    X, t = cp.Variable((n, n), symmetric=True), cp.Variable()
+    M = [cp.Variable((m, n)) for _ in range(R)]
+    cons = [X >> 0]
+    for r, s in pairs(R):
+        L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
+        blk = L(r, r) + L(r, r).T + 2 * DELTA * X if r == s else L(r, s) + L(r, s).T + L(s, r) + L(s, r).T + 4 * DELTA * X
+        cons.append((blk + blk.T) / 2 << 0)
+    for i, lo, hi in box:
+        cons.append(X[i, i] <= min(-lo, hi) ** 2)
+    if input_bound is not None:
+        for r in range(R):
+            blk = cp.bmat([[X, M[r].T], [M[r], np.array([[input_bound[0] ** 2]])]])
+            cons.append((blk + blk.T) / 2 >> 0)
+    x0 = np.asarray(x0, dtype=float)[:, None]
+    blk = cp.bmat([[np.eye(1), t * x0.T], [t * x0, X]])
+    cons.append((blk + blk.T) / 2 >> 0)
+    cp.Problem(cp.Maximize(t), cons).solve(solver="CLARABEL", **TIGHT)
+    return t.value
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_region_design_agrees_with_cvxpy(seed):
+    A, B = random_polytope(seed)
+    box, x0 = [(0, -1.0, 1.0), (1, -0.5, 2.0)], [1.0, 1.0, 0.5]
+    d = tpkit.state_feedback_for_region(A, B, box=box, x0=x0, input_bound=[2.0])
+    assert d.success, d.status
+    np.testing.assert_allclose(d.bound, cvx_region(A, B, box, x0, input_bound=[2.0]), rtol=1e-5)
+    X, F = d.X, d.gains
+    assert X[0, 0] <= 1 + 1e-7 and X[1, 1] <= 0.25 + 1e-7
+    assert max((f @ X @ f.T)[0, 0] for f in F) <= 4.0 * (1 + 1e-6)  # |u| <= 2 on the ellipsoid
+    z = d.bound * np.asarray(x0)
+    assert z @ np.linalg.solve(X, z) <= 1 + 1e-6

@@ -355,7 +355,8 @@ fn state_feedback_problem(
     })
 }
 
-fn inverse(a: MatRef<'_, f64>) -> Option<Mat<f64>> {
+/// A⁻¹ by LU, when finite.
+pub(crate) fn inverse(a: MatRef<'_, f64>) -> Option<Mat<f64>> {
     use faer::linalg::solvers::DenseSolveCore;
     let lu = a.partial_piv_lu();
     let inv = lu.inverse();

@@ -32,6 +32,7 @@ __all__ = [
     "load",
     "option_names",
     "performance",
+    "region_design",
     "save_design",
     "signal_metrics",
     "simulate",
@@ -387,6 +388,8 @@ def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, ob
 def performance(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, kind: str, bw: np.ndarray, cz: Optional[np.ndarray],
                 dzu: Optional[np.ndarray], dzw: Optional[np.ndarray], q: Optional[np.ndarray], r: Optional[np.ndarray],
                 f: Optional[np.ndarray], k: Optional[np.ndarray], pairs: bool, scaling_on: bool) -> PerformanceDesign: ...
+def region_design(a: np.ndarray, b: np.ndarray, *, faces: Sequence[tuple[int, float, float]], x0: Sequence[float],
+                  decay_rate: float, input_bound: Optional[Sequence[float]], pairs: bool) -> PerformanceDesign: ...
 def fingerprint(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> str: ...
 def save_design(path: _Path, *, fingerprint: str, status: str, message: str, pairs: bool, controller: Optional[DesignPart],
                 observer: Optional[DesignPart], model: Optional[_ModelInfo], c: Optional[np.ndarray]) -> None: ...

@@ -28,11 +28,12 @@ class PerformanceDesign:
     Attributes
     ----------
     kind : str
-        ``"hinf"``, ``"h2"``, ``"hinf_analysis"`` or ``"hinf_loop"``.
+        ``"hinf"``, ``"h2"``, ``"hinf_analysis"``, ``"hinf_loop"`` or ``"region"``.
     status : LmiStatus
         Solved, or why not.
     bound : float or None
-        The L2 gain bound gamma (H-infinity) or the H2 norm bound sqrt(tr W) (H2).
+        The L2 gain bound gamma (H-infinity), the H2 norm bound sqrt(tr W) (H2), or the certified
+        multiple t of x0 (region).
     gains : numpy.ndarray or None, shape (R, m, n)
         The state-feedback gains F_r (designed, or the analysed ones).
     X : numpy.ndarray or None
@@ -242,4 +243,54 @@ def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None,
     return _run("hinf_loop", A, B, C, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, K=K, pairs=pairs, scaling=scaling)
 
 
-__all__ = ["PerformanceDesign", "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop"]
+def state_feedback_for_region(A, B, *, box, x0, decay_rate: float = 0.0, input_bound=None,
+                              pairs: bool = True) -> PerformanceDesign:
+    """State-feedback gains whose invariant ellipsoid inside Omega certifies the largest multiple
+    t * x0 of an initial state (``tp_lmi::state_feedback_for_region``).
+
+    max t subject to the decay conditions on every vertex pair, the ellipsoid inside the faces
+    ``box`` (and |u_j| <= ``input_bound[j]`` on it) and t * x0 inside it: t >= 1 certifies x0.
+
+    Parameters
+    ----------
+    A, B : array_like, shape (R, n, n) and (R, n, m)
+        The vertex systems.
+    box : sequence of (int, float, float)
+        (state, lo, hi) for each scheduling parameter that is a state (lo < 0 < hi).
+    x0 : array_like, shape (n,)
+        The initial state to certify.
+    decay_rate : float
+        The decay rate V must have on the ellipsoid.
+    input_bound : sequence of float, optional
+        One bound per input.
+    pairs : bool
+        Use the vertex-pair conditions.
+
+    Returns
+    -------
+    PerformanceDesign
+        ``bound`` is t, ``gains`` the F_r, ``X`` the ellipsoid {x' X^-1 x <= 1}.
+
+    Raises
+    ------
+    InvalidInputError
+        For faces that do not contain 0, a zero x0, or bad bounds.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> d = tpkit.state_feedback_for_region([[[1.0]]], [[[1.0]]], box=[(0, -1.0, 1.0)], x0=[1.0], input_bound=[3.0])
+    >>> round(d.bound, 4)  # |x| <= 1 itself: any gain in (1, 3] certifies it
+    1.0
+    """
+    A, B = _stack("A", A), _stack("B", B)
+    d = _tpkit.region_design(A, B, faces=[(int(i), float(lo), float(hi)) for i, lo, hi in box],
+                             x0=[float(v) for v in np.ravel(x0)], decay_rate=float(decay_rate),
+                             input_bound=None if input_bound is None else [float(v) for v in np.ravel(input_bound)],
+                             pairs=bool(pairs))
+    return PerformanceDesign(kind="region", status=LmiStatus(d.status), bound=d.bound, gains=d.gains, X=d.x,
+                             solver_status=d.solver_status)
+
+
+__all__ = ["PerformanceDesign", "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop",
+           "state_feedback_for_region"]

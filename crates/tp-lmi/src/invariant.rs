@@ -431,6 +431,96 @@ fn cholesky(a: MatRef<'_, f64>) -> Option<Mat<f64>> {
     Some(l)
 }
 
+/// The synthesis version: state-feedback gains F_r (u = −F(p) x) and an invariant ellipsoid E
+/// inside Ω's faces (and |u_j| ≤ b_j on E with `settings.input_bound`) that certify the largest
+/// multiple t·x0 of a given initial state, over vertices and pairs with the decay rate of
+/// `settings`:
+///
+/// ```text
+/// max t   s.t.  He(A_r X − B_r M_s) (+ pair sums) + 2(α + δ)X ⪯ 0,   c_kᵀ X c_k ≤ b_k²,
+///               [X  M_rᵀe_j; e_jᵀM_r  b_j²] ⪰ 0,   [1  t x0ᵀ; t x0  X] ⪰ 0,   F_r = M_r X⁻¹
+/// ```
+/// (linear in X, M_r and t; Boyd et al. 1994, §5.2 and §7.2.3). `bound` of the result is t (≥ 1:
+/// x0 itself is certified). The observer-based version is bilinear in the gains and the
+/// ellipsoid and is not offered: certify an output-feedback design with [`invariant_ellipsoid`].
+///
+/// # Errors
+/// As [`state_feedback_ellipsoid`]; a zero or non-finite x0 is an error.
+pub fn state_feedback_for_region(
+    sys: &PolytopicSystem,
+    faces: &[StateFace],
+    x0: &[f64],
+    pairs: bool,
+    settings: &InvariantSettings,
+) -> Result<crate::performance::PerformanceDesign> {
+    let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
+    let zero: Vec<Mat<f64>> = (0..rn).map(|_| Mat::zeros(m, n)).collect();
+    check(sys, &zero, None, faces, std::slice::from_ref(&x0.to_vec()), 1, settings)?;
+    let scaling = StateScaling::equilibrate(sys);
+    let sc = scaling.apply(sys)?;
+    let d = &scaling.state;
+    let rate = settings.decay_rate + default_rate_margin(settings.decay_rate);
+    let mut p = LmiProblem::new();
+    let xv = p.sym_var(n);
+    let mv: Vec<_> = (0..rn).map(|_| p.mat_var(m, n)).collect();
+    let t = p.scalar_var();
+    let x = Expr::sym(xv);
+    let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
+    p.psd(x.clone(), 0.0, "X ⪰ 0")?;
+    let lyap = |r: usize, s: usize| x.lmul(sc.a(r).as_ref()).sub(&ms[s].lmul(sc.b(r).as_ref())).plus_t();
+    for r in 0..rn {
+        for s in r..rn {
+            if r == s {
+                p.nsd(lyap(r, r).add(&x.scale(2.0 * rate)), 0.0, format!("decrease, vertex {r}"))?;
+            } else if pairs {
+                p.nsd(lyap(r, s).add(&lyap(s, r)).add(&x.scale(4.0 * rate)), 0.0, format!("decrease, pair ({r}, {s})"))?;
+            }
+        }
+    }
+    for (k, f) in faces.iter().enumerate() {
+        let c = Mat::from_fn(n, 1, |i, _| f.c[i] * d[i]);
+        p.psd(Expr::identity(1, f.bound * f.bound).sub(&x.lmul(c.transpose()).rmul(c.as_ref())), 0.0, format!("inside face {k}"))?;
+    }
+    if let Some(b) = &settings.input_bound {
+        for (r, mr) in ms.iter().enumerate() {
+            for (j, bj) in b.iter().enumerate() {
+                let e = Mat::from_fn(1, m, |_, c| f64::from(u8::from(c == j)));
+                let row = mr.lmul(e.as_ref());
+                let bs = bj / scaling.input;
+                p.psd(
+                    Expr::block(&[vec![x.clone(), row.t()], vec![row, Expr::identity(1, bs * bs)]]),
+                    0.0,
+                    format!("input {j}, vertex {r}"),
+                )?;
+            }
+        }
+    }
+    let x0s = Mat::from_fn(n, 1, |i, _| x0[i] / d[i]);
+    let tx0 = Expr::scalar_identity(t, 1).rmul(x0s.transpose());
+    p.psd(Expr::block(&[vec![Expr::identity(1, 1.0), tx0.clone()], vec![tx0.t(), x.clone()]]), 0.0, "contains t·x0")?;
+    p.maximize_scalar(t);
+    let solution = solve(&p, &settings.lmi)?;
+    let feasible = solution.status.is_feasible();
+    let xs = xv.value(&solution.x);
+    // X ≻ 0 (its Cholesky factor exists) before F_r = M_r X⁻¹.
+    let xinv = cholesky(xs.as_ref()).and_then(|_| crate::performance::inverse(xs.as_ref()));
+    let gains = match (feasible, &xinv) {
+        (true, Some(xi)) => Some(
+            mv.iter().map(|v| v.value(&solution.x) * xi).map(|ft| Mat::from_fn(m, n, |i, j| scaling.input * ft[(i, j)] / d[j])).collect(),
+        ),
+        _ => None,
+    };
+    let status = if feasible && gains.is_none() { LmiStatus::VerificationFailed } else { solution.status };
+    Ok(crate::performance::PerformanceDesign {
+        status,
+        bound: if gains.is_some() { t.value(&solution.x) } else { f64::NAN },
+        gains,
+        x: feasible.then(|| scaling.unscale_lyapunov(xs.as_ref())),
+        rate_margin: default_rate_margin(settings.decay_rate),
+        solution,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -525,94 +615,4 @@ mod tests {
         let bad = InvariantSettings { decay_rate: -1.0, ..Default::default() };
         assert!(invariant_ellipsoid(&sys, &gains, &faces, &[vec![1.0, 1.0]], &bad).is_err());
     }
-}
-
-/// The synthesis version: state-feedback gains F_r (u = −F(p) x) and an invariant ellipsoid E
-/// inside Ω's faces (and |u_j| ≤ b_j on E with `settings.input_bound`) that certify the largest
-/// multiple t·x0 of a given initial state, over vertices and pairs with the decay rate of
-/// `settings`:
-///
-/// ```text
-/// max t   s.t.  He(A_r X − B_r M_s) (+ pair sums) + 2(α + δ)X ⪯ 0,   c_kᵀ X c_k ≤ b_k²,
-///               [X  M_rᵀe_j; e_jᵀM_r  b_j²] ⪰ 0,   [1  t x0ᵀ; t x0  X] ⪰ 0,   F_r = M_r X⁻¹
-/// ```
-/// (linear in X, M_r and t; Boyd et al. 1994, §5.2 and §7.2.3). `bound` of the result is t (≥ 1:
-/// x0 itself is certified). The observer-based version is bilinear in the gains and the
-/// ellipsoid and is not offered: certify an output-feedback design with [`invariant_ellipsoid`].
-///
-/// # Errors
-/// As [`state_feedback_ellipsoid`]; a zero or non-finite x0 is an error.
-pub fn state_feedback_for_region(
-    sys: &PolytopicSystem,
-    faces: &[StateFace],
-    x0: &[f64],
-    pairs: bool,
-    settings: &InvariantSettings,
-) -> Result<crate::performance::PerformanceDesign> {
-    let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
-    let zero: Vec<Mat<f64>> = (0..rn).map(|_| Mat::zeros(m, n)).collect();
-    check(sys, &zero, None, faces, std::slice::from_ref(&x0.to_vec()), 1, settings)?;
-    let scaling = StateScaling::equilibrate(sys);
-    let sc = scaling.apply(sys)?;
-    let d = &scaling.state;
-    let rate = settings.decay_rate + default_rate_margin(settings.decay_rate);
-    let mut p = LmiProblem::new();
-    let xv = p.sym_var(n);
-    let mv: Vec<_> = (0..rn).map(|_| p.mat_var(m, n)).collect();
-    let t = p.scalar_var();
-    let x = Expr::sym(xv);
-    let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
-    p.psd(x.clone(), 0.0, "X ⪰ 0")?;
-    let lyap = |r: usize, s: usize| x.lmul(sc.a(r).as_ref()).sub(&ms[s].lmul(sc.b(r).as_ref())).plus_t();
-    for r in 0..rn {
-        for s in r..rn {
-            if r == s {
-                p.nsd(lyap(r, r).add(&x.scale(2.0 * rate)), 0.0, format!("decrease, vertex {r}"))?;
-            } else if pairs {
-                p.nsd(lyap(r, s).add(&lyap(s, r)).add(&x.scale(4.0 * rate)), 0.0, format!("decrease, pair ({r}, {s})"))?;
-            }
-        }
-    }
-    for (k, f) in faces.iter().enumerate() {
-        let c = Mat::from_fn(n, 1, |i, _| f.c[i] * d[i]);
-        p.psd(Expr::identity(1, f.bound * f.bound).sub(&x.lmul(c.transpose()).rmul(c.as_ref())), 0.0, format!("inside face {k}"))?;
-    }
-    if let Some(b) = &settings.input_bound {
-        for (r, mr) in ms.iter().enumerate() {
-            for (j, bj) in b.iter().enumerate() {
-                let e = Mat::from_fn(1, m, |_, c| f64::from(u8::from(c == j)));
-                let row = mr.lmul(e.as_ref());
-                let bs = bj / scaling.input;
-                p.psd(
-                    Expr::block(&[vec![x.clone(), row.t()], vec![row, Expr::identity(1, bs * bs)]]),
-                    0.0,
-                    format!("input {j}, vertex {r}"),
-                )?;
-            }
-        }
-    }
-    let x0s = Mat::from_fn(n, 1, |i, _| x0[i] / d[i]);
-    let tx0 = Expr::scalar_identity(t, 1).rmul(x0s.transpose());
-    p.psd(Expr::block(&[vec![Expr::identity(1, 1.0), tx0.clone()], vec![tx0.t(), x.clone()]]), 0.0, "contains t·x0")?;
-    p.maximize_scalar(t);
-    let solution = solve(&p, &settings.lmi)?;
-    let feasible = solution.status.is_feasible();
-    let xs = xv.value(&solution.x);
-    // X ≻ 0 (its Cholesky factor exists) before F_r = M_r X⁻¹.
-    let xinv = cholesky(xs.as_ref()).and_then(|_| crate::performance::inverse(xs.as_ref()));
-    let gains = match (feasible, &xinv) {
-        (true, Some(xi)) => Some(
-            mv.iter().map(|v| v.value(&solution.x) * xi).map(|ft| Mat::from_fn(m, n, |i, j| scaling.input * ft[(i, j)] / d[j])).collect(),
-        ),
-        _ => None,
-    };
-    let status = if feasible && gains.is_none() { LmiStatus::VerificationFailed } else { solution.status };
-    Ok(crate::performance::PerformanceDesign {
-        status,
-        bound: if gains.is_some() { t.value(&solution.x) } else { f64::NAN },
-        gains,
-        x: feasible.then(|| scaling.unscale_lyapunov(xs.as_ref())),
-        rate_margin: default_rate_margin(settings.decay_rate),
-        solution,
-    })
 }

@@ -13,15 +13,7 @@ fn wing_c() -> Mat<f64> {
 
 /// The wing's loop under true-state scheduling, without saturation or signals.
 fn wing_spec<'a>(model: &'a tpkit::core::TpModel, gains: &'a tpkit::core::Gains, plant: &WingPlant) -> LoopSpec<'a> {
-    LoopSpec {
-        model,
-        c: wing_c(),
-        gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    }
+    plant.loop_spec(model, gains)
 }
 
 #[test]

@@ -53,15 +53,7 @@ fn the_certified_region_is_sound_and_inside_the_observed_one() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().unwrap();
     let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
-    let spec = LoopSpec {
-        model: &art.model,
-        c: wing_c(),
-        gains: &gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = plant.loop_spec(&art.model, &gains);
     let ls = LoopSettings { t_final: 3.0, dt: 2e-4, record_every: 50, ..Default::default() };
     let map = stability_region(LoopPlant::PointWise(&plant), &spec, &ls, &slice(11)).unwrap();
     assert_eq!(map.certificate, LmiStatus::Solved);
@@ -147,15 +139,7 @@ fn the_study_reports_its_guarantee_when_asked() {
     // The same number as the region's own call on the same design.
     let gains = art.design.gains().unwrap();
     let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
-    let spec = LoopSpec {
-        model: &art.model,
-        c: wing_c(),
-        gains: &gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = plant.loop_spec(&art.model, &gains);
     let (_, beta) = certified_scale(&spec, &s.initial_state, None, &InvariantSettings::default()).unwrap();
     assert_eq!(g.certified_scale, beta);
     assert_eq!(g.initial_state_certified, beta >= 1.0);

@@ -212,16 +212,79 @@ pub fn wing_plant(
     Ok(PyPlant { wing: WingPlant { wing: AeroelasticWing { params: p, plant_sign: option::<SignModel>(py, plant_sign)? }, speed } })
 }
 
-/// A Python callable f(t, x, u) → ẋ as a plant. A batch of runs calls it run by run under one
+/// A Python callable as a plant: point-wise f(t, x, u) → ẋ, called run by run under one
 /// acquisition of the GIL per RK4 stage (in lock step on one thread: threads would only queue
-/// for the GIL).
+/// for the GIL), or vectorised f(t, X, U) → dX with one column per run (X (n, k), U (m, k); scipy's
+/// `vectorized` convention), called once per stage for the whole batch. The same for its own
+/// output h(t, x) → y or h(t, X) → Y.
 struct PyDynamics {
     func: Py<PyAny>,
-    /// h(t, x) -> y, when the plant has its own output.
     output: Option<Py<PyAny>>,
+    vectorized: bool,
     n: usize,
     m: usize,
     q: usize,
+}
+
+/// Rows of `rows`-long entries, run after run, as an (rows, k) array: one column per run.
+fn columns<'py>(py: Python<'py>, v: &[f64], rows: usize) -> Bound<'py, numpy::PyArray2<f64>> {
+    let k = v.len() / rows;
+    numpy::ndarray::Array2::from_shape_fn((rows, k), |(i, j)| v[j * rows + i]).into_pyarray(py)
+}
+
+impl PyDynamics {
+    /// `func` at (t, xs[, us]) into `out` (`width` entries per run).
+    fn call(
+        &self,
+        func: &Py<PyAny>,
+        t: f64,
+        xs: &[f64],
+        us: Option<&[f64]>,
+        width: usize,
+        out: &mut [f64],
+    ) -> Result<(), tpkit::core::ModelError> {
+        Python::attach(|py| self.call_with(py, func, t, xs, us, width, out))
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn call_with(
+        &self,
+        py: Python<'_>,
+        func: &Py<PyAny>,
+        t: f64,
+        xs: &[f64],
+        us: Option<&[f64]>,
+        width: usize,
+        out: &mut [f64],
+    ) -> Result<(), tpkit::core::ModelError> {
+        let f = func.bind(py);
+        let err = |e: PyErr| Box::new(e) as tpkit::core::ModelError;
+        let n = self.n;
+        if self.vectorized {
+            let k = xs.len() / n;
+            let r = match us {
+                Some(us) => f.call1((t, columns(py, xs, n), columns(py, us, self.m))),
+                None => f.call1((t, columns(py, xs, n))),
+            }
+            .map_err(err)?;
+            let mut by_row = vec![0.0; width * k];
+            crate::model::copy_result(py, r, &[width, k], &mut by_row)?;
+            for (j, o) in out.chunks_exact_mut(width).enumerate() {
+                for (i, v) in o.iter_mut().enumerate() {
+                    *v = by_row[i * k + j];
+                }
+            }
+            return Ok(());
+        }
+        for (j, (x, o)) in xs.chunks_exact(n).zip(out.chunks_exact_mut(width)).enumerate() {
+            let r = match us {
+                Some(us) => f.call1((t, vector(py, x), vector(py, &us[j * self.m..(j + 1) * self.m]))),
+                None => f.call1((t, vector(py, x))),
+            }
+            .map_err(err)?;
+            crate::model::copy_result(py, r, &[width], o)?;
+        }
+        Ok(())
+    }
 }
 
 impl tpkit::sim::BatchDynamics for PyDynamics {
@@ -232,81 +295,12 @@ impl tpkit::sim::BatchDynamics for PyDynamics {
         self.m
     }
     fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
-        let (n, m) = (self.n, self.m);
-        Python::attach(|py| {
-            let f = self.func.bind(py);
-            for ((x, u), dx) in xs.chunks_exact(n).zip(us.chunks_exact(m)).zip(dxs.chunks_exact_mut(n)) {
-                let r = f.call1((t, vector(py, x), vector(py, u))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
-                crate::model::copy_result(py, r, &[n], dx)?;
-            }
-            Ok(())
-        })
+        self.call(&self.func, t, xs, Some(us), self.n, dxs)
     }
     fn output_batch(&self, t: f64, xs: &[f64], ys: &mut [f64]) -> Result<bool, tpkit::core::ModelError> {
         let Some(h) = &self.output else { return Ok(false) };
-        let (n, q) = (self.n, self.q);
-        Python::attach(|py| {
-            let h = h.bind(py);
-            for (x, y) in xs.chunks_exact(n).zip(ys.chunks_exact_mut(q)) {
-                let r = h.call1((t, vector(py, x))).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
-                crate::model::copy_result(py, r, &[q], y)?;
-            }
-            Ok(true)
-        })
-    }
-}
-
-/// A vectorised Python callable f(t, X, U) → dX with X (n, k), U (m, k) and dX (n, k), one
-/// column per run (scipy's `vectorized` convention), as a batch plant.
-struct PyBatchDynamics {
-    func: Py<PyAny>,
-    /// h(t, X) -> Y with one column per run, when the plant has its own output.
-    output: Option<Py<PyAny>>,
-    n: usize,
-    m: usize,
-    q: usize,
-}
-
-impl tpkit::sim::BatchDynamics for PyBatchDynamics {
-    fn n_states(&self) -> usize {
-        self.n
-    }
-    fn n_inputs(&self) -> usize {
-        self.m
-    }
-    fn rhs_batch(&self, t: f64, xs: &[f64], us: &[f64], dxs: &mut [f64]) -> Result<(), tpkit::core::ModelError> {
-        let (n, m) = (self.n, self.m);
-        let k = us.len() / m;
-        Python::attach(|py| {
-            let x = numpy::ndarray::Array2::from_shape_fn((n, k), |(i, j)| xs[j * n + i]).into_pyarray(py);
-            let u = numpy::ndarray::Array2::from_shape_fn((m, k), |(i, j)| us[j * m + i]).into_pyarray(py);
-            let r = self.func.bind(py).call1((t, x, u)).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
-            let mut by_state = vec![0.0; n * k];
-            crate::model::copy_result(py, r, &[n, k], &mut by_state)?;
-            for (j, dx) in dxs.chunks_exact_mut(n).enumerate() {
-                for (i, d) in dx.iter_mut().enumerate() {
-                    *d = by_state[i * k + j];
-                }
-            }
-            Ok(())
-        })
-    }
-    fn output_batch(&self, t: f64, xs: &[f64], ys: &mut [f64]) -> Result<bool, tpkit::core::ModelError> {
-        let Some(h) = &self.output else { return Ok(false) };
-        let (n, q) = (self.n, self.q);
-        let k = xs.len() / n;
-        Python::attach(|py| {
-            let x = numpy::ndarray::Array2::from_shape_fn((n, k), |(i, j)| xs[j * n + i]).into_pyarray(py);
-            let r = h.bind(py).call1((t, x)).map_err(|e| Box::new(e) as tpkit::core::ModelError)?;
-            let mut by_output = vec![0.0; q * k];
-            crate::model::copy_result(py, r, &[q, k], &mut by_output)?;
-            for (j, y) in ys.chunks_exact_mut(q).enumerate() {
-                for (i, v) in y.iter_mut().enumerate() {
-                    *v = by_output[i * k + j];
-                }
-            }
-            Ok(true)
-        })
+        self.call(h, t, xs, None, self.q, ys)?;
+        Ok(true)
     }
 }
 
@@ -437,11 +431,8 @@ fn with_loop<R: Send>(
         let model = handle.as_model();
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
         native(py, || body(tpkit::sim::LoopPlant::PointWise(&qp), &spec, &settings))
-    } else if plant.is_callable() && args.vectorized {
-        let dynamics = PyBatchDynamics { func: plant.unbind(), output, n, m, q };
-        native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else if plant.is_callable() {
-        let dynamics = PyDynamics { func: plant.unbind(), output, n, m, q };
+        let dynamics = PyDynamics { func: plant.unbind(), output, vectorized: args.vectorized, n, m, q };
         native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
     } else {
         Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))

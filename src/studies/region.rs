@@ -315,16 +315,7 @@ pub fn wing_region(
 ) -> Result<(RegionMap, (LmiStatus, f64))> {
     let gains = art.design.gains().ok_or_else(|| Error::Infeasible(format!("the design has no gains: {}", art.design.message)))?;
     let plant = tp_sim::WingPlant { wing: tp_sim::AeroelasticWing { params: s.params, plant_sign: s.plant_sign }, speed: s.speed };
-    let c = tp_sim::AeroelasticWing::c_matrix();
-    let spec = LoopSpec {
-        model: &art.model,
-        c: faer::Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j]),
-        gains: &gains,
-        schedule: Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = plant.loop_spec(&art.model, &gains);
     let ls = LoopSettings { dt: s.dt, t_final: s.t_final, record_every: 100, ..Default::default() };
     let map = stability_region(LoopPlant::PointWise(&plant), &spec, &ls, region)?;
     let scale = certified_scale(&spec, &s.initial_state, None, &region.invariant)?;

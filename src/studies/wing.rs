@@ -459,15 +459,7 @@ fn guarantee_stage(s: &WingStudySettings, wing: &AeroelasticWing, cvx: &TpModel,
     let t = Instant::now();
     let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
-    let spec = tp_sim::LoopSpec {
-        model: cvx,
-        c: output_matrix(),
-        gains: &gains,
-        schedule: tp_sim::Schedule::TrueState(plant.schedule()),
-        saturation: None,
-        disturbance: None,
-        noise: None,
-    };
+    let spec = plant.loop_spec(cvx, &gains);
     let (certificate, certified_scale) =
         super::region::certified_scale(&spec, &s.initial_state, None, &tp_lmi::InvariantSettings::default())?;
     let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;

@@ -393,6 +393,20 @@ impl WingPlant {
         use crate::ParamSource::{Constant, State};
         vec![Constant(self.speed), State(1), State(2), State(3)]
     }
+    /// The wing's loop of eqs. 25–26 with `gains` on `model`: y = (h, α), scheduled on the
+    /// true state, no saturation or signals.
+    pub fn loop_spec<'a>(&self, model: &'a tp_core::TpModel, gains: &'a tp_core::Gains) -> crate::LoopSpec<'a> {
+        let c = AeroelasticWing::c_matrix();
+        crate::LoopSpec {
+            model,
+            c: faer::Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j]),
+            gains,
+            schedule: crate::Schedule::TrueState(self.schedule()),
+            saturation: None,
+            disturbance: None,
+            noise: None,
+        }
+    }
 }
 
 /// The wing as a plant of the generic loop ([`crate::simulate_loop`]).

@@ -170,3 +170,33 @@ def test_the_region_design_agrees_with_cvxpy(seed):
     assert max((f @ X @ f.T)[0, 0] for f in F) <= 4.0 * (1 + 1e-6)  # |u| <= 2 on the ellipsoid
     z = d.bound * np.asarray(x0)
     assert z @ np.linalg.solve(X, z) <= 1 + 1e-6
+
+
+def test_the_observer_loop_gamma_agrees_with_cvxpy():
+    """hinf_observer_loop against the same bounded real lemma over the (x, e) loop in cvxpy."""
+    A, B = random_polytope(5, R=2, n=2, m=1)
+    C = np.array([[[1.0, 0.0]]] * 2)
+    d = tpkit.output_feedback(A, B, C, 0.5, 1.5)
+    assert d.success
+    F, K = d.controller.gains, d.observer.gains
+    loop = tpkit.hinf_observer_loop(A, B, C, d)
+    assert loop.success, loop.status
+    n, R = 2, 2
+    _, Cz, Dzu = default_channels(A, B)
+    X, g = cp.Variable((2 * n, 2 * n), symmetric=True), cp.Variable()
+
+    def phi(r, s):
+        bf, kc = B[r] @ F[s], K[s] @ C[r]
+        Acl = np.block([[A[r] - bf, bf], [np.zeros((n, n)), A[r] - kc]])
+        Bcl = np.vstack([B[r], B[r]])
+        Ccl = np.hstack([Cz - Dzu @ F[s], Dzu @ F[s]])
+        L = Acl @ X
+        return cp.bmat([[L + L.T + 2 * DELTA * X, Bcl, (Ccl @ X).T], [Bcl.T, -g * np.eye(1), np.zeros((1, 3))],
+                        [Ccl @ X, np.zeros((3, 1)), -g * np.eye(3)]])
+
+    cons = [X >> 0]
+    for r, s in pairs(R):
+        blk = phi(r, r) if r == s else phi(r, s) + phi(s, r)
+        cons.append((blk + blk.T) / 2 << 0)
+    cp.Problem(cp.Minimize(g), cons).solve(solver="CLARABEL", **TIGHT)
+    np.testing.assert_allclose(loop.bound, g.value, rtol=1e-5)

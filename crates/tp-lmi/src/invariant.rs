@@ -294,7 +294,7 @@ fn ellipsoid(
     let rate = settings.decay_rate + default_rate_margin(settings.decay_rate);
     let verts = m.len();
     // z = D z̃ with D balancing the loop matrices (the wing's gains span five decades).
-    let d = balancing(m)?;
+    let d = balancing(m.iter().flatten())?;
     let scaled = |a: &Mat<f64>| Mat::from_fn(k, k, |i, j| a[(i, j)] * d[j] / d[i]);
     let mut p = LmiProblem::new();
     let xv = p.sym_var(k);
@@ -406,9 +406,9 @@ fn reference_shape(directions: &[Vec<f64>], bounded: &[(Vec<f64>, f64)], n: usiz
 
 /// The diagonal D that balances Σ|M_rs| (Osborne's iteration in powers of two, as the theorems'
 /// [`StateScaling::equilibrate`]).
-fn balancing(m: &[Vec<Mat<f64>>]) -> Result<Vec<f64>> {
-    let k = m[0][0].nrows();
-    let a: Vec<Mat<f64>> = m.iter().flatten().cloned().collect();
+pub(crate) fn balancing<'a>(m: impl IntoIterator<Item = &'a Mat<f64>>) -> Result<Vec<f64>> {
+    let a: Vec<Mat<f64>> = m.into_iter().cloned().collect();
+    let k = a.first().map_or(0, Mat::nrows);
     let b = vec![Mat::zeros(k, 1); a.len()];
     let c = vec![Mat::zeros(1, k); a.len()];
     Ok(StateScaling::equilibrate(&PolytopicSystem::new(a, b, c)?).state)

@@ -456,10 +456,7 @@ fn observer_loop_problem(
 ) -> Result<PerformanceDesign> {
     let delta = default_rate_margin(0.0);
     // Balance Σ|A_cl| (as the invariant ellipsoid does) and scale the channels with it.
-    let zero_b = vec![Mat::zeros(nz_state, 1); cl.len()];
-    let zero_c = vec![Mat::zeros(1, nz_state); cl.len()];
-    let d =
-        if s.scaling { StateScaling::equilibrate(&PolytopicSystem::new(cl.to_vec(), zero_b, zero_c)?).state } else { vec![1.0; nz_state] };
+    let d = if s.scaling { crate::invariant::balancing(cl)? } else { vec![1.0; nz_state] };
     let mut p = LmiProblem::new();
     let xv = p.sym_var(nz_state);
     let x = Expr::sym(xv);

@@ -180,13 +180,16 @@ impl Integrator {
     }
     /// z += h Σ b_s k_s.
     fn advance(self, z: &mut [f64], k: &[Vec<f64>], h: f64) {
-        for (i, zi) in z.iter_mut().enumerate() {
-            *zi += match self {
-                Integrator::Rk4 => h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]),
-                Integrator::Midpoint => h * k[1][i],
-                Integrator::Heun => 0.5 * h * (k[0][i] + k[1][i]),
-                Integrator::Euler => h * k[0][i],
-            };
+        match self {
+            Integrator::Rk4 => {
+                let (k1, k2, k3, k4) = (&k[0], &k[1], &k[2], &k[3]);
+                for i in 0..z.len() {
+                    z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+            Integrator::Midpoint => z.iter_mut().zip(&k[1]).for_each(|(z, k)| *z += h * k),
+            Integrator::Heun => z.iter_mut().zip(k[0].iter().zip(&k[1])).for_each(|(z, (a, b))| *z += 0.5 * h * (a + b)),
+            Integrator::Euler => z.iter_mut().zip(&k[0]).for_each(|(z, k)| *z += h * k),
         }
     }
 }

@@ -1,6 +1,8 @@
 """H-infinity and H2 designs: against the same LMIs written in cvxpy + Clarabel (seeded random
 polytopes and the wing), against the closed loops' own norms (frequency sweeps of frozen
 vertex and blended systems), and against the analytic scalar optima in the doctests."""
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -172,17 +174,12 @@ def test_the_region_design_agrees_with_cvxpy(seed):
     assert z @ np.linalg.solve(X, z) <= 1 + 1e-6
 
 
-def test_the_observer_loop_gamma_agrees_with_cvxpy():
-    """hinf_observer_loop against the same bounded real lemma over the (x, e) loop in cvxpy."""
-    A, B = random_polytope(5, R=2, n=2, m=1)
-    C = np.array([[[1.0, 0.0]]] * 2)
-    d = tpkit.output_feedback(A, B, C, 0.5, 1.5)
-    assert d.success
-    F, K = d.controller.gains, d.observer.gains
-    loop = tpkit.hinf_observer_loop(A, B, C, d)
-    assert loop.success, loop.status
-    n, R = 2, 2
+def cvx_observer_loop(A, B, C, F, K):
+    """The bounded real lemma of hinf_observer_loop over the (x, e) loop in cvxpy (z = (x, u),
+    w at the input): min gamma over every vertex pair of plant and gains."""
+    R, n, m = A.shape[0], A.shape[1], B.shape[2]
     _, Cz, Dzu = default_channels(A, B)
+    nz = Cz.shape[0]
     X, g = cp.Variable((2 * n, 2 * n), symmetric=True), cp.Variable()
 
     def phi(r, s):
@@ -191,12 +188,45 @@ def test_the_observer_loop_gamma_agrees_with_cvxpy():
         Bcl = np.vstack([B[r], B[r]])
         Ccl = np.hstack([Cz - Dzu @ F[s], Dzu @ F[s]])
         L = Acl @ X
-        return cp.bmat([[L + L.T + 2 * DELTA * X, Bcl, (Ccl @ X).T], [Bcl.T, -g * np.eye(1), np.zeros((1, 3))],
-                        [Ccl @ X, np.zeros((3, 1)), -g * np.eye(3)]])
+        return cp.bmat([[L + L.T + 2 * DELTA * X, Bcl, (Ccl @ X).T], [Bcl.T, -g * np.eye(m), np.zeros((m, nz))],
+                        [Ccl @ X, np.zeros((nz, m)), -g * np.eye(nz)]])
 
     cons = [X >> 0]
     for r, s in pairs(R):
         blk = phi(r, r) if r == s else phi(r, s) + phi(s, r)
         cons.append((blk + blk.T) / 2 << 0)
     cp.Problem(cp.Minimize(g), cons).solve(solver="CLARABEL", **TIGHT)
-    np.testing.assert_allclose(loop.bound, g.value, rtol=1e-5)
+    return g.value
+
+
+def test_the_observer_loop_gamma_agrees_with_cvxpy():
+    """hinf_observer_loop against the same bounded real lemma over the (x, e) loop in cvxpy."""
+    A, B = random_polytope(5, R=2, n=2, m=1)
+    C = np.array([[[1.0, 0.0]]] * 2)
+    d = tpkit.output_feedback(A, B, C, 0.5, 1.5)
+    assert d.success
+    loop = tpkit.hinf_observer_loop(A, B, C, d)
+    assert loop.success, loop.status
+    np.testing.assert_allclose(loop.bound, cvx_observer_loop(A, B, C, d.controller.gains, d.observer.gains), rtol=1e-5)
+
+
+def test_the_wing_loop_gamma_at_one_speed_agrees_with_cvxpy(wing_cno, wing_design):
+    """The wing's loop at U = 20 m/s (what `tpkit wing` reports): the 8 vertex systems and gains of
+    the slice U = 20 of Omega, gamma against cvxpy and above every frozen vertex loop's own peak
+    gain, and below gamma over every U."""
+    A, B, C, s = wing_design
+    w = wing_cno.weights_at([20.0, 0.0, 0.0, 0.0])[0]
+    A8, B8, C8, F8, K8 = (np.tensordot(w, v.reshape(3, 8, *v.shape[1:]), axes=1) for v in
+                          (A, B, C, s.controller.gains, s.observer.gains))
+    loop = tpkit.hinf_observer_loop(A8, B8, C8, SimpleNamespace(controller_gains=F8, observer_gains=K8))
+    assert loop.success, loop.status
+    np.testing.assert_allclose(loop.bound, cvx_observer_loop(A8, B8, C8, F8, K8), rtol=1e-5)
+    n = 4
+    _, Cz, Dzu = default_channels(A8, B8)
+    for r in range(8):
+        bf, kc = B8[r] @ F8[r], K8[r] @ C8[r]
+        Acl = np.block([[A8[r] - bf, bf], [np.zeros((n, n)), A8[r] - kc]])
+        Ccl = np.hstack([Cz - Dzu @ F8[r], Dzu @ F8[r]])
+        assert peak_gain(Acl, np.vstack([B8[r], B8[r]]), Ccl) <= loop.bound * (1 + 1e-6)
+    every_u = tpkit.hinf_observer_loop(A, B, C, s)
+    assert every_u.success and loop.bound <= every_u.bound * (1 + 1e-6), (loop.bound, every_u.bound)

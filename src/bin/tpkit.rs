@@ -119,10 +119,10 @@ enum Command {
         /// Solve the LMIs on the vertex data as given (no exact power-of-two state scaling).
         #[arg(long)]
         no_scaling: bool,
-        /// Also report where the guarantee holds (the certified multiple of x(0)) and the loop's
-        /// L2 gain (about 10 s more).
+        /// Skip the guarantee: where it holds (the certified multiple of x(0)) and the loop's L2
+        /// gain at the study's speed (about 1 s).
         #[arg(long)]
-        guarantee: bool,
+        no_guarantee: bool,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -158,7 +158,7 @@ fn main() -> ExitCode {
             no_mask,
             exact_weights,
             no_scaling,
-            guarantee,
+            no_guarantee,
             out,
             report,
         } => {
@@ -177,7 +177,7 @@ fn main() -> ExitCode {
                 no_mask,
                 exact_weights,
                 scaling: !no_scaling,
-                guarantee,
+                guarantee: !no_guarantee,
                 ..Default::default()
             };
             wing(&s, &out, report)

@@ -11,6 +11,7 @@
 
 use crate::error::{Error, Result};
 use serde::Serialize;
+use tp_core::{Gains, TpModel};
 use tp_lmi::{InvariantSettings, LmiStatus, PolytopicSystem, StateFace, invariant_ellipsoid};
 use tp_sim::{BatchRun, LoopPlant, LoopSettings, LoopSpec, ParamSource, Schedule, SimStatus};
 
@@ -148,6 +149,32 @@ pub fn state_faces(spec: &LoopSpec<'_>, n: usize) -> Result<Vec<StateFace>> {
     Ok(StateFace::from_box(n, &intervals)?)
 }
 
+/// The loop's TP model and gains on the slice of Ω its constant parameters fix
+/// ([`ParamSource::Constant`], like the wing's speed U): [`TpModel::frozen`] per constant, the
+/// gains combined alike ([`TpModel::freeze_vertex_data`]). The certificate and the L2 gain over
+/// these vertices cover the loop exactly as it is simulated, with fewer vertex pairs (36 instead
+/// of 300 for the wing at one U) and less conservatism than over the whole of Ω.
+///
+/// # Errors
+/// A constant outside its parameter's interval, and shapes that do not fit the model.
+pub fn constant_slice(spec: &LoopSpec<'_>) -> Result<(TpModel, Gains)> {
+    let mut model = spec.model.clone();
+    let (mut f, mut k) = (spec.gains.controller().to_vec(), spec.gains.observer().to_vec());
+    let constants: Vec<(usize, f64)> = match &spec.schedule {
+        Schedule::TrueState(s) | Schedule::Estimated(s) => {
+            s.iter().enumerate().filter_map(|(n, src)| if let ParamSource::Constant(v) = src { Some((n, *v)) } else { None }).collect()
+        }
+        Schedule::Custom { .. } => Vec::new(),
+    };
+    for (n, v) in constants {
+        let (frozen, w) = model.frozen(n, v)?;
+        f = model.freeze_vertex_data(n, &w, &f)?;
+        k = model.freeze_vertex_data(n, &w, &k)?;
+        model = frozen;
+    }
+    Ok((model, Gains::new(f, k)?))
+}
+
 fn check(s: &RegionSettings, n: usize, loop_settings: &LoopSettings) -> Result<()> {
     for (k, a) in s.axes.iter().enumerate() {
         if a.state >= n || a.points < 2 || !(a.range.0.is_finite() && a.range.1.is_finite() && a.range.0 < a.range.1) {
@@ -230,7 +257,8 @@ pub fn stability_region(
     let (n, m, q) = spec.gains.sizes();
     check(settings, n, loop_settings)?;
     let faces = state_faces(spec, n)?;
-    let sys = PolytopicSystem::from_tp(spec.model, n, m, Some(&spec.c))?;
+    let (model, gains) = constant_slice(spec)?;
+    let sys = PolytopicSystem::from_tp(&model, n, m, Some(&spec.c))?;
     debug_assert_eq!(sys.noutputs(), q);
     let values = [settings.axes[0].values(), settings.axes[1].values()];
     let base = settings.base.clone().unwrap_or_else(|| vec![0.0; n]);
@@ -252,7 +280,7 @@ pub fn stability_region(
         })
         .filter(|z| z.iter().any(|v| *v != 0.0))
         .collect();
-    let ellipsoid = invariant_ellipsoid(&sys, spec.gains, &faces, &directions, &settings.invariant)?;
+    let ellipsoid = invariant_ellipsoid(&sys, &gains, &faces, &directions, &settings.invariant)?;
     let level: Vec<Option<f64>> = x0s.iter().map(|x| ellipsoid.level(x, &x_hat)).collect();
     let runs = plant.simulate_batch(spec, &x0s, loop_settings, false)?;
     let observed: Vec<Observed> = runs.iter().zip(&x0s).map(|(r, x0)| classify(r, x0, settings.convergence)).collect();
@@ -296,9 +324,10 @@ pub fn certified_scale(
         return Err(Error::Settings(format!("x0 and its estimate must have {n} entries")));
     }
     let faces = state_faces(spec, n)?;
-    let sys = PolytopicSystem::from_tp(spec.model, n, m, Some(&spec.c))?;
+    let (model, gains) = constant_slice(spec)?;
+    let sys = PolytopicSystem::from_tp(&model, n, m, Some(&spec.c))?;
     let z: Vec<f64> = x0.iter().copied().chain((0..n).map(|i| x0[i] - x0_estimate.map_or(0.0, |e| e[i]))).collect();
-    let e = invariant_ellipsoid(&sys, spec.gains, &faces, &[z], settings)?;
+    let e = invariant_ellipsoid(&sys, &gains, &faces, &[z], settings)?;
     Ok((e.status, e.scale))
 }
 

@@ -72,9 +72,9 @@ pub struct WingStudySettings {
     /// [`tp_lmi::Scaling::Auto`]). Default true; false solves the data as given.
     pub scaling: bool,
     /// Also compute where and how well the design's guarantee holds ([`GuaranteeReport`]: the
-    /// certified multiple of the initial state and the loop's L2 gain; about 10 s more).
-    /// Default false.
-    #[serde(default)]
+    /// certified multiple of the initial state and the loop's L2 gain at the study's speed;
+    /// about 1 s). Default true.
+    #[serde(default = "yes")]
     pub guarantee: bool,
 }
 
@@ -97,9 +97,13 @@ impl Default for WingStudySettings {
             no_mask: false,
             exact_weights: false,
             scaling: true,
-            guarantee: false,
+            guarantee: true,
         }
     }
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The metrics of one closed-loop run.
@@ -292,7 +296,10 @@ pub struct StudyReport {
     pub timings: Timings,
 }
 
-/// Where and how well the design's guarantee holds, for the loop scheduled on the true state.
+/// Where and how well the design's guarantee holds, for the loop scheduled on the true state at
+/// the study's speed (U is a constant of the run: both are computed over the 8 vertex systems of
+/// Ω's slice at that U, [`super::region::constant_slice`], which is exact there and less
+/// conservative than over every U).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GuaranteeReport {
     /// The largest invariant ellipsoid inside Ω ([`tp_lmi::invariant`]): found or not.
@@ -462,9 +469,11 @@ fn guarantee_stage(s: &WingStudySettings, wing: &AeroelasticWing, cvx: &TpModel,
     let spec = plant.loop_spec(cvx, &gains);
     let (certificate, certified_scale) =
         super::region::certified_scale(&spec, &s.initial_state, None, &tp_lmi::InvariantSettings::default())?;
-    let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;
+    // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
+    let (slice, slice_gains) = super::region::constant_slice(&spec)?;
+    let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
     let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
-    let l2 = tp_lmi::hinf_observer_loop(&sys, &ch, &gains, &tp_lmi::PerformanceSettings::default())?;
+    let l2 = tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?;
     Ok(GuaranteeReport {
         certificate,
         certified_scale,

@@ -251,6 +251,64 @@ impl TpModel {
         TpModel::from_parts(self.grid.clone(), self.shape, core, weights).map(|m| m.with_tolerances(self.tolerances))
     }
 
+    /// The model on the slice pₙ = `value` of Ω (a parameter that is a constant of the run, like
+    /// the wing's flow speed U): mode n keeps one weighting function ≡ 1 and the core becomes
+    /// 𝒮 ×ₙ wₙ(value)ᵀ, so S(p) is unchanged wherever pₙ = `value` and the vertex systems are
+    /// the ∏_{k≠n} I_k convex combinations Σ_{iₙ} wₙ,ᵢₙ(value) 𝒮[…iₙ…] (eq. 7 with pₙ fixed).
+    /// The weight vector wₙ(value) is returned with it, for per-vertex data designed on this
+    /// model ([`TpModel::freeze_vertex_data`]).
+    ///
+    /// A certificate over the frozen vertices covers only that value of pₙ, and is less
+    /// conservative there (a polytope of 8 instead of 24 vertex systems for the wing at one U).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] for a mode out of range; [`CoreError::OutOfDomain`] for a value
+    /// outside the mode's interval.
+    pub fn frozen(&self, n: usize, value: f64) -> Result<(TpModel, Vec<f64>)> {
+        if n >= self.grid.dim() {
+            return Err(CoreError::shape("mode to freeze", format!("< {}", self.grid.dim()), n));
+        }
+        let iv = self.grid.axis(n).interval();
+        if !(value.is_finite() && iv.contains(value)) {
+            return Err(CoreError::OutOfDomain { axis: n, value, lower: iv.lower(), upper: iv.upper() });
+        }
+        let pts = self.grid.axis(n).points();
+        let w = self.interp_mode(n, value.clamp(pts[0], pts[pts.len() - 1]));
+        let t = Mat::from_fn(1, w.len(), |_, j| w[j]);
+        let ones = Mat::from_fn(self.weights[n].nrows(), 1, |_, _| 1.0);
+        Ok((self.with_mode_factor(n, ones, &t)?, w))
+    }
+
+    /// Per-vertex matrices in this model's vertex order (gains F_r, K_r designed on it) combined
+    /// over mode n with `w` as [`TpModel::frozen`] combines the vertex systems: the data in the
+    /// frozen model's vertex order. With F(p) = Σ_r w_r(p) F_r this is exact on the slice.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the counts, the matrices' shapes or `w` do not fit.
+    pub fn freeze_vertex_data(&self, n: usize, w: &[f64], data: &[Mat<f64>]) -> Result<Vec<Mat<f64>>> {
+        let ranks = self.ranks();
+        if n >= ranks.len() || w.len() != ranks[n] {
+            return Err(CoreError::shape("freezing weights", format!("{ranks:?} at mode {n}"), w.len()));
+        }
+        if data.len() != self.vertex_count() {
+            return Err(CoreError::shape("per-vertex matrices", self.vertex_count(), data.len()));
+        }
+        let (r, c) = (data[0].nrows(), data[0].ncols());
+        if let Some(k) = data.iter().position(|d| (d.nrows(), d.ncols()) != (r, c)) {
+            return Err(CoreError::shape(
+                format!("matrix of vertex {k}"),
+                format!("{r} × {c}"),
+                format!("{} × {}", data[k].nrows(), data[k].ncols()),
+            ));
+        }
+        let flat: Vec<f64> = data.iter().flat_map(|d| (0..r).flat_map(move |i| (0..c).map(move |j| d[(i, j)]))).collect();
+        let mut shape = ranks;
+        shape.push(r * c);
+        let t = Mat::from_fn(1, w.len(), |_, j| w[j]);
+        let out = crate::tensor::mode_product(&flat, &shape, n, t.as_ref());
+        Ok(out.chunks_exact(r * c).map(|e| Mat::from_fn(r, c, |i, j| e[i * c + j])).collect())
+    }
+
     /// The exact continuous weighting functions of eq. (10), reconstructed from `model` itself.
     ///
     /// # Errors

@@ -178,3 +178,39 @@ fn chebyshev_grid_transforms_the_same_function() {
     assert_eq!(tp.ranks(), vec![2, 2]);
     assert!(rep.accuracy.unwrap().max_abs_exact.unwrap() < 1e-12);
 }
+
+#[test]
+fn a_frozen_parameter_gives_the_same_model_on_its_slice_and_fewer_vertices() {
+    let f = three_param_model();
+    let grid = Grid::equidistant(&Domain::new(&[(-1.0, 1.0), (0.0, 1.0), (-2.0, 2.0)]).unwrap(), &[21, 17, 19]).unwrap();
+    let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+    let tp = tp_core::hull::convex_hull(&tp, &vec![tp_core::hull::HullSettings::default(); 3]).unwrap().0;
+    let (fz, w) = tp.frozen(1, 0.37).unwrap();
+    let ranks = tp.ranks();
+    assert_eq!(fz.ranks(), vec![ranks[0], 1, ranks[2]]);
+    assert_eq!(fz.vertex_count(), ranks[0] * ranks[2]);
+    assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12, "a convex hull's weights sum to 1: {w:?}");
+    // S(p) agrees wherever p₁ = 0.37, whatever the frozen model's own p₁.
+    for (x, z, other) in [(0.1, -1.3, 0.0), (-0.77, 1.9, 1.0), (0.95, 0.05, 0.5)] {
+        let a = tp.eval(&[x, 0.37, z], OutOfDomain::Error).unwrap();
+        let b = fz.eval(&[x, other, z], OutOfDomain::Error).unwrap();
+        for i in 0..3 {
+            for j in 0..2 {
+                assert!((a[(i, j)] - b[(i, j)]).abs() < 1e-12, "S({x}, 0.37, {z})[{i},{j}]");
+            }
+        }
+    }
+    // Per-vertex data combined the same way: the vertices themselves give the frozen vertices.
+    let v = tp.freeze_vertex_data(1, &w, &tp.vertices()).unwrap();
+    for (k, m) in v.iter().enumerate() {
+        let e = fz.vertex(k);
+        for i in 0..3 {
+            for j in 0..2 {
+                assert!((m[(i, j)] - e[(i, j)]).abs() < 1e-13, "vertex {k}");
+            }
+        }
+    }
+    assert!(matches!(tp.frozen(1, 1.5), Err(CoreError::OutOfDomain { axis: 1, .. })));
+    assert!(matches!(tp.frozen(3, 0.0), Err(CoreError::Shape { .. })));
+    assert!(matches!(tp.freeze_vertex_data(1, &w[..1], &tp.vertices()), Err(CoreError::Shape { .. })));
+}

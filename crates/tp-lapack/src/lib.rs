@@ -11,6 +11,8 @@
 //! with another BLAS provider (duplicate symbols).
 #![allow(clippy::missing_safety_doc, clippy::too_many_arguments, non_snake_case)]
 
+mod jacobi;
+
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use std::os::raw::{c_char, c_int};
@@ -277,27 +279,31 @@ pub unsafe extern "C" fn dsyevr_(
         }
         let ws = std::slice::from_raw_parts_mut(w, n);
         if vectors {
-            let Ok(evd) = full.self_adjoint_eigen(Side::Lower) else {
+            let mut zv = view_mut(z, n, n, *ldz as usize);
+            if let Ok(evd) = full.self_adjoint_eigen(Side::Lower) {
+                let s = evd.S().column_vector();
+                for i in 0..n {
+                    ws[i] = s[i];
+                }
+                zv.copy_from(evd.U());
+            } else if let Some((values, vectors)) = jacobi::symmetric_eigen(full.as_ref()) {
+                ws.copy_from_slice(&values);
+                zv.copy_from(&vectors);
+            } else {
                 *info = 1;
                 return;
-            };
-            let s = evd.S().column_vector();
-            for i in 0..n {
-                ws[i] = s[i];
             }
-            let mut zv = view_mut(z, n, n, *ldz as usize);
-            zv.copy_from(evd.U());
             let sup = std::slice::from_raw_parts_mut(isuppz, 2 * n);
             for i in 0..n {
                 sup[2 * i] = 1;
                 sup[2 * i + 1] = n as c_int;
             }
-        } else {
-            let Ok(s) = full.self_adjoint_eigenvalues(Side::Lower) else {
-                *info = 1;
-                return;
-            };
+        } else if let Ok(s) = full.self_adjoint_eigenvalues(Side::Lower) {
             ws.copy_from_slice(&s);
+        } else if let Some((values, _)) = jacobi::symmetric_eigen(full.as_ref()) {
+            ws.copy_from_slice(&values);
+        } else {
+            *info = 1;
         }
     }
 }
@@ -329,19 +335,32 @@ unsafe fn svd_driver(
         let av = view(a, m, n, lda).to_owned();
         let full = jobu == b'A' || jobvt == b'A';
         let res = if full { av.svd() } else { av.thin_svd() };
-        let Ok(svd) = res else { return 1 };
-        let sv = svd.S().column_vector();
         let ss = std::slice::from_raw_parts_mut(s, k);
-        for i in 0..k {
-            ss[i] = sv[i];
-        }
         let ucols = if jobu == b'A' { m } else { k };
-        if jobu != b'N' {
-            view_mut(u, m, ucols, ldu).copy_from(svd.U().subcols(0, ucols));
-        }
         let vrows = if jobvt == b'A' { n } else { k };
+        if let Ok(svd) = res {
+            let sv = svd.S().column_vector();
+            for i in 0..k {
+                ss[i] = sv[i];
+            }
+            if jobu != b'N' {
+                view_mut(u, m, ucols, ldu).copy_from(svd.U().subcols(0, ucols));
+            }
+            if jobvt != b'N' {
+                view_mut(vt, vrows, n, ldvt).copy_from(svd.V().subcols(0, vrows).transpose());
+            }
+            return 0;
+        }
+        // faer found no convergence: the Jacobi SVD always converges on finite input.
+        let Some(j) = jacobi::svd(av.as_ref()) else { return 1 };
+        ss.copy_from_slice(&j.s);
+        if jobu != b'N' {
+            let uf = if jobu == b'A' { jacobi::full_basis(&j.u) } else { j.u };
+            view_mut(u, m, ucols, ldu).copy_from(&uf);
+        }
         if jobvt != b'N' {
-            view_mut(vt, vrows, n, ldvt).copy_from(svd.V().subcols(0, vrows).transpose());
+            let vf = if jobvt == b'A' { jacobi::full_basis(&j.v) } else { j.v };
+            view_mut(vt, vrows, n, ldvt).copy_from(vf.transpose());
         }
         0
     }

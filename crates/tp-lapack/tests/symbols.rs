@@ -371,3 +371,55 @@ fn dgesdd_and_dgesvd_thin_and_full() {
         }
     }
 }
+
+/// A matrix Clarabel's PSD cone met on the wing's L2-gain LMIs, on which faer 0.24's SVD reports
+/// no convergence: the exported SVD must still factor it (regression of "SVD error: SVD(1)").
+#[test]
+fn dgesvd_factors_the_matrix_faers_svd_gives_up_on() {
+    let d = 7.627158625771573;
+    let last = [0.46492449584507584, 1.7571540276365962, 1.8596979833803033, 7.028616110546385, 1.418971631363012];
+    let a0: Vec<f64> = (0..25)
+        .map(|e| {
+            if e / 5 == 4 {
+                last[e % 5]
+            } else if e / 5 == e % 5 {
+                d
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    for job in [b'A', b'S', b'N'] {
+        let mut a = store(5, 5, 5, |i, j| a0[i * 5 + j]);
+        let (mut s, mut u, mut vt, mut work, mut info) = (vec![0.0; 5], vec![0.0; 25], vec![0.0; 25], vec![0.0; 1], 0 as c_int);
+        unsafe {
+            dgesvd_(
+                &ch(job),
+                &ch(job),
+                &5,
+                &5,
+                a.as_mut_ptr(),
+                &5,
+                s.as_mut_ptr(),
+                u.as_mut_ptr(),
+                &5,
+                vt.as_mut_ptr(),
+                &5,
+                work.as_mut_ptr(),
+                &1,
+                &mut info,
+            )
+        };
+        assert_eq!(info, 0, "job {}", job as char);
+        let f2: f64 = a0.iter().map(|x| x * x).sum();
+        assert!((f2 - s.iter().map(|x| x * x).sum::<f64>()).abs() < 1e-12 * f2);
+        if job != b'N' {
+            for i in 0..5 {
+                for j in 0..5 {
+                    let rec: f64 = (0..5).map(|l| at(&u, 5, i, l) * s[l] * at(&vt, 5, l, j)).sum();
+                    assert!((rec - a0[i * 5 + j]).abs() < 1e-12 * d, "U S Vᵀ = A at ({i},{j})");
+                }
+            }
+        }
+    }
+}

@@ -271,13 +271,30 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
     let setup_time = t0.elapsed().as_secs_f64();
     // Checked after every interior-point iteration, so a request stops even one long solve.
     solver.set_termination_callback(|_| tp_core::interrupt::requested());
-    solver.solve();
+    // A panic inside Clarabel (an `unwrap` on a dense kernel's error, say) is a failed solve of
+    // this problem, reported as such, not an abort of the caller.
+    let crashed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| solver.solve()))
+        .err()
+        .map(|p| p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default());
     let sol = &solver.solution;
-    if sol.status == SolverStatus::CallbackTerminated {
+    if crashed.is_none() && sol.status == SolverStatus::CallbackTerminated {
         return Err(LmiError::Interrupted);
     }
-    let x = sol.x.clone();
+    let x = if crashed.is_some() { vec![0.0; nv] } else { sol.x.clone() };
     let verification = verify(problem, &x, settings.verify_tol);
+    if let Some(msg) = crashed {
+        return Ok(LmiSolution {
+            status: LmiStatus::SolverFailed,
+            solver_status: format!("Clarabel panicked: {msg}"),
+            objective: problem.objective_value(&x),
+            x,
+            iterations: sol.iterations,
+            solve_time: t0.elapsed().as_secs_f64() - setup_time,
+            setup_time,
+            residuals: (f64::NAN, f64::NAN),
+            verification,
+        });
+    }
     let status = match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved if !verification.passed => LmiStatus::VerificationFailed,
         SolverStatus::Solved => LmiStatus::Solved,

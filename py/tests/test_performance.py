@@ -55,7 +55,7 @@ def cvx_hinf(A, B, F=None, **tol):
     return g.value
 
 
-def cvx_h2(A, B):
+def cvx_h2(A, B, **tol):
     R, n, m = A.shape[0], A.shape[1], B.shape[2]
     _, Cz, Dzu = default_channels(A, B)
     X, W = cp.Variable((n, n), symmetric=True), cp.Variable((n + m, n + m), symmetric=True)
@@ -72,7 +72,7 @@ def cvx_h2(A, B):
         cons.append((blk + blk.T) / 2 << 0)
         cost = cp.bmat([[W, o], [o.T, X]])
         cons.append((cost + cost.T) / 2 >> 0)
-    cp.Problem(cp.Minimize(cp.trace(W)), cons).solve(solver="CLARABEL")
+    cp.Problem(cp.Minimize(cp.trace(W)), cons).solve(solver="CLARABEL", **tol)
     return np.sqrt(np.trace(W.value))
 
 
@@ -174,6 +174,21 @@ def test_the_region_design_agrees_with_cvxpy(seed):
     assert z @ np.linalg.solve(X, z) <= 1 + 1e-6
 
 
+def test_h2_and_the_region_design_agree_with_cvxpy_on_the_wing(wing_design):
+    """The wing's 24 CNO vertex systems: the H2 optimum and the region design that certifies the
+    largest multiple of the paper's x(0) inside the faces of alpha, hdot, alphadot with |u| <= 52."""
+    A, B, _, _ = wing_design
+    h2 = tpkit.h2_state_feedback(A, B)
+    assert h2.success, h2.status
+    np.testing.assert_allclose(h2.bound, cvx_h2(A, B, **TIGHT), rtol=1e-5)
+    box, x0 = [(1, -0.1, 0.1), (2, -2.5, 2.5), (3, -2.5, 2.5)], [0.01, 0.1, 0.0, 0.0]
+    d = tpkit.state_feedback_for_region(A, B, box=box, x0=x0, input_bound=[52.0])
+    assert d.success, d.status
+    np.testing.assert_allclose(d.bound, cvx_region(A, B, box, x0, input_bound=[52.0]), rtol=1e-5)
+    # alpha(0) = 0.1 is on the face: no multiple above 1 fits.
+    assert 0.9 < d.bound <= 1.0
+
+
 def cvx_observer_loop(A, B, C, F, K):
     """The bounded real lemma of hinf_observer_loop over the (x, e) loop in cvxpy (z = (x, u),
     w at the input): min gamma over every vertex pair of plant and gains."""
@@ -199,10 +214,11 @@ def cvx_observer_loop(A, B, C, F, K):
     return g.value
 
 
-def test_the_observer_loop_gamma_agrees_with_cvxpy():
+@pytest.mark.parametrize("seed, R", [(5, 2), (6, 3)])
+def test_the_observer_loop_gamma_agrees_with_cvxpy(seed, R):
     """hinf_observer_loop against the same bounded real lemma over the (x, e) loop in cvxpy."""
-    A, B = random_polytope(5, R=2, n=2, m=1)
-    C = np.array([[[1.0, 0.0]]] * 2)
+    A, B = random_polytope(seed, R=R, n=2, m=1)
+    C = np.array([[[1.0, 0.0]]] * R)
     d = tpkit.output_feedback(A, B, C, 0.5, 1.5)
     assert d.success
     loop = tpkit.hinf_observer_loop(A, B, C, d)

@@ -82,6 +82,7 @@ pub fn option_names(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("search_outcome", SearchOutcome::NAMES.to_vec())?;
     d.set_item("sim_status", SimStatus::NAMES.to_vec())?;
     d.set_item("observed", tpkit::studies::region::Observed::NAMES.to_vec())?;
+    d.set_item("relaxation", tpkit::lmi::Relaxation::NAMES.to_vec())?;
     Ok(d)
 }
 

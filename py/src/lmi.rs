@@ -8,7 +8,8 @@ use pyo3::prelude::*;
 use tpkit::core::OptionName;
 use tpkit::lmi::{
     BlockCheck, ControllerDesign, ControllerObjective, ControllerSettings, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind,
-    LmiStatus, ObserverDesign, ObserverObjective, ObserverSettings, PolytopicSystem, Scaling, SearchMethod, SearchStep, Verification,
+    LmiStatus, ObserverDesign, ObserverObjective, ObserverSettings, PolytopicSystem, Relaxation, Scaling, SearchMethod, SearchStep,
+    Verification,
 };
 
 /// One verified LMI block: its smallest eigenvalue against its margin.
@@ -349,7 +350,7 @@ type Designed = (&'static str, Option<&'static str>, String, Option<PyDesignPart
 
 /// Theorem 1 (or one half, `which`) on vertex systems A (R,n,n), B (R,n,m), C (R,q,n).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective, initial_state_bound, input_bound, output_bound, observer_objective, pairs, strict_margin, which, scaling_on))]
+#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective, initial_state_bound, input_bound, output_bound, observer_objective, pairs, relaxation, strict_margin, which, scaling_on))]
 #[allow(clippy::too_many_arguments)]
 pub fn synthesize<'py>(
     py: Python<'py>,
@@ -364,11 +365,13 @@ pub fn synthesize<'py>(
     output_bound: Option<f64>,
     observer_objective: &str,
     pairs: bool,
+    relaxation: &str,
     strict_margin: f64,
     which: &str,
     scaling_on: bool,
 ) -> PyResult<Designed> {
     let sys = system(py, &a, &b, &c)?;
+    let relaxation = option::<Relaxation>(py, relaxation)?;
     let cs = ControllerSettings {
         decay_rate,
         objective: option::<ControllerObjective>(py, objective)?,
@@ -376,6 +379,7 @@ pub fn synthesize<'py>(
         input_bound,
         output_bound,
         pairs,
+        relaxation,
         strict_margin,
         scaling: scaling(scaling_on),
         ..Default::default()
@@ -384,6 +388,7 @@ pub fn synthesize<'py>(
         decay_rate: observer_decay_rate,
         objective: option::<ObserverObjective>(py, observer_objective)?,
         pairs,
+        relaxation,
         strict_margin,
         scaling: scaling(scaling_on),
         ..Default::default()
@@ -409,7 +414,7 @@ pub fn synthesize<'py>(
 /// The largest decay rate of a design and the verified design at it: (report, controller,
 /// observer).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, tol, max_rate, method, scaling_on))]
+#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation, tol, max_rate, method, scaling_on))]
 #[allow(clippy::too_many_arguments)]
 pub fn decay_search<'py>(
     py: Python<'py>,
@@ -422,22 +427,26 @@ pub fn decay_search<'py>(
     observer_objective: &str,
     observer_factor: f64,
     pairs: bool,
+    relaxation: &str,
     tol: f64,
     max_rate: f64,
     method: &str,
     scaling_on: bool,
 ) -> PyResult<(PyDecaySearchReport, Option<PyDesignPart>, Option<PyDesignPart>)> {
     let sys = system(py, &a, &b, &c)?;
+    let relaxation = option::<Relaxation>(py, relaxation)?;
     let cs = ControllerSettings {
         objective: option::<ControllerObjective>(py, objective)?,
         initial_state_bound,
         pairs,
+        relaxation,
         scaling: scaling(scaling_on),
         ..Default::default()
     };
     let os = ObserverSettings {
         objective: option::<ObserverObjective>(py, observer_objective)?,
         pairs,
+        relaxation,
         scaling: scaling(scaling_on),
         ..Default::default()
     };

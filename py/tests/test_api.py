@@ -17,6 +17,7 @@ LITERALS = {
     "hull": options.HullKind, "mask": options.MaskSource, "objective": options.Objective,
     "observer_objective": options.ObserverObjective, "design": options.DesignKind, "method": options.SearchMethod,
     "scheduling": options.Scheduling, "sign": options.SignModel, "integrator": options.Integrator,
+    "relaxation": options.Relaxation,
 }
 ENUMS = {"lmi_status": tpkit.LmiStatus, "search_outcome": tpkit.SearchOutcome, "sim_status": tpkit.SimStatus,
          "observed": tpkit.Observed}

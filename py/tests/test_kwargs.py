@@ -9,7 +9,7 @@ from test_docstrings import python_functions
 
 # The options of the API (strings of tpkit.options and switches): keyword-only wherever they
 # appear, so that a call reads as what it sets.
-OPTIONS = {"objective", "observer_objective", "design", "method", "mask", "scheduling", "plant_sign", "pairs",
+OPTIONS = {"objective", "observer_objective", "design", "method", "mask", "scheduling", "plant_sign", "pairs", "relaxation",
            "scaling", "exact", "clamp", "seed", "tol", "ranks", "initial_state_bound", "input_bound",
            "output_bound", "strict_margin", "settling_band", "max_rate", "observer_factor", "record_every"}  # `model=` of the designs too, but bind(model) takes it as data
 

@@ -12,8 +12,10 @@
 //! rate the pair (X, M) proves: V = xᵀX⁻¹x decays at least like e^{−2αt} along every convex
 //! combination of the vertex closed loops. It is computed from the returned matrices alone, so it
 //! does not depend on the solver's tolerances, and it is exact up to the rounding of a few small
-//! dense factorisations.
+//! dense factorisations. With relaxed pair conditions ([`crate::relaxation`]) each block
+//! keeps this form with its own coefficient c ([`certified_decay_rate_for`]).
 
+use crate::relaxation::PairConditions;
 use crate::system::PolytopicSystem;
 use faer::{Mat, MatRef, Side};
 
@@ -33,8 +35,14 @@ fn block_rate(linv: &Mat<f64>, h: &Mat<f64>, c: f64) -> f64 {
 }
 
 /// The largest α for which (X, M_r) satisfies every vertex condition and (with `pairs`) every
-/// pair condition above; −∞ when X is not positive definite or a factorisation fails.
+/// plain pair condition above; −∞ when X is not positive definite or a factorisation fails.
 pub fn certified_decay_rate(sys: &PolytopicSystem, x: MatRef<'_, f64>, m: &[Mat<f64>], pairs: bool) -> f64 {
+    certified_decay_rate_for(sys, x, m, PairConditions::plain(pairs))
+}
+
+/// As [`certified_decay_rate`] for the pair conditions `pc`: every vertex block and every pair
+/// block of its relaxation (Tuan's d·H_r + H_rs + c α X ⪯ 0, d = 2/(R−1), c = 4 + 2d).
+pub fn certified_decay_rate_for(sys: &PolytopicSystem, x: MatRef<'_, f64>, m: &[Mat<f64>], pc: PairConditions) -> f64 {
     let n = x.nrows();
     let xs = Mat::from_fn(n, n, |i, j| 0.5 * (x[(i, j)] + x[(j, i)]));
     let Ok(llt) = xs.llt(Side::Lower) else {
@@ -50,14 +58,14 @@ pub fn certified_decay_rate(sys: &PolytopicSystem, x: MatRef<'_, f64>, m: &[Mat<
     for r in 0..sys.len() {
         rate = rate.min(block_rate(&linv, &h[r], 2.0));
     }
-    if pairs {
-        for r in 0..sys.len() {
-            for s in r + 1..sys.len() {
-                // H_rs = (A_r + A_s) X + X (A_r + A_s)ᵀ − B_r M_s − … : the cross terms of the pair.
-                let cross = &h_term(sys.a(r), sys.b(r), xs.as_ref(), &m[s]) + &h_term(sys.a(s), sys.b(s), xs.as_ref(), &m[r]);
-                rate = rate.min(block_rate(&linv, &cross, 4.0));
-            }
+    for pb in pc.blocks(sys.len()) {
+        let (r, s) = (pb.r, pb.s);
+        // H_rs = (A_r + A_s) X + X (A_r + A_s)ᵀ − B_r M_s − … : the cross terms of the pair.
+        let mut cross = &h_term(sys.a(r), sys.b(r), xs.as_ref(), &m[s]) + &h_term(sys.a(s), sys.b(s), xs.as_ref(), &m[r]);
+        if pb.diagonal_weight != 0.0 {
+            cross += faer::Scale(pb.diagonal_weight) * &h[r];
         }
+        rate = rate.min(block_rate(&linv, &cross, pb.rate_coefficient));
     }
     if rate.is_nan() { f64::NEG_INFINITY } else { rate }
 }

@@ -30,6 +30,7 @@ pub mod integral;
 pub mod invariant;
 pub mod performance;
 pub mod problem;
+pub mod relaxation;
 pub mod scaling;
 pub mod search;
 pub mod solve;
@@ -37,7 +38,7 @@ pub mod svec;
 pub mod system;
 pub mod theorems;
 
-pub use certificate::certified_decay_rate;
+pub use certificate::{certified_decay_rate, certified_decay_rate_for};
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
 pub use integral::{IntegralGains, with_integrators};
@@ -48,6 +49,7 @@ pub use performance::{
     PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
 };
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
+pub use relaxation::{PairConditions, Relaxation};
 pub use scaling::{Scaling, StateScaling};
 pub use search::{
     DecaySearch, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind, SearchMethod, SearchOutcome, SearchStep, StepKind,

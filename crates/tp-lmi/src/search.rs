@@ -6,7 +6,7 @@
 //! solved rate below and an unsolved one above brackets α*.
 //!
 //! **Certificates, not bits.** Bisection uses one bit of each solve. Here every solve returns a
-//! point (X, M_r), and [`certified_decay_rate`] gives the exact rate that point proves — a lower
+//! point (X, M_r), and [`crate::certified_decay_rate`] gives the exact rate that point proves — a lower
 //! end of the bracket from every solve, feasible or not. The search ([`SearchMethod::Margin`]):
 //!
 //! 1. **Start** at α = 0 with the margin normalised by a reference R = I (see
@@ -36,10 +36,11 @@
 //! or output bound are not homogeneous; they are searched by bisection on the design itself
 //! ([`SearchMethod::Bisection`]), as is any design when asked.
 
-use crate::certificate::certified_decay_rate;
+use crate::certificate::certified_decay_rate_for;
 use crate::error::{LmiError, Result};
 use crate::expr::{Expr, MatVar, ScalarVar, SymVar};
 use crate::problem::LmiProblem;
+use crate::relaxation::PairConditions;
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -308,7 +309,7 @@ struct Probe {
     t: f64,
     /// X (unscaled), when a point was returned.
     x: Option<Mat<f64>>,
-    /// The rate (X, M_r) certify ([`certified_decay_rate`]); −∞ without a point.
+    /// The rate (X, M_r) certify ([`crate::certified_decay_rate`]); −∞ without a point.
     certified: f64,
 }
 
@@ -333,10 +334,10 @@ impl Log {
 }
 
 /// The decay blocks of `sys` at `rate` plus the slack term `slack(c)` (c = 2 for vertices, 4
-/// for pairs), with X and the M_r as variables; returns the problem and the variables.
+/// for plain pairs, 4 + 4/(R−1) for Tuan's), with X and the M_r as variables; returns the problem and the variables.
 fn decay_blocks(
     sys: &PolytopicSystem,
-    pairs: bool,
+    pc: PairConditions,
     rate: f64,
     slack: &dyn Fn(f64, ScalarVar) -> Expr,
 ) -> Result<(LmiProblem, SymVar, Vec<MatVar>, ScalarVar)> {
@@ -352,12 +353,13 @@ fn decay_blocks(
     for r in 0..rn {
         prob.nsd(g[r].sub(&bm(r, r)).add(&slack(2.0, tv)), 0.0, format!("vertex {r} + slack"))?;
     }
-    if pairs {
-        for r in 0..rn {
-            for q in r + 1..rn {
-                prob.nsd(g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r)).add(&slack(4.0, tv)), 0.0, format!("pair ({r}, {q}) + slack"))?;
-            }
+    for pb in pc.blocks(rn) {
+        let (r, q) = (pb.r, pb.s);
+        let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));
+        if pb.diagonal_weight != 0.0 {
+            blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
         }
+        prob.nsd(blk.add(&slack(pb.rate_coefficient, tv)), 0.0, format!("{} + slack", pb.label()))?;
     }
     prob.maximize_scalar(tv);
     Ok((prob, xv, mv, tv))
@@ -366,7 +368,7 @@ fn decay_blocks(
 /// Solves a probe problem in the coordinates of `scaling` and reads its point and certificate.
 fn run_probe(
     scaled: &PolytopicSystem,
-    pairs: bool,
+    pc: PairConditions,
     rate: f64,
     scaling: &StateScaling,
     lmi: &LmiSettings,
@@ -387,7 +389,7 @@ fn run_probe(
                 .iter()
                 .map(|e| {
                     let xe = Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 });
-                    certified_decay_rate(scaled, xe.as_ref(), &ms, pairs)
+                    certified_decay_rate_for(scaled, xe.as_ref(), &ms, pc)
                 })
                 .fold(f64::NEG_INFINITY, f64::max);
             let x = (certified > f64::NEG_INFINITY).then(|| {
@@ -395,11 +397,11 @@ fn run_probe(
                     .iter()
                     .map(|e| Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 }))
                     .max_by(|a, b| {
-                        certified_decay_rate(scaled, a.as_ref(), &ms, pairs).total_cmp(&certified_decay_rate(
+                        certified_decay_rate_for(scaled, a.as_ref(), &ms, pc).total_cmp(&certified_decay_rate_for(
                             scaled,
                             b.as_ref(),
                             &ms,
-                            pairs,
+                            pc,
                         ))
                     })
                     .unwrap_or_else(|| xs.clone());
@@ -419,14 +421,20 @@ const REGULARISATIONS: [f64; 5] = [0.0, 1e-9, 1e-7, 1e-5, 1e-3];
 
 /// Largest-margin probe at `rate` with tr X = 1 and X ⪰ 0: t > 0 ⟺ strictly feasible (by
 /// homogeneity). Its (X + εI, M) certify a rate even when t ≤ 0.
-fn margin_probe(sys: &PolytopicSystem, pairs: bool, rate: f64, scaling: &StateScaling, lmi: &LmiSettings) -> Result<(Probe, LmiStatus)> {
+fn margin_probe(
+    sys: &PolytopicSystem,
+    pc: PairConditions,
+    rate: f64,
+    scaling: &StateScaling,
+    lmi: &LmiSettings,
+) -> Result<(Probe, LmiStatus)> {
     let scaled = scaling.apply(sys)?;
     let n = sys.nstates();
-    let mut built = decay_blocks(&scaled, pairs, rate, &|_, t| Expr::scalar_identity(t, n))?;
+    let mut built = decay_blocks(&scaled, pc, rate, &|_, t| Expr::scalar_identity(t, n))?;
     let x = Expr::sym(built.1);
     built.0.psd(x.clone(), 0.0, "X ⪰ 0")?;
     built.0.equal(x.trace().sub(&Expr::identity(1, 1.0)), "tr X = 1")?;
-    run_probe(&scaled, pairs, rate, scaling, lmi, built)
+    run_probe(&scaled, pc, rate, scaling, lmi, built)
 }
 
 /// How far the probes let X move from their reference R: X ⪰ R / κ.
@@ -447,7 +455,7 @@ const PROBE_CONDITION: f64 = 1e6;
 /// inside the cone, so that every returned X is a Lyapunov matrix (κ = 10³).
 fn normalised_probe(
     sys: &PolytopicSystem,
-    pairs: bool,
+    pc: PairConditions,
     rate: f64,
     reference: Option<&Mat<f64>>,
     scaling: &StateScaling,
@@ -461,11 +469,11 @@ fn normalised_probe(
         None => Mat::identity(n, n),
     };
     let r_inv = r.partial_piv_lu().inverse();
-    let mut built = decay_blocks(&scaled, pairs, rate, &|c, t| Expr::scalar_identity(t, n).lmul(r.as_ref()).scale(c))?;
+    let mut built = decay_blocks(&scaled, pc, rate, &|c, t| Expr::scalar_identity(t, n).lmul(r.as_ref()).scale(c))?;
     let x = Expr::sym(built.1);
     built.0.psd(x.sub(&Expr::constant(r.as_ref()).scale(1.0 / PROBE_CONDITION)), 0.0, "X ⪰ R/κ")?;
     built.0.equal(x.lmul(r_inv.as_ref()).trace().sub(&Expr::identity(1, n as f64)), "tr(R⁻¹ X) = n")?;
-    run_probe(&scaled, pairs, rate, scaling, lmi, built)
+    run_probe(&scaled, pc, rate, scaling, lmi, built)
 }
 
 /// The scaling of the next probe or design: from the last solved X under [`Scaling::Auto`].
@@ -499,7 +507,7 @@ struct PartSearch {
 fn search_part(
     sys: &PolytopicSystem,
     part: DesignPart,
-    pairs: bool,
+    pc: PairConditions,
     policy: &Scaling,
     lmi: &LmiSettings,
     limit: f64,
@@ -523,12 +531,12 @@ fn search_part(
         });
     };
     let t0 = Instant::now();
-    let (mut p0, st) = normalised_probe(sys, pairs, 0.0, None, &base, lmi)?;
+    let (mut p0, st) = normalised_probe(sys, pc, 0.0, None, &base, lmi)?;
     record(log, &p0, st, StepRule::Start, t0);
     if !p0.feasible() {
         // The normalised probe bounds X's shape; the plain margin does not.
         let t0 = Instant::now();
-        let (q, st) = margin_probe(sys, pairs, 0.0, &base, lmi)?;
+        let (q, st) = margin_probe(sys, pc, 0.0, &base, lmi)?;
         record(log, &q, st, StepRule::Start, t0);
         p0 = Probe { certified: q.certified.max(0.0), ..q };
     }
@@ -538,7 +546,7 @@ fn search_part(
     // One Dinkelbach step from the start: often most of the way to the largest rate.
     let mut lo = p0;
     let t0 = Instant::now();
-    let (p1, st) = normalised_probe(sys, pairs, lo.certified, lo.x.as_ref(), &next_scaling(policy, &base, lo.x.as_ref()), lmi)?;
+    let (p1, st) = normalised_probe(sys, pc, lo.certified, lo.x.as_ref(), &next_scaling(policy, &base, lo.x.as_ref()), lmi)?;
     record(log, &p1, st, StepRule::Dinkelbach, t0);
     let gain = p1.certified - lo.certified;
     if p1.certified > lo.certified {
@@ -588,12 +596,12 @@ fn search_part(
         };
         let t0 = Instant::now();
         let scaling = next_scaling(policy, &base, lo.x.as_ref());
-        let (mut p, st) = margin_probe(sys, pairs, rate, &scaling, lmi)?;
+        let (mut p, st) = margin_probe(sys, pc, rate, &scaling, lmi)?;
         record(log, &p, st, rule, t0);
         if p.t.is_nan() && scaling != base {
             // The continuation scaling did not suit this rate: once more in the base scaling.
             let t0 = Instant::now();
-            let (q, st) = margin_probe(sys, pairs, rate, &base, lmi)?;
+            let (q, st) = margin_probe(sys, pc, rate, &base, lmi)?;
             record(log, &q, st, rule, t0);
             p = q;
         }
@@ -747,12 +755,16 @@ const BACKOFF_REL: f64 = 1e-3;
 /// an exhausted budget are outcomes in the report, not errors.
 pub fn max_decay_rate(sys: &PolytopicSystem, target: &DecayTarget, search: &DecaySearchSettings) -> Result<DecaySearch> {
     search.validate()?;
-    let pairs = match target {
-        DecayTarget::StateFeedback(c) => c.pairs,
-        DecayTarget::Observer(o) => o.pairs,
-        DecayTarget::OutputFeedback { controller, observer, .. } => controller.pairs || observer.pairs,
+    let pc = match target {
+        DecayTarget::StateFeedback(c) => c.pair_conditions(),
+        DecayTarget::Observer(o) => o.pair_conditions(),
+        DecayTarget::OutputFeedback { controller, observer, .. } => {
+            // The larger of the two problems.
+            let (c, o) = (controller.pair_conditions(), observer.pair_conditions());
+            if c.block_count(sys.len()) >= o.block_count(sys.len()) { c } else { o }
+        }
     };
-    crate::theorems::check_design_size(sys, pairs)?;
+    crate::theorems::check_design_size(sys, pc)?;
     let t_start = Instant::now();
     let dual = sys.dual();
     let (controller, observer) = match target {
@@ -831,7 +843,7 @@ fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) ->
     let (mut pc, mut po): (Option<Probe>, Option<Probe>) = (None, None);
     let mut bracket = (0.0, None);
     if let Some(cs) = f.controller {
-        let s = search_part(f.sys, DesignPart::Controller, cs.pairs, &cs.scaling, &cs.lmi, search.max_rate, tol, log)?;
+        let s = search_part(f.sys, DesignPart::Controller, cs.pair_conditions(), &cs.scaling, &cs.lmi, search.max_rate, tol, log)?;
         bracket = (s.lo.as_ref().map_or(0.0, |p| p.certified), s.hi);
         limited_by = Some(DesignPart::Controller);
         match s.lo {
@@ -850,7 +862,7 @@ fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) ->
         }
     }
     if let Some((os, k)) = f.observer {
-        let dual_pairs = os.pairs;
+        let dual_pairs = os.pair_conditions();
         let limit = pc.as_ref().map_or(search.max_rate, |p| k * p.certified);
         if pc.is_some() {
             // The rule: observer at k·α. Check it at the controller's result first.

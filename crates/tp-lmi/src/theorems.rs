@@ -21,7 +21,7 @@
 //! non-strict blocks. At α every decay block then has the slack 2δX ≻ 0 (4δX for pairs), which
 //! is relative to X and so independent of the problem's units: the optimum of an objective (the
 //! smallest input bound, say) pushes blocks onto their boundary at α + δ, never at α. The claim is
-//! checked by [`certified_decay_rate`], the rate the returned (X, M) proves on its own; the design
+//! checked by [`crate::certified_decay_rate`], the rate the returned (X, M) proves on its own; the design
 //! is `Solved` only when that rate is at least α.
 //!
 //! **Scaling.** By default ([`Scaling::Auto`]) the vertex systems are equilibrated by an exact
@@ -32,10 +32,11 @@
 //! The number of pair LMIs is R(R−1)/2 (276 for the wing's 24 vertices); each pair block is built
 //! from per-vertex terms computed once, so assembly is linear in the number of blocks.
 
-use crate::certificate::certified_decay_rate;
+use crate::certificate::certified_decay_rate_for;
 use crate::error::{LmiError, Result};
 use crate::expr::Expr;
 use crate::problem::{LmiProblem, MAX_PROBLEM_BYTES};
+use crate::relaxation::{PairConditions, Relaxation};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -95,6 +96,9 @@ pub struct ControllerSettings {
     /// Include the pair conditions r < s (default true). Without them the guarantee holds only
     /// when every vertex has the same input matrix B.
     pub pairs: bool,
+    /// How the pair conditions are written ([`Relaxation`], default plain Tanaka–Wang).
+    #[serde(default)]
+    pub relaxation: Relaxation,
     /// Objective. Default [`ControllerObjective::Feasibility`].
     pub objective: ControllerObjective,
     /// φ: a bound on ‖x(0)‖, used by the input/output constraints (φ² I ⪯ X).
@@ -116,6 +120,7 @@ impl Default for ControllerSettings {
             strict_margin: 0.0,
             rate_margin: None,
             pairs: true,
+            relaxation: Relaxation::Plain,
             objective: ControllerObjective::Feasibility,
             initial_state_bound: None,
             input_bound: None,
@@ -170,6 +175,10 @@ impl ControllerSettings {
     pub fn effective_rate_margin(&self) -> f64 {
         self.rate_margin.unwrap_or_else(|| default_rate_margin(self.decay_rate))
     }
+    /// The pair conditions in force (controller).
+    pub fn pair_conditions(&self) -> PairConditions {
+        PairConditions { pairs: self.pairs, relaxation: self.relaxation }
+    }
 }
 
 /// What the observer LMIs optimise.
@@ -197,6 +206,9 @@ pub struct ObserverSettings {
     pub rate_margin: Option<f64>,
     /// Include the pair conditions (default true).
     pub pairs: bool,
+    /// How the pair conditions are written (default plain).
+    #[serde(default)]
+    pub relaxation: Relaxation,
     /// State scaling. Default [`Scaling::Auto`].
     pub scaling: Scaling,
     /// Solver settings.
@@ -211,6 +223,7 @@ impl Default for ObserverSettings {
             strict_margin: 0.0,
             rate_margin: None,
             pairs: true,
+            relaxation: Relaxation::Plain,
             scaling: Scaling::Auto,
             lmi: LmiSettings::default(),
         }
@@ -218,6 +231,10 @@ impl Default for ObserverSettings {
 }
 
 impl ObserverSettings {
+    /// The pair conditions in force.
+    pub fn pair_conditions(&self) -> PairConditions {
+        PairConditions { pairs: self.pairs, relaxation: self.relaxation }
+    }
     /// The equivalent state-feedback settings of the dual system: the gain bound κ is the dual's
     /// input bound with φ = 1 (P ⪰ I bounds ‖K_r‖ = ‖P⁻¹N_r‖ ≤ ‖P^{-1/2}‖·κ ≤ κ).
     fn dual(&self) -> ControllerSettings {
@@ -230,6 +247,7 @@ impl ObserverSettings {
             strict_margin: self.strict_margin,
             rate_margin: self.rate_margin,
             pairs: self.pairs,
+            relaxation: self.relaxation,
             objective,
             initial_state_bound: phi,
             input_bound: None,
@@ -255,7 +273,7 @@ pub struct ControllerDesign {
     pub decay_rate: f64,
     /// The rate margin δ used.
     pub rate_margin: f64,
-    /// The rate the returned X and M_r certify ([`certified_decay_rate`]); ≥ α when feasible.
+    /// The rate the returned X and M_r certify ([`crate::certified_decay_rate`]); ≥ α when feasible.
     pub certified_decay_rate: Option<f64>,
     /// Vertex gains F_r (m × n), row-major nested vectors.
     pub gains: Option<Vec<Vec<Vec<f64>>>>,
@@ -404,12 +422,13 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     for r in 0..rn {
         prob.nsd(g[r].sub(&bm(r, r)), s.strict_margin, format!("{part} vertex {r}"))?;
     }
-    if s.pairs {
-        for r in 0..rn {
-            for q in r + 1..rn {
-                prob.nsd(g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r)), 0.0, format!("{part} pair ({r}, {q})"))?;
-            }
+    for pb in s.pair_conditions().blocks(rn) {
+        let (r, q) = (pb.r, pb.s);
+        let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));
+        if pb.diagonal_weight != 0.0 {
+            blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
         }
+        prob.nsd(blk, 0.0, format!("{part} {}", pb.label()))?;
     }
     let decay_blocks = first_decay..prob.blocks().len();
     let mu2 = match s.objective {
@@ -447,7 +466,7 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     let returned_point = solution.status.is_feasible() || solution.status == LmiStatus::VerificationFailed;
     // The certificate is computed in the scaled coordinates: the congruence by a power-of-two D
     // is exact, so it is the certificate of the unscaled design too.
-    let certified = returned_point.then(|| certified_decay_rate(&scaled, xs.as_ref(), &mss, s.pairs));
+    let certified = returned_point.then(|| certified_decay_rate_for(&scaled, xs.as_ref(), &mss, s.pair_conditions()));
     let certified_ok = certified.is_some_and(|c| c >= s.decay_rate);
     // Decay blocks are checked by the certificate (at α); the others by their eigenvalues.
     let others_pass = solution.verification.blocks.iter().enumerate().all(|(k, b)| b.passed || decay_blocks.contains(&k));
@@ -475,9 +494,9 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
 /// Refuses, before anything is built, a decay design whose blocks would exceed
 /// [`MAX_PROBLEM_BYTES`]: R vertex blocks (plus R(R−1)/2 pair blocks) of n × n, each holding a
 /// coefficient matrix per scalar variable it involves (X and up to two gains).
-pub(crate) fn check_design_size(sys: &PolytopicSystem, pairs: bool) -> Result<()> {
+pub(crate) fn check_design_size(sys: &PolytopicSystem, pc: PairConditions) -> Result<()> {
     let (n, m, r) = (sys.nstates() as f64, sys.ninputs().max(sys.noutputs()) as f64, sys.len() as f64);
-    let blocks = r + if pairs { r * (r - 1.0) / 2.0 } else { 0.0 };
+    let blocks = r + pc.block_count(sys.len()) as f64;
     let bytes = blocks * 8.0 * n * n * (n * (n + 1.0) / 2.0 + 2.0 * m * n + 1.0);
     if bytes > MAX_PROBLEM_BYTES {
         return Err(LmiError::TooLarge { bytes, limit: MAX_PROBLEM_BYTES, blocks: blocks as usize });
@@ -487,7 +506,7 @@ pub(crate) fn check_design_size(sys: &PolytopicSystem, pairs: bool) -> Result<()
 
 pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart) -> Result<Core> {
     s.validate()?;
-    check_design_size(sys, s.pairs)?;
+    check_design_size(sys, s.pair_conditions())?;
     let base = match &s.scaling {
         Scaling::Off => StateScaling::identity(sys.nstates()),
         Scaling::Given(g) => g.clone(),

@@ -381,9 +381,11 @@ def tp_model_from_arrays(core: np.ndarray, weights: Sequence[np.ndarray], bounds
 def hull_weights(u: np.ndarray, kind: str, *, seed: int = 0) -> tuple[np.ndarray, np.ndarray, HullDiagnostics]: ...
 def synthesize(a: np.ndarray, b: np.ndarray, c: np.ndarray, decay_rate: float, observer_decay_rate: float, *, objective: str,
                initial_state_bound: Optional[float], input_bound: Optional[float], output_bound: Optional[float],
-               observer_objective: str, pairs: bool, strict_margin: float, which: str, scaling_on: bool) -> _Designed: ...
+               observer_objective: str, pairs: bool, relaxation: str, strict_margin: float, which: str,
+               scaling_on: bool) -> _Designed: ...
 def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, objective: str, initial_state_bound: Optional[float],
-                 observer_objective: str, observer_factor: float, pairs: bool, tol: float, max_rate: float, method: str,
+                 observer_objective: str, observer_factor: float, pairs: bool, relaxation: str, tol: float, max_rate: float,
+                 method: str,
                  scaling_on: bool) -> tuple[DecaySearchReport, Optional[DesignPart], Optional[DesignPart]]: ...
 def performance(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, kind: str, bw: np.ndarray, cz: Optional[np.ndarray],
                 dzu: Optional[np.ndarray], dzw: Optional[np.ndarray], q: Optional[np.ndarray], r: Optional[np.ndarray],

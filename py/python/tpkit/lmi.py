@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import DesignMismatchError, InvalidInputError, ShapeError, SolverError
-from .options import DesignKind, LmiStatus, Objective, ObserverObjective, SearchMethod, SearchOutcome
+from .options import DesignKind, LmiStatus, Objective, ObserverObjective, Relaxation, SearchMethod, SearchOutcome
 
 DesignPart = _tpkit.DesignPart
 Verification = _tpkit.Verification
@@ -421,16 +421,21 @@ def _synthesis(parts, A, B, C, pairs: bool, model) -> Synthesis:
     return s if model is None else s.bind(model)
 
 
+def _relaxation(relaxation) -> str:
+    return "plain" if relaxation is None else str(relaxation)
+
+
 def _design(A, B, C, decay_rate, observer_decay_rate, which, *, objective="feasibility", initial_state_bound=None,
-            input_bound=None, output_bound=None, observer_objective="min_gain", pairs=True, strict_margin=0.0,
-            scaling=True, model=None) -> Synthesis:
+            input_bound=None, output_bound=None, observer_objective="min_gain", pairs=True, relaxation=None,
+            strict_margin=0.0, scaling=True, model=None) -> Synthesis:
     A = _stack("A", A)
     B = _stack("B", B)
     C = _output_stack(C, A.shape[0], A.shape[1])
     d = _tpkit.synthesize(A, B, C, float(decay_rate), float(observer_decay_rate), objective=str(objective),
                           initial_state_bound=_phi(objective, initial_state_bound), input_bound=input_bound,
                           output_bound=output_bound, observer_objective=str(observer_objective), pairs=bool(pairs),
-                          strict_margin=float(strict_margin), which=which, scaling_on=bool(scaling))
+                          relaxation=_relaxation(relaxation), strict_margin=float(strict_margin), which=which,
+                          scaling_on=bool(scaling))
     return _synthesis(d, A, B, C, bool(pairs), model)
 
 
@@ -438,7 +443,8 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
                     objective: Objective = "min_input", initial_state_bound: float | None = None,
                     input_bound: float | None = None, output_bound: float | None = None,
                     observer_objective: ObserverObjective = "min_gain", pairs: bool = True,
-                    strict_margin: float = 0.0, scaling: bool = True, model=None) -> Synthesis:
+                    relaxation: Relaxation | None = None, strict_margin: float = 0.0, scaling: bool = True,
+                    model=None) -> Synthesis:
     """Theorem 1: the decay-rate controller and observer LMIs on vertex systems.
 
     Solved as the two independent problems they are: ``u = -F(p) x_hat`` with F_r = M_r X^-1,
@@ -468,6 +474,11 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
         Impose the vertex-pair conditions (default). ``False`` keeps only the vertex
         conditions: necessary, not sufficient for the scheduled loop, so the result's
         ``guaranteed`` is False and its message says so.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: ``None``/``"plain"`` Tanaka-Wang's
+        Gamma_rs + Gamma_sr <= 0 (r < s); ``"tuan"`` Tuan et al. (IEEE TFS 9(2), 2001):
+        (2/(R-1)) Gamma_rr + Gamma_rs + Gamma_sr <= 0 (r != s), no new variables, never more
+        conservative, twice the pair blocks.
     strict_margin : float
         An extra absolute margin epsilon of the vertex blocks.
     scaling : bool
@@ -497,13 +508,13 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
     obs = decay_rate if observer_decay_rate is None else observer_decay_rate
     return _design(A, B, C, decay_rate, obs, "output_feedback", objective=objective, initial_state_bound=initial_state_bound,
                    input_bound=input_bound, output_bound=output_bound, observer_objective=observer_objective, pairs=pairs,
-                   strict_margin=strict_margin, scaling=scaling, model=model)
+                   relaxation=relaxation, strict_margin=strict_margin, scaling=scaling, model=model)
 
 
 def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "feasibility",
                    initial_state_bound: float | None = None, input_bound: float | None = None,
-                   output_bound: float | None = None, pairs: bool = True, strict_margin: float = 0.0,
-                   scaling: bool = True, model=None) -> Synthesis:
+                   output_bound: float | None = None, pairs: bool = True, relaxation: Relaxation | None = None,
+                   strict_margin: float = 0.0, scaling: bool = True, model=None) -> Synthesis:
     """Decay-rate state feedback (Tanaka-Wang) on vertex systems (A_r, B_r).
 
     Parameters
@@ -514,7 +525,7 @@ def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "f
         alpha >= 0, 1/s.
     C : array_like, optional
         Output matrices (for ``output_bound``); default the identity.
-    objective, initial_state_bound, input_bound, output_bound, pairs, strict_margin, scaling, model
+    objective, initial_state_bound, input_bound, output_bound, pairs, relaxation, strict_margin, scaling, model
         As in :func:`output_feedback` (``objective`` defaults to ``feasibility`` here).
 
     Returns
@@ -524,11 +535,11 @@ def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "f
     """
     return _design(A, B, C, decay_rate, decay_rate, "state_feedback", objective=objective,
                    initial_state_bound=initial_state_bound, input_bound=input_bound, output_bound=output_bound,
-                   pairs=pairs, strict_margin=strict_margin, scaling=scaling, model=model)
+                   pairs=pairs, relaxation=relaxation, strict_margin=strict_margin, scaling=scaling, model=model)
 
 
 def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gain", pairs: bool = True,
-             strict_margin: float = 0.0, scaling: bool = True) -> Synthesis:
+             relaxation: Relaxation | None = None, strict_margin: float = 0.0, scaling: bool = True) -> Synthesis:
     """Decay-rate observer on vertex systems (A_r, C_r).
 
     Parameters
@@ -541,7 +552,7 @@ def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gai
         The estimation error's decay rate, 1/s.
     objective : {"min_gain", "feasibility"}
         What the observer LMIs optimise.
-    pairs, strict_margin, scaling
+    pairs, relaxation, strict_margin, scaling
         As in :func:`output_feedback`.
 
     Returns
@@ -552,7 +563,7 @@ def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gai
     A = _stack("A", A)
     B = np.zeros((A.shape[0], A.shape[1], 1))
     return _design(A, B, C, 0.0, decay_rate, "observer", observer_objective=objective, pairs=pairs,
-                   strict_margin=strict_margin, scaling=scaling)
+                   relaxation=relaxation, strict_margin=strict_margin, scaling=scaling)
 
 
 @dataclass
@@ -602,7 +613,8 @@ class DecayRateSearch:
 
 def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objective: Objective = "feasibility",
                    initial_state_bound: float | None = None, observer_objective: ObserverObjective = "min_gain",
-                   observer_factor: float = 3.0, pairs: bool = True, tol: float = 1e-3,
+                   observer_factor: float = 3.0, pairs: bool = True, relaxation: Relaxation | None = None,
+                   tol: float = 1e-3,
                    max_rate: float = 1e3, method: SearchMethod = "margin", scaling: bool = True,
                    model=None) -> DecayRateSearch:
     """The largest decay rate of a design on vertex systems, and the verified design at it.
@@ -627,6 +639,8 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
         Observer rate / controller rate for ``output_feedback``.
     pairs : bool
         Impose the vertex-pair conditions (see :func:`output_feedback`).
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written (see :func:`output_feedback`).
     tol : float
         Absolute tolerance of the bracket around the largest rate, 1/s.
     max_rate : float
@@ -661,7 +675,7 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
     rep, ctrl, obs = _tpkit.decay_search(A, B, C, design=str(design), objective=str(objective),
                                          initial_state_bound=_phi(objective, initial_state_bound),
                                          observer_objective=str(observer_objective), observer_factor=float(observer_factor),
-                                         pairs=bool(pairs), tol=float(tol), max_rate=float(max_rate), method=str(method),
+                                         pairs=bool(pairs), relaxation=_relaxation(relaxation), tol=float(tol), max_rate=float(max_rate), method=str(method),
                                          scaling_on=bool(scaling))
     halves = [p for p in (ctrl, obs) if p is not None]
     failing = next((p for p in halves if not LmiStatus(p.status).is_feasible), None)

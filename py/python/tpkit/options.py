@@ -29,6 +29,8 @@ Integrator = Literal["rk4", "midpoint", "heun", "euler"]
 """The fixed-step method of a closed-loop simulation."""
 SignModel = Literal["smooth", "true"]
 """The sign function of the plant's friction."""
+Relaxation = Literal["plain", "tuan"]
+"""How vertex-pair conditions are written: Tanaka-Wang's plain pairs, or Tuan et al.'s (2001)."""
 
 
 class LmiStatus(str, enum.Enum):
@@ -110,5 +112,5 @@ class Observed(str, enum.Enum):
 
 __all__ = [
     "HullKind", "MaskSource", "Objective", "ObserverObjective", "DesignKind", "SearchMethod", "Scheduling", "SignModel",
-    "Integrator", "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
+    "Integrator", "Relaxation", "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
 ]

@@ -10,14 +10,19 @@ fn tpkit() -> Command {
 fn wing_command_writes_report_and_figures() {
     let dir = std::env::temp_dir().join(format!("tpkit-cli-{}", std::process::id()));
     let out = tpkit()
-        .args(["wing", "--grid", "14", "--t-final", "2", "--decay", "1.5", "--elastic-axis", "-0.45", "--out"])
+        .args(["wing", "--grid", "14", "--t-final", "2", "--decay", "1.5", "--elastic-axis", "-0.45", "--relaxation", "tuan", "--out"])
         .arg(&dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("pitch settling time"), "{stdout}");
+    assert!(stdout.contains("tuan pairs") && stdout.contains("\nGuarantee ("), "{stdout}");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["settings"]["relaxation"], "Tuan");
+    // The guarantee is reported by default: where it holds and how well.
+    assert!(report["guarantee"]["certified_scale"].as_f64().is_some_and(|b| b > 0.0), "{}", report["guarantee"]);
+    assert!(report["guarantee"]["l2_gain"].as_f64().is_some_and(|g| g.is_finite() && g > 0.0), "{}", report["guarantee"]);
     assert_eq!(report["transform"]["ranks"], serde_json::json!([3, 2, 2, 2]));
     // The elastic axis is one parameter of the wing, with the quantities that follow it.
     let params = &report["settings"]["params"];
@@ -52,6 +57,7 @@ fn bad_flags_get_clear_messages() {
     for (args, needle) in [
         (vec!["wing", "--decay", "fast"], "expected `max` or a non-negative number"),
         (vec!["wing", "--hull", "round"], "unknown hull kind `round`; expected one of: sn, nn, snnn"),
+        (vec!["wing", "--relaxation", "slack"], "unknown pair relaxation `slack`; expected one of: plain, tuan"),
         (vec!["wing", "--grid", "1"], "--grid"),
         (vec!["wing", "--dt", "-1"], "expected a positive number"),
         (vec!["wing", "--speed", "40", "--grid", "6"], "outside"),

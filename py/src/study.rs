@@ -21,6 +21,7 @@ pub fn wing_study<'py>(py: Python<'py>, settings: Option<Bound<'py, PyDict>>) ->
             "hull" => to_object(py, &option::<HullKind>(py, &name)?),
             "plant_sign" => to_object(py, &option::<tpkit::sim::SignModel>(py, &name)?),
             "controller_objective" => to_object(py, &option::<tpkit::lmi::ControllerObjective>(py, &name)?),
+            "relaxation" => to_object(py, &option::<tpkit::lmi::Relaxation>(py, &name)?),
             _ => Ok(v),
         }
     };

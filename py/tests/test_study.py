@@ -15,8 +15,18 @@ def test_wing_study_report_matches_the_cli_fields():
     assert rep["transform"]["ranks"] == [3, 2, 2, 2] and rep["vertices"] == 24
     assert rep["transform"]["grid"] == [22] * 4 and len(rep["transform"]["singular_values"]) == 4
     assert [m["scheduling"] for m in rep["metrics"]] == ["TrueState", "Estimated"]
+    g = rep["guarantee"]  # on by default
+    assert g["certificate"] == "Solved" and 0 < g["certified_scale"] < 1 and g["l2_gain"] > 0
     with pytest.raises(tpkit.InvalidInputError):
         tpkit.wing_study(no_such_setting=1)
+
+
+def test_wing_study_with_tuans_pairs_is_never_below_the_plain_rate():
+    plain = tpkit.wing_study(grid_points=14, t_final=0.01, guarantee=False)
+    tuan = tpkit.wing_study(grid_points=14, t_final=0.01, guarantee=False, relaxation="tuan")
+    assert tuan["settings"]["relaxation"] == "Tuan" and "guarantee" not in tuan
+    rates = [r["lmi"]["controller_decay_rate"] for r in (plain, tuan)]
+    assert rates[1] >= rates[0] - 2e-3, rates
 
 
 def test_to_control(wing_cno):

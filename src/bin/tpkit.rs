@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+use tpkit::core::OptionName;
 use tpkit::core::hull::HullKind;
 use tpkit::figures::{Panel, Series, weighting_functions, write_figure};
 use tpkit::lmi::ControllerObjective;
@@ -50,6 +51,10 @@ fn parse_hull(s: &str) -> Result<HullKind, String> {
     s.parse::<HullKind>().map_err(|e| e.to_string())
 }
 
+fn parse_relaxation(s: &str) -> Result<tpkit::lmi::Relaxation, String> {
+    s.parse::<tpkit::lmi::Relaxation>().map_err(|e| e.to_string())
+}
+
 fn positive(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
@@ -89,6 +94,9 @@ enum Command {
         /// Hull type: cno, snnn, irno, ino, mvs, box, …
         #[arg(long, default_value = "cno", value_parser = parse_hull)]
         hull: HullKind,
+        /// Vertex-pair conditions of both LMI halves: plain (Tanaka–Wang) or tuan (Tuan et al. 2001).
+        #[arg(long, default_value = "plain", value_parser = parse_relaxation)]
+        relaxation: tpkit::lmi::Relaxation,
         /// Controller decay rate: `max` (largest feasible, bisection) or a value in 1/s.
         #[arg(long, default_value = "max", value_parser = parse_decay)]
         decay: DecayChoice,
@@ -148,6 +156,7 @@ fn main() -> ExitCode {
             h0,
             alpha0,
             hull,
+            relaxation,
             decay,
             observer_factor,
             feasibility_gains,
@@ -177,6 +186,7 @@ fn main() -> ExitCode {
                 no_mask,
                 exact_weights,
                 scaling: !no_scaling,
+                relaxation,
                 guarantee: !no_guarantee,
                 ..Default::default()
             };
@@ -338,7 +348,7 @@ fn print_summary(rep: &StudyReport) {
         );
     }
     let l = &rep.lmi;
-    println!("\nTheorem 1 ({:.2} s): {}", rep.timings.lmi, l.status.name());
+    println!("\nTheorem 1 ({:.2} s, {} pairs): {}", rep.timings.lmi, rep.settings.relaxation.name(), l.status.name());
     println!("  {}", l.message);
     if let Some(b) = &l.search {
         let hi = b.bracket.1.map_or("max".into(), |h| format!("{h:.4}"));

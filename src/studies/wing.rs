@@ -71,6 +71,10 @@ pub struct WingStudySettings {
     /// Scale the vertex systems before the LMIs (exact power-of-two state scaling,
     /// [`tp_lmi::Scaling::Auto`]). Default true; false solves the data as given.
     pub scaling: bool,
+    /// How the controller's and observer's vertex-pair conditions are written
+    /// ([`tp_lmi::Relaxation`]). Default plain.
+    #[serde(default)]
+    pub relaxation: tp_lmi::Relaxation,
     /// Also compute where and how well the design's guarantee holds ([`GuaranteeReport`]: the
     /// certified multiple of the initial state and the loop's L2 gain at the study's speed;
     /// about 1 s). Default true.
@@ -97,6 +101,7 @@ impl Default for WingStudySettings {
             no_mask: false,
             exact_weights: false,
             scaling: true,
+            relaxation: tp_lmi::Relaxation::Plain,
             guarantee: true,
         }
     }
@@ -425,9 +430,10 @@ fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputF
         objective: s.controller_objective,
         initial_state_bound: min_input.then_some(phi),
         scaling: scaling.clone(),
+        relaxation: s.relaxation,
         ..Default::default()
     };
-    let os = ObserverSettings { scaling, ..Default::default() };
+    let os = ObserverSettings { scaling, relaxation: s.relaxation, ..Default::default() };
     let (design, search) = match s.decay {
         DecayChoice::Fixed(a) => {
             let d = output_feedback(

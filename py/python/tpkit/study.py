@@ -18,7 +18,9 @@ def wing_study(*, decay: float | None = None, decay_tol: float = 1e-3, decay_max
         Other settings by their Rust names: ``grid_points``, ``hull`` ("cno", ...), ``speed``,
         ``t_final``, ``dt``, ``observer_factor``, ``controller_objective`` ("min_input" or
         ``"feasibility"``), ``plant_sign`` ("smooth" or "true"), ``initial_state``, ``params``
-        (a dict of wing parameters), ``no_mask``, ``exact_weights``, ``scaling``.
+        (a dict of wing parameters), ``no_mask``, ``exact_weights``, ``scaling``, ``relaxation``
+        ("plain" or "tuan"), ``guarantee`` (default True: the certified multiple of x(0) and the
+        loop's L2 gain at the study's speed, in the report's ``guarantee``).
 
     Returns
     -------

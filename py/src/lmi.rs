@@ -8,8 +8,8 @@ use pyo3::prelude::*;
 use tpkit::core::OptionName;
 use tpkit::lmi::{
     BlockCheck, ControllerDesign, ControllerObjective, ControllerSettings, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind,
-    LmiStatus, ObserverDesign, ObserverObjective, ObserverSettings, PolytopicSystem, Relaxation, Scaling, SearchMethod, SearchStep,
-    Verification,
+    Disk, LmiStatus, ObserverDesign, ObserverObjective, ObserverSettings, PoleRegion, PolytopicSystem, Relaxation, Scaling, SearchMethod,
+    SearchStep, Verification,
 };
 
 /// One verified LMI block: its smallest eigenvalue against its margin.
@@ -341,6 +341,17 @@ fn system<'py>(
     PolytopicSystem::new(mats(a), mats(b), mats(c)).map_err(|e| to_py(py, e.into()))
 }
 
+/// A pole region as it crosses from Python: ((disk centre, radius) or None, damping, speed).
+type RegionSpec = (Option<(f64, f64)>, Option<f64>, Option<f64>);
+
+fn region(spec: Option<RegionSpec>) -> PoleRegion {
+    spec.map_or_else(PoleRegion::default, |(disk, min_damping, max_speed)| PoleRegion {
+        disk: disk.map(|(center, radius)| Disk { center, radius }),
+        min_damping,
+        max_speed,
+    })
+}
+
 fn scaling(on: bool) -> Scaling {
     if on { Scaling::Auto } else { Scaling::Off }
 }
@@ -350,7 +361,7 @@ type Designed = (&'static str, Option<&'static str>, String, Option<PyDesignPart
 
 /// Theorem 1 (or one half, `which`) on vertex systems A (R,n,n), B (R,n,m), C (R,q,n).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective, initial_state_bound, input_bound, output_bound, observer_objective, pairs, relaxation, strict_margin, which, scaling_on))]
+#[pyo3(signature = (a, b, c, decay_rate, observer_decay_rate, *, objective, initial_state_bound, input_bound, output_bound, observer_objective, pairs, relaxation, pole_region, observer_pole_region, strict_margin, which, scaling_on))]
 #[allow(clippy::too_many_arguments)]
 pub fn synthesize<'py>(
     py: Python<'py>,
@@ -366,12 +377,15 @@ pub fn synthesize<'py>(
     observer_objective: &str,
     pairs: bool,
     relaxation: &str,
+    pole_region: Option<RegionSpec>,
+    observer_pole_region: Option<RegionSpec>,
     strict_margin: f64,
     which: &str,
     scaling_on: bool,
 ) -> PyResult<Designed> {
     let sys = system(py, &a, &b, &c)?;
     let relaxation = option::<Relaxation>(py, relaxation)?;
+    let (pole_region, observer_pole_region) = (region(pole_region), region(observer_pole_region));
     let cs = ControllerSettings {
         decay_rate,
         objective: option::<ControllerObjective>(py, objective)?,
@@ -380,6 +394,7 @@ pub fn synthesize<'py>(
         output_bound,
         pairs,
         relaxation,
+        pole_region,
         strict_margin,
         scaling: scaling(scaling_on),
         ..Default::default()
@@ -389,6 +404,7 @@ pub fn synthesize<'py>(
         objective: option::<ObserverObjective>(py, observer_objective)?,
         pairs,
         relaxation,
+        pole_region: observer_pole_region,
         strict_margin,
         scaling: scaling(scaling_on),
         ..Default::default()
@@ -414,7 +430,7 @@ pub fn synthesize<'py>(
 /// The largest decay rate of a design and the verified design at it: (report, controller,
 /// observer).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation, tol, max_rate, method, scaling_on))]
+#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation, pole_region, observer_pole_region, tol, max_rate, method, scaling_on))]
 #[allow(clippy::too_many_arguments)]
 pub fn decay_search<'py>(
     py: Python<'py>,
@@ -428,6 +444,8 @@ pub fn decay_search<'py>(
     observer_factor: f64,
     pairs: bool,
     relaxation: &str,
+    pole_region: Option<RegionSpec>,
+    observer_pole_region: Option<RegionSpec>,
     tol: f64,
     max_rate: f64,
     method: &str,
@@ -440,6 +458,7 @@ pub fn decay_search<'py>(
         initial_state_bound,
         pairs,
         relaxation,
+        pole_region: region(pole_region),
         scaling: scaling(scaling_on),
         ..Default::default()
     };
@@ -447,6 +466,7 @@ pub fn decay_search<'py>(
         objective: option::<ObserverObjective>(py, observer_objective)?,
         pairs,
         relaxation,
+        pole_region: region(observer_pole_region),
         scaling: scaling(scaling_on),
         ..Default::default()
     };

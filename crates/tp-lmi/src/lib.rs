@@ -29,6 +29,7 @@ pub mod expr;
 pub mod integral;
 pub mod invariant;
 pub mod performance;
+pub mod pole_region;
 pub mod problem;
 pub mod relaxation;
 pub mod scaling;
@@ -48,6 +49,7 @@ pub use invariant::{
 pub use performance::{
     PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
 };
+pub use pole_region::{Disk, PoleRegion};
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
 pub use relaxation::{PairConditions, Relaxation};
 pub use scaling::{Scaling, StateScaling};

@@ -33,7 +33,7 @@
 //! solve's status and verification. If it fails, the rate backs off and is solved again. For
 //! output feedback the observer is held to its rate rule (factor × the controller's rate): it is
 //! checked at the controller's rate and searched only when it binds. Designs with a fixed input
-//! or output bound are not homogeneous; they are searched by bisection on the design itself
+//! or output bound, or a pole region, are not in the probes; they are searched by bisection on the design itself
 //! ([`SearchMethod::Bisection`]), as is any design when asked.
 
 use crate::certificate::certified_decay_rate_for;
@@ -786,7 +786,9 @@ pub fn max_decay_rate(sys: &PolytopicSystem, target: &DecayTarget, search: &Deca
     if let Some((o, _)) = observer {
         observer_as_dual(o).validate()?;
     }
-    let fixed_bounds = controller.is_some_and(|c| c.input_bound.is_some() || c.output_bound.is_some());
+    // Bounds and pole regions are not in the probes' LMIs: bisection on the design itself.
+    let fixed_bounds = controller.is_some_and(|c| c.input_bound.is_some() || c.output_bound.is_some() || !c.pole_region.is_empty())
+        || observer.is_some_and(|(o, _)| !o.pole_region.is_empty());
     let method = if fixed_bounds { SearchMethod::Bisection } else { search.method };
     let finals = Finals { sys, dual: &dual, controller, observer, tol: search.tol };
     let mut log = Log { steps: Vec::new(), solves: 0, budget: search.max_solves };

@@ -35,6 +35,7 @@
 use crate::certificate::certified_decay_rate_for;
 use crate::error::{LmiError, Result};
 use crate::expr::Expr;
+use crate::pole_region::PoleRegion;
 use crate::problem::{LmiProblem, MAX_PROBLEM_BYTES};
 use crate::relaxation::{PairConditions, Relaxation};
 use crate::scaling::{Scaling, StateScaling};
@@ -99,6 +100,10 @@ pub struct ControllerSettings {
     /// How the pair conditions are written ([`Relaxation`], default plain Tanaka–Wang).
     #[serde(default)]
     pub relaxation: Relaxation,
+    /// Where every frozen closed loop's poles must lie besides Re z < −α ([`PoleRegion`]:
+    /// disk, damping sector, speed bound). Default none.
+    #[serde(default)]
+    pub pole_region: PoleRegion,
     /// Objective. Default [`ControllerObjective::Feasibility`].
     pub objective: ControllerObjective,
     /// φ: a bound on ‖x(0)‖, used by the input/output constraints (φ² I ⪯ X).
@@ -121,6 +126,7 @@ impl Default for ControllerSettings {
             rate_margin: None,
             pairs: true,
             relaxation: Relaxation::Plain,
+            pole_region: PoleRegion::default(),
             objective: ControllerObjective::Feasibility,
             initial_state_bound: None,
             input_bound: None,
@@ -147,6 +153,7 @@ impl ControllerSettings {
     pub fn validate(&self) -> Result<()> {
         check_rate("decay_rate", self.decay_rate)?;
         check_rate("strict_margin", self.strict_margin)?;
+        self.pole_region.validate()?;
         if let Some(d) = self.rate_margin {
             check_rate("rate_margin", d)?;
         }
@@ -209,6 +216,10 @@ pub struct ObserverSettings {
     /// How the pair conditions are written (default plain).
     #[serde(default)]
     pub relaxation: Relaxation,
+    /// Where the estimation error's poles (those of every frozen A(w) − K(w) C(w)) must lie
+    /// besides Re z < −α. Default none.
+    #[serde(default)]
+    pub pole_region: PoleRegion,
     /// State scaling. Default [`Scaling::Auto`].
     pub scaling: Scaling,
     /// Solver settings.
@@ -224,6 +235,7 @@ impl Default for ObserverSettings {
             rate_margin: None,
             pairs: true,
             relaxation: Relaxation::Plain,
+            pole_region: PoleRegion::default(),
             scaling: Scaling::Auto,
             lmi: LmiSettings::default(),
         }
@@ -248,6 +260,7 @@ impl ObserverSettings {
             rate_margin: self.rate_margin,
             pairs: self.pairs,
             relaxation: self.relaxation,
+            pole_region: self.pole_region,
             objective,
             initial_state_bound: phi,
             input_bound: None,
@@ -431,6 +444,25 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
         prob.nsd(blk, 0.0, format!("{part} {}", pb.label()))?;
     }
     let decay_blocks = first_decay..prob.blocks().len();
+    // Pole regions on the closed loops Ã_r X̃ − B̃_r M_s: a state similarity keeps the
+    // eigenvalues, so they are imposed in the scaled coordinates as they are.
+    if !s.pole_region.is_empty() {
+        let acl = |r: usize, q: usize| x.lmul(scaled.a(r).as_ref()).sub(&ms[q].lmul(scaled.b(r).as_ref()));
+        for r in 0..rn {
+            for (blk, what) in s.pole_region.blocks(&acl(r, r), &x, 1.0, delta) {
+                prob.nsd(blk, 0.0, format!("{part} {what} vertex {r}"))?;
+            }
+        }
+        if s.pairs {
+            for r in 0..rn {
+                for q in r + 1..rn {
+                    for (blk, what) in s.pole_region.blocks(&acl(r, q).add(&acl(q, r)), &x, 2.0, delta) {
+                        prob.nsd(blk, 0.0, format!("{part} {what} pair ({r}, {q})"))?;
+                    }
+                }
+            }
+        }
+    }
     let mu2 = match s.objective {
         ControllerObjective::MinInputBound => {
             let t = prob.scalar_var();

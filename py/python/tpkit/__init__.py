@@ -15,8 +15,8 @@ from .exceptions import *  # noqa: F401,F403
 from .integral import integral_action, split_integral_gains, with_integrators
 from .interop import to_control
 from .io import load
-from .lmi import (DecayRateSearch, DesignPart, Synthesis, VertexSystems, max_decay_rate, observer, output_feedback,
-                  state_feedback, vertex_systems)
+from .lmi import (DecayRateSearch, DesignPart, PoleRegion, Synthesis, VertexSystems, max_decay_rate, observer,
+                  output_feedback, state_feedback, vertex_systems)
 from .options import LmiStatus, Observed, SearchOutcome, SimStatus
 from .performance import (PerformanceDesign, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
                           state_feedback_for_region)
@@ -28,7 +28,7 @@ __all__ = [
     "__version__", "TPModel", "Model", "TransformReport", "AccuracyReport", "HullDiagnostics",
     "transform", "transform_samples", "hull", "hull_weights", "load",
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
-    "max_decay_rate", "DecayRateSearch", "LmiStatus", "SearchOutcome", "SimStatus",
+    "max_decay_rate", "DecayRateSearch", "PoleRegion", "LmiStatus", "SearchOutcome", "SimStatus",
     "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop", "PerformanceDesign",
     "state_feedback_for_region",
     "integral_action", "with_integrators", "split_integral_gains",

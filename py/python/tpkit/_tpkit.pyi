@@ -367,6 +367,7 @@ class SignalMetrics:
     def peak(self) -> float: ...
 
 _Designed = tuple[str, Optional[str], str, Optional[DesignPart], Optional[DesignPart]]
+_RegionSpec = tuple[Optional[tuple[float, float]], Optional[float], Optional[float]]
 _ModelInfo = tuple[list[int], list[int], Optional[list[str]]]
 
 def option_names() -> dict[str, list[str]]: ...
@@ -381,10 +382,12 @@ def tp_model_from_arrays(core: np.ndarray, weights: Sequence[np.ndarray], bounds
 def hull_weights(u: np.ndarray, kind: str, *, seed: int = 0) -> tuple[np.ndarray, np.ndarray, HullDiagnostics]: ...
 def synthesize(a: np.ndarray, b: np.ndarray, c: np.ndarray, decay_rate: float, observer_decay_rate: float, *, objective: str,
                initial_state_bound: Optional[float], input_bound: Optional[float], output_bound: Optional[float],
-               observer_objective: str, pairs: bool, relaxation: str, strict_margin: float, which: str,
+               observer_objective: str, pairs: bool, relaxation: str, pole_region: Optional[_RegionSpec],
+               observer_pole_region: Optional[_RegionSpec], strict_margin: float, which: str,
                scaling_on: bool) -> _Designed: ...
 def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, objective: str, initial_state_bound: Optional[float],
-                 observer_objective: str, observer_factor: float, pairs: bool, relaxation: str, tol: float, max_rate: float,
+                 observer_objective: str, observer_factor: float, pairs: bool, relaxation: str,
+                 pole_region: Optional[_RegionSpec], observer_pole_region: Optional[_RegionSpec], tol: float, max_rate: float,
                  method: str,
                  scaling_on: bool) -> tuple[DecaySearchReport, Optional[DesignPart], Optional[DesignPart]]: ...
 def performance(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, kind: str, bw: np.ndarray, cz: Optional[np.ndarray],

@@ -421,20 +421,76 @@ def _synthesis(parts, A, B, C, pairs: bool, model) -> Synthesis:
     return s if model is None else s.bind(model)
 
 
+@dataclass(frozen=True)
+class PoleRegion:
+    """Where every frozen closed loop's poles must lie, besides Re z < -alpha.
+
+    The intersection of the regions that are set, imposed as LMI regions (Chilali & Gahinet,
+    IEEE TAC 41(3), 1996) over every vertex and vertex pair with the design's common Lyapunov
+    matrix, so that every blend A(w) - B(w) F(w) (or A(w) - K(w) C(w)) has its poles inside.
+
+    Attributes
+    ----------
+    disk : tuple of float, optional
+        ``(center, radius)``: |z - center| < radius (center real).
+    min_damping : float, optional
+        zeta in (0, 1]: every pole's damping ratio is at least zeta.
+    max_speed : float, optional
+        h > 0: Re z > -h, no pole faster than h (keeps gains and control effort moderate).
+
+    Examples
+    --------
+    >>> import numpy as np, tpkit
+    >>> A = np.array([[[0.0, 1.0], [0.0, 0.0]]]); B = np.array([[[0.0], [1.0]]])
+    >>> region = tpkit.PoleRegion(min_damping=0.7, max_speed=5.0)
+    >>> s = tpkit.state_feedback(A, B, 0.5, pole_region=region)
+    >>> poles = np.linalg.eigvals(A[0] - B[0] @ s.controller_gains[0])
+    >>> bool(all(region.contains(z) and z.real < -0.5 for z in poles))
+    True
+    """
+
+    disk: Optional[tuple] = None
+    min_damping: Optional[float] = None
+    max_speed: Optional[float] = None
+
+    def contains(self, z: complex) -> bool:
+        """Whether the complex number z lies in the (open) region."""
+        z = complex(z)
+        if self.disk is not None and not abs(z - float(self.disk[0])) < float(self.disk[1]):
+            return False
+        if self.min_damping is not None and not (z.real < 0 and -z.real >= self.min_damping * abs(z)):
+            return False
+        return self.max_speed is None or z.real > -self.max_speed
+
+    def _native(self) -> tuple:
+        disk = None if self.disk is None else (float(self.disk[0]), float(self.disk[1]))
+        return (disk, None if self.min_damping is None else float(self.min_damping),
+                None if self.max_speed is None else float(self.max_speed))
+
+
+def _region(region) -> tuple | None:
+    if region is None:
+        return None
+    if not isinstance(region, PoleRegion):
+        raise InvalidInputError(f"a pole region must be a tpkit.PoleRegion, got {type(region).__name__}")
+    return region._native()
+
+
 def _relaxation(relaxation) -> str:
     return "plain" if relaxation is None else str(relaxation)
 
 
 def _design(A, B, C, decay_rate, observer_decay_rate, which, *, objective="feasibility", initial_state_bound=None,
             input_bound=None, output_bound=None, observer_objective="min_gain", pairs=True, relaxation=None,
-            strict_margin=0.0, scaling=True, model=None) -> Synthesis:
+            pole_region=None, observer_pole_region=None, strict_margin=0.0, scaling=True, model=None) -> Synthesis:
     A = _stack("A", A)
     B = _stack("B", B)
     C = _output_stack(C, A.shape[0], A.shape[1])
     d = _tpkit.synthesize(A, B, C, float(decay_rate), float(observer_decay_rate), objective=str(objective),
                           initial_state_bound=_phi(objective, initial_state_bound), input_bound=input_bound,
                           output_bound=output_bound, observer_objective=str(observer_objective), pairs=bool(pairs),
-                          relaxation=_relaxation(relaxation), strict_margin=float(strict_margin), which=which,
+                          relaxation=_relaxation(relaxation), pole_region=_region(pole_region),
+                          observer_pole_region=_region(observer_pole_region), strict_margin=float(strict_margin), which=which,
                           scaling_on=bool(scaling))
     return _synthesis(d, A, B, C, bool(pairs), model)
 
@@ -443,7 +499,8 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
                     objective: Objective = "min_input", initial_state_bound: float | None = None,
                     input_bound: float | None = None, output_bound: float | None = None,
                     observer_objective: ObserverObjective = "min_gain", pairs: bool = True,
-                    relaxation: Relaxation | None = None, strict_margin: float = 0.0, scaling: bool = True,
+                    relaxation: Relaxation | None = None, pole_region: PoleRegion | None = None,
+                    observer_pole_region: PoleRegion | None = None, strict_margin: float = 0.0, scaling: bool = True,
                     model=None) -> Synthesis:
     """Theorem 1: the decay-rate controller and observer LMIs on vertex systems.
 
@@ -479,6 +536,9 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
         Gamma_rs + Gamma_sr <= 0 (r < s); ``"tuan"`` Tuan et al. (IEEE TFS 9(2), 2001):
         (2/(R-1)) Gamma_rr + Gamma_rs + Gamma_sr <= 0 (r != s), no new variables, never more
         conservative, twice the pair blocks.
+    pole_region, observer_pole_region : PoleRegion, optional
+        Where the controller's closed-loop poles (A - B F) and the estimation error's poles
+        (A - K C) must lie, at every frozen blend, besides their decay rates.
     strict_margin : float
         An extra absolute margin epsilon of the vertex blocks.
     scaling : bool
@@ -508,13 +568,15 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
     obs = decay_rate if observer_decay_rate is None else observer_decay_rate
     return _design(A, B, C, decay_rate, obs, "output_feedback", objective=objective, initial_state_bound=initial_state_bound,
                    input_bound=input_bound, output_bound=output_bound, observer_objective=observer_objective, pairs=pairs,
-                   relaxation=relaxation, strict_margin=strict_margin, scaling=scaling, model=model)
+                   relaxation=relaxation, pole_region=pole_region, observer_pole_region=observer_pole_region,
+                   strict_margin=strict_margin, scaling=scaling, model=model)
 
 
 def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "feasibility",
                    initial_state_bound: float | None = None, input_bound: float | None = None,
                    output_bound: float | None = None, pairs: bool = True, relaxation: Relaxation | None = None,
-                   strict_margin: float = 0.0, scaling: bool = True, model=None) -> Synthesis:
+                   pole_region: PoleRegion | None = None, strict_margin: float = 0.0, scaling: bool = True,
+                   model=None) -> Synthesis:
     """Decay-rate state feedback (Tanaka-Wang) on vertex systems (A_r, B_r).
 
     Parameters
@@ -527,6 +589,8 @@ def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "f
         Output matrices (for ``output_bound``); default the identity.
     objective, initial_state_bound, input_bound, output_bound, pairs, relaxation, strict_margin, scaling, model
         As in :func:`output_feedback` (``objective`` defaults to ``feasibility`` here).
+    pole_region : PoleRegion, optional
+        Where every frozen closed loop's poles must lie, besides Re z < -decay_rate.
 
     Returns
     -------
@@ -535,11 +599,13 @@ def state_feedback(A, B, decay_rate: float, *, C=None, objective: Objective = "f
     """
     return _design(A, B, C, decay_rate, decay_rate, "state_feedback", objective=objective,
                    initial_state_bound=initial_state_bound, input_bound=input_bound, output_bound=output_bound,
-                   pairs=pairs, relaxation=relaxation, strict_margin=strict_margin, scaling=scaling, model=model)
+                   pairs=pairs, relaxation=relaxation, pole_region=pole_region, strict_margin=strict_margin,
+                   scaling=scaling, model=model)
 
 
 def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gain", pairs: bool = True,
-             relaxation: Relaxation | None = None, strict_margin: float = 0.0, scaling: bool = True) -> Synthesis:
+             relaxation: Relaxation | None = None, pole_region: PoleRegion | None = None, strict_margin: float = 0.0,
+             scaling: bool = True) -> Synthesis:
     """Decay-rate observer on vertex systems (A_r, C_r).
 
     Parameters
@@ -554,6 +620,8 @@ def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gai
         What the observer LMIs optimise.
     pairs, relaxation, strict_margin, scaling
         As in :func:`output_feedback`.
+    pole_region : PoleRegion, optional
+        Where the estimation error's poles (every frozen A - K C) must lie.
 
     Returns
     -------
@@ -563,7 +631,7 @@ def observer(A, C, decay_rate: float, *, objective: ObserverObjective = "min_gai
     A = _stack("A", A)
     B = np.zeros((A.shape[0], A.shape[1], 1))
     return _design(A, B, C, 0.0, decay_rate, "observer", observer_objective=objective, pairs=pairs,
-                   relaxation=relaxation, strict_margin=strict_margin, scaling=scaling)
+                   relaxation=relaxation, observer_pole_region=pole_region, strict_margin=strict_margin, scaling=scaling)
 
 
 @dataclass
@@ -614,6 +682,7 @@ class DecayRateSearch:
 def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objective: Objective = "feasibility",
                    initial_state_bound: float | None = None, observer_objective: ObserverObjective = "min_gain",
                    observer_factor: float = 3.0, pairs: bool = True, relaxation: Relaxation | None = None,
+                   pole_region: PoleRegion | None = None, observer_pole_region: PoleRegion | None = None,
                    tol: float = 1e-3,
                    max_rate: float = 1e3, method: SearchMethod = "margin", scaling: bool = True,
                    model=None) -> DecayRateSearch:
@@ -641,6 +710,9 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
         Impose the vertex-pair conditions (see :func:`output_feedback`).
     relaxation : {None, "plain", "tuan"}
         How the pair conditions are written (see :func:`output_feedback`).
+    pole_region, observer_pole_region : PoleRegion, optional
+        Pole regions of the halves (see :func:`output_feedback`); with either, the rate is
+        searched by bisection on the design itself.
     tol : float
         Absolute tolerance of the bracket around the largest rate, 1/s.
     max_rate : float
@@ -675,7 +747,9 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
     rep, ctrl, obs = _tpkit.decay_search(A, B, C, design=str(design), objective=str(objective),
                                          initial_state_bound=_phi(objective, initial_state_bound),
                                          observer_objective=str(observer_objective), observer_factor=float(observer_factor),
-                                         pairs=bool(pairs), relaxation=_relaxation(relaxation), tol=float(tol), max_rate=float(max_rate), method=str(method),
+                                         pairs=bool(pairs), relaxation=_relaxation(relaxation),
+                                         pole_region=_region(pole_region), observer_pole_region=_region(observer_pole_region),
+                                         tol=float(tol), max_rate=float(max_rate), method=str(method),
                                          scaling_on=bool(scaling))
     halves = [p for p in (ctrl, obs) if p is not None]
     failing = next((p for p in halves if not LmiStatus(p.status).is_feasible), None)
@@ -687,5 +761,5 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
                            design=syn)
 
 
-__all__ = ["DesignPart", "Verification", "BlockCheck", "SearchStep", "VertexSystems", "vertex_systems", "Synthesis",
+__all__ = ["PoleRegion", "DesignPart", "Verification", "BlockCheck", "SearchStep", "VertexSystems", "vertex_systems", "Synthesis",
            "output_feedback", "state_feedback", "observer", "DecayRateSearch", "max_decay_rate"]

@@ -10,16 +10,32 @@ fn tpkit() -> Command {
 fn wing_command_writes_report_and_figures() {
     let dir = std::env::temp_dir().join(format!("tpkit-cli-{}", std::process::id()));
     let out = tpkit()
-        .args(["wing", "--grid", "14", "--t-final", "2", "--decay", "1.5", "--elastic-axis", "-0.45", "--relaxation", "tuan", "--out"])
+        .args([
+            "wing",
+            "--grid",
+            "14",
+            "--t-final",
+            "2",
+            "--decay",
+            "1.5",
+            "--elastic-axis",
+            "-0.45",
+            "--relaxation",
+            "tuan",
+            "--max-speed",
+            "150",
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("pitch settling time"), "{stdout}");
-    assert!(stdout.contains("tuan pairs") && stdout.contains("\nGuarantee ("), "{stdout}");
+    assert!(stdout.contains("tuan pairs, controller poles: speed ≤ 150 1/s") && stdout.contains("\nGuarantee ("), "{stdout}");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["settings"]["relaxation"], "Tuan");
+    assert_eq!(report["settings"]["pole_region"]["max_speed"].as_f64(), Some(150.0));
     // The guarantee is reported by default: where it holds and how well.
     assert!(report["guarantee"]["certified_scale"].as_f64().is_some_and(|b| b > 0.0), "{}", report["guarantee"]);
     assert!(report["guarantee"]["l2_gain"].as_f64().is_some_and(|g| g.is_finite() && g > 0.0), "{}", report["guarantee"]);

@@ -97,6 +97,12 @@ enum Command {
         /// Vertex-pair conditions of both LMI halves: plain (Tanaka–Wang) or tuan (Tuan et al. 2001).
         #[arg(long, default_value = "plain", value_parser = parse_relaxation)]
         relaxation: tpkit::lmi::Relaxation,
+        /// Pole region of the controller: every frozen closed loop's damping ratio at least this.
+        #[arg(long, value_parser = positive)]
+        min_damping: Option<f64>,
+        /// Pole region of the controller: no closed-loop pole faster than this, 1/s.
+        #[arg(long, value_parser = positive)]
+        max_speed: Option<f64>,
         /// Controller decay rate: `max` (largest feasible, bisection) or a value in 1/s.
         #[arg(long, default_value = "max", value_parser = parse_decay)]
         decay: DecayChoice,
@@ -157,6 +163,8 @@ fn main() -> ExitCode {
             alpha0,
             hull,
             relaxation,
+            min_damping,
+            max_speed,
             decay,
             observer_factor,
             feasibility_gains,
@@ -187,6 +195,7 @@ fn main() -> ExitCode {
                 exact_weights,
                 scaling: !no_scaling,
                 relaxation,
+                pole_region: tpkit::lmi::PoleRegion { disk: None, min_damping, max_speed },
                 guarantee: !no_guarantee,
                 ..Default::default()
             };
@@ -348,7 +357,18 @@ fn print_summary(rep: &StudyReport) {
         );
     }
     let l = &rep.lmi;
-    println!("\nTheorem 1 ({:.2} s, {} pairs): {}", rep.timings.lmi, rep.settings.relaxation.name(), l.status.name());
+    let region = &rep.settings.pole_region;
+    let region = if region.is_empty() {
+        String::new()
+    } else {
+        let parts: Vec<String> =
+            [region.min_damping.map(|z| format!("damping ≥ {z}")), region.max_speed.map(|h| format!("speed ≤ {h} 1/s"))]
+                .into_iter()
+                .flatten()
+                .collect();
+        format!(", controller poles: {}", parts.join(", "))
+    };
+    println!("\nTheorem 1 ({:.2} s, {} pairs{region}): {}", rep.timings.lmi, rep.settings.relaxation.name(), l.status.name());
     println!("  {}", l.message);
     if let Some(b) = &l.search {
         let hi = b.bracket.1.map_or("max".into(), |h| format!("{h:.4}"));

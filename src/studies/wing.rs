@@ -75,6 +75,10 @@ pub struct WingStudySettings {
     /// ([`tp_lmi::Relaxation`]). Default plain.
     #[serde(default)]
     pub relaxation: tp_lmi::Relaxation,
+    /// Where the controller's closed-loop poles must lie at every frozen blend
+    /// ([`tp_lmi::PoleRegion`]). Default none.
+    #[serde(default)]
+    pub pole_region: tp_lmi::PoleRegion,
     /// Also compute where and how well the design's guarantee holds ([`GuaranteeReport`]: the
     /// certified multiple of the initial state and the loop's L2 gain at the study's speed;
     /// about 1 s). Default true.
@@ -102,6 +106,7 @@ impl Default for WingStudySettings {
             exact_weights: false,
             scaling: true,
             relaxation: tp_lmi::Relaxation::Plain,
+            pole_region: tp_lmi::PoleRegion::default(),
             guarantee: true,
         }
     }
@@ -431,6 +436,7 @@ fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputF
         initial_state_bound: min_input.then_some(phi),
         scaling: scaling.clone(),
         relaxation: s.relaxation,
+        pole_region: s.pole_region,
         ..Default::default()
     };
     let os = ObserverSettings { scaling, relaxation: s.relaxation, ..Default::default() };

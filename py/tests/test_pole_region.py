@@ -111,3 +111,6 @@ def test_a_pole_region_on_the_wing(wing_design):
     ref = cvx_region_min_input(A, B, 1.0, phi, region, tol=dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11,
                                                                  max_iter=500))
     np.testing.assert_allclose(s.input_bound ** 2, ref, rtol=1e-5)
+    tighter = tpkit.state_feedback(A, B, 1.0, objective="min_input", initial_state_bound=phi,
+                                   pole_region=tpkit.PoleRegion(min_damping=0.2))
+    assert not tighter.success, tighter.status

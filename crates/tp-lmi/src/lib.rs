@@ -10,7 +10,10 @@
 //! their combination, the paper's Theorem 1, with input/output constraints; each design's decay
 //! rate is certified from its own matrices ([`certificate`]), the vertex data is scaled exactly
 //! before solving ([`scaling`]), and the largest decay rate is found by root finding on an LMI
-//! margin with few solves ([`search`]).
+//! margin with few solves ([`search`]). Their pair conditions can be relaxed ([`relaxation`]:
+//! Tuan et al. 2001) and their poles confined to LMI regions ([`pole_region`]: Chilali & Gahinet
+//! 1996). Beyond the decay rate: H∞ and H2 designs ([`performance`]), invariant ellipsoids inside
+//! Ω ([`invariant`]) and integral action ([`integral`]).
 //!
 //! Clarabel's dense kernels come from `tp-lapack` (pure Rust, on faer) by default, or from the
 //! system OpenBLAS with the `openblas` feature.

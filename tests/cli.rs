@@ -73,7 +73,7 @@ fn bad_flags_get_clear_messages() {
     for (args, needle) in [
         (vec!["wing", "--decay", "fast"], "expected `max` or a non-negative number"),
         (vec!["wing", "--hull", "round"], "unknown hull kind `round`; expected one of: sn, nn, snnn"),
-        (vec!["wing", "--relaxation", "slack"], "unknown pair relaxation `slack`; expected one of: plain, tuan"),
+        (vec!["wing", "--relaxation", "lifted"], "unknown pair relaxation `lifted`; expected one of: plain, tuan, slack"),
         (vec!["wing", "--grid", "1"], "--grid"),
         (vec!["wing", "--dt", "-1"], "expected a positive number"),
         (vec!["wing", "--speed", "40", "--grid", "6"], "outside"),

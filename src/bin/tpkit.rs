@@ -94,7 +94,8 @@ enum Command {
         /// Hull type: cno, snnn, irno, ino, mvs, box, …
         #[arg(long, default_value = "cno", value_parser = parse_hull)]
         hull: HullKind,
-        /// Vertex-pair conditions of both LMI halves: plain (Tanaka–Wang) or tuan (Tuan et al. 2001).
+        /// Vertex-pair conditions of both LMI halves: plain (Tanaka–Wang), tuan (Tuan et al. 2001) or
+        /// slack (Liu & Zhang 2003).
         #[arg(long, default_value = "plain", value_parser = parse_relaxation)]
         relaxation: tpkit::lmi::Relaxation,
         /// Pole region of the controller: every frozen closed loop's damping ratio at least this.

@@ -42,7 +42,7 @@ pub mod svec;
 pub mod system;
 pub mod theorems;
 
-pub use certificate::{certified_decay_rate, certified_decay_rate_for};
+pub use certificate::{certified_decay_rate, certified_decay_rate_for, certified_decay_rate_slack};
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
 pub use integral::{IntegralGains, with_integrators};
@@ -54,7 +54,7 @@ pub use performance::{
 };
 pub use pole_region::{Disk, PoleRegion};
 pub use problem::{LmiBlock, LmiEquality, LmiProblem};
-pub use relaxation::{PairConditions, Relaxation};
+pub use relaxation::{PairConditions, Relaxation, SlackValues};
 pub use scaling::{Scaling, StateScaling};
 pub use search::{
     DecaySearch, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind, SearchMethod, SearchOutcome, SearchStep, StepKind,

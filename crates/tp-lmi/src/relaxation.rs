@@ -18,10 +18,24 @@
 //! The price is R(R−1) pair blocks instead of R(R−1)/2 (552 instead of 276 for the wing's 24
 //! vertices).
 //!
+//! ```text
+//! Liu & Zhang 2003:   Γ_rr ⪯ Z_rr,   Γ_rs + Γ_sr ⪯ Z_rs + Z_rsᵀ (r < s),   Z = [Z_rs] ⪯ 0
+//! ```
+//! (Liu & Zhang, *New approaches to H∞ controller designs based on fuzzy observers for T–S fuzzy
+//! systems via LMI*, Automatica 39(9), 2003; Z_sr = Z_rsᵀ, Z_rr symmetric.) Sufficiency in one
+//! line: Σ_r Σ_s w_r w_s Γ_rs = Σ_r w_r² Γ_rr + Σ_{r<s} w_r w_s (Γ_rs + Γ_sr)
+//! ⪯ (w ⊗ I)ᵀ Z (w ⊗ I) ⪯ 0. Plain pairs are the special case Z_rr = Γ_rr, Z_rs = 0, so it is
+//! never more conservative; it adds R(R+1)/2 matrix variables (R n(n+1)/2 + R(R−1)/2 n² scalars:
+//! 4656 for the wing's 24 vertices of 4 states) and one Rn × Rn block (96 × 96). Its
+//! certificate needs the slack matrices ([`crate::certificate::certified_decay_rate_slack`]).
+//!
 //! Every block of either family is linear in α with the coefficient c·X (c = 2 for a vertex, 4 for
 //! a plain pair, 4 + 4/(R−1) for a Tuan pair), which is what the certificates
 //! ([`crate::certified_decay_rate_for`]) and the decay-rate search use.
 
+use crate::expr::{Expr, MatVar, SymVar};
+use crate::problem::LmiProblem;
+use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 /// Which pair conditions a design imposes (with its `pairs` on).
@@ -33,9 +47,13 @@ pub enum Relaxation {
     /// Tuan et al. (2001): (2/(R−1)) Γ_rr + Γ_rs + Γ_sr ⪯ 0 for r ≠ s — no new variables,
     /// never more conservative, twice the pair blocks.
     Tuan,
+    /// Liu & Zhang (2003): slack matrices Z_rs with Γ_rr ⪯ Z_rr, Γ_rs + Γ_sr ⪯ Z_rs + Z_rsᵀ
+    /// (r < s) and the Rn × Rn matrix [Z_rs] ⪯ 0 — never more conservative than plain pairs,
+    /// at the price of R(R+1)/2 more n × n matrix variables and one Rn × Rn block.
+    Slack,
 }
 
-tp_core::option_names!(Relaxation, "pair relaxation", { "plain" => Plain, "tuan" => Tuan });
+tp_core::option_names!(Relaxation, "pair relaxation", { "plain" => Plain, "tuan" => Tuan, "slack" => Slack });
 
 /// The conditions of a design: whether pairs are imposed, and how.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,7 +75,7 @@ impl PairConditions {
             return Vec::new();
         }
         match self.relaxation {
-            Relaxation::Plain => (0..vertices)
+            Relaxation::Plain | Relaxation::Slack => (0..vertices)
                 .flat_map(|r| (r + 1..vertices).map(move |s| PairBlock { r, s, diagonal_weight: 0.0, rate_coefficient: 4.0 }))
                 .collect(),
             Relaxation::Tuan => {
@@ -82,6 +100,8 @@ impl PairConditions {
         } else {
             match self.relaxation {
                 Relaxation::Plain => vertices * (vertices - 1) / 2,
+                // The pairs and the one block of the slack matrices.
+                Relaxation::Slack => vertices * (vertices - 1) / 2 + 1,
                 Relaxation::Tuan => vertices * (vertices - 1),
             }
         }
@@ -102,5 +122,78 @@ impl PairBlock {
     /// The block's label.
     pub(crate) fn label(&self) -> String {
         if self.diagonal_weight == 0.0 { format!("pair ({}, {})", self.r, self.s) } else { format!("Tuan pair ({}, {})", self.r, self.s) }
+    }
+}
+
+/// The slack matrices of [`Relaxation::Slack`] as variables of a problem.
+pub(crate) struct Slack {
+    diag: Vec<SymVar>,
+    off: Vec<MatVar>,
+    n: usize,
+}
+
+/// Their values in a solution: Z_rr and Z_rs (r < s, in the order of [`PairConditions::blocks`]).
+#[derive(Clone, Debug)]
+pub struct SlackValues {
+    /// Z_rr.
+    pub diag: Vec<Mat<f64>>,
+    /// Z_rs for r < s, row by row.
+    pub off: Vec<Mat<f64>>,
+}
+
+/// Index of the pair (r, s), r < s, among R vertices in row order.
+pub(crate) fn pair_index(r: usize, s: usize, vertices: usize) -> usize {
+    r * (2 * vertices - r - 1) / 2 + (s - r - 1)
+}
+
+impl Slack {
+    /// New slack variables for `vertices` vertex systems of `n` states.
+    pub(crate) fn new(prob: &mut LmiProblem, vertices: usize, n: usize) -> Self {
+        let diag = (0..vertices).map(|_| prob.sym_var(n)).collect();
+        let off = (0..vertices * (vertices - 1) / 2).map(|_| prob.mat_var(n, n)).collect();
+        Slack { diag, off, n }
+    }
+    /// Z_rr.
+    pub(crate) fn vertex(&self, r: usize) -> Expr {
+        Expr::sym(self.diag[r])
+    }
+    /// Z_rs + Z_rsᵀ (r < s).
+    pub(crate) fn pair(&self, r: usize, s: usize) -> Expr {
+        Expr::mat(self.off[pair_index(r, s, self.diag.len())]).plus_t()
+    }
+    /// The Rn × Rn matrix [Z_rs], built entry by entry (each entry is one variable).
+    pub(crate) fn block(&self) -> Expr {
+        let (rn, n) = (self.diag.len(), self.n);
+        let k = rn * n;
+        let mut terms: Vec<(usize, Mat<f64>)> = Vec::new();
+        let mut unit = |var: usize, i: usize, j: usize| {
+            let mut f = Mat::zeros(k, k);
+            f[(i, j)] = 1.0;
+            f[(j, i)] = 1.0;
+            terms.push((var, f));
+        };
+        for (r, z) in self.diag.iter().enumerate() {
+            for c in 0..n {
+                for q in 0..=c {
+                    unit(z.offset + crate::svec::svec_index(q, c), r * n + q, r * n + c);
+                }
+            }
+        }
+        for r in 0..rn {
+            for s in r + 1..rn {
+                let z = self.off[pair_index(r, s, rn)];
+                for i in 0..n {
+                    for j in 0..n {
+                        unit(z.offset + i * n + j, r * n + i, s * n + j);
+                    }
+                }
+            }
+        }
+        terms.sort_by_key(|t| t.0);
+        Expr { c0: Mat::zeros(k, k), terms }
+    }
+    /// The values in a solution vector.
+    pub(crate) fn values(&self, x: &[f64]) -> SlackValues {
+        SlackValues { diag: self.diag.iter().map(|v| v.value(x)).collect(), off: self.off.iter().map(|v| v.value(x)).collect() }
     }
 }

@@ -36,11 +36,11 @@
 //! or output bound, or a pole region, are not in the probes; they are searched by bisection on the design itself
 //! ([`SearchMethod::Bisection`]), as is any design when asked.
 
-use crate::certificate::certified_decay_rate_for;
+use crate::certificate::{certified_decay_rate_for, certified_decay_rate_slack};
 use crate::error::{LmiError, Result};
 use crate::expr::{Expr, MatVar, ScalarVar, SymVar};
 use crate::problem::LmiProblem;
-use crate::relaxation::PairConditions;
+use crate::relaxation::{PairConditions, Relaxation, Slack};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -48,8 +48,8 @@ use crate::theorems::{
     ControllerDesign, ControllerSettings, DesignPart, ObserverDesign, ObserverSettings, OutputFeedbackDesign, combine, controller_design,
     decay_core, default_rate_margin, observer_design,
 };
-use faer::Mat;
 use faer::linalg::solvers::DenseSolveCore;
+use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -335,12 +335,7 @@ impl Log {
 
 /// The decay blocks of `sys` at `rate` plus the slack term `slack(c)` (c = 2 for vertices, 4
 /// for plain pairs, 4 + 4/(R−1) for Tuan's), with X and the M_r as variables; returns the problem and the variables.
-fn decay_blocks(
-    sys: &PolytopicSystem,
-    pc: PairConditions,
-    rate: f64,
-    slack: &dyn Fn(f64, ScalarVar) -> Expr,
-) -> Result<(LmiProblem, SymVar, Vec<MatVar>, ScalarVar)> {
+fn decay_blocks(sys: &PolytopicSystem, pc: PairConditions, rate: f64, slack: &dyn Fn(f64, ScalarVar) -> Expr) -> Result<Built> {
     let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
     let mut prob = LmiProblem::new();
     let xv = prob.sym_var(n);
@@ -350,8 +345,11 @@ fn decay_blocks(
     let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
     let g: Vec<Expr> = (0..rn).map(|r| x.lmul(sys.a(r).as_ref()).plus_t().add(&x.scale(2.0 * rate))).collect();
     let bm = |r: usize, q: usize| ms[q].lmul(sys.b(r).as_ref()).plus_t();
+    let z = (pc.pairs && pc.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(&mut prob, rn, n));
     for r in 0..rn {
-        prob.nsd(g[r].sub(&bm(r, r)).add(&slack(2.0, tv)), 0.0, format!("vertex {r} + slack"))?;
+        let blk = g[r].sub(&bm(r, r)).add(&slack(2.0, tv));
+        let blk = if let Some(z) = &z { blk.sub(&z.vertex(r)) } else { blk };
+        prob.nsd(blk, 0.0, format!("vertex {r} + slack"))?;
     }
     for pb in pc.blocks(rn) {
         let (r, q) = (pb.r, pb.s);
@@ -359,10 +357,25 @@ fn decay_blocks(
         if pb.diagonal_weight != 0.0 {
             blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
         }
+        if let Some(z) = &z {
+            blk = blk.sub(&z.pair(r, q));
+        }
         prob.nsd(blk.add(&slack(pb.rate_coefficient, tv)), 0.0, format!("{} + slack", pb.label()))?;
     }
+    if let Some(z) = &z {
+        prob.nsd(z.block(), 0.0, "slack matrices Z ⪯ 0")?;
+    }
     prob.maximize_scalar(tv);
-    Ok((prob, xv, mv, tv))
+    Ok(Built { prob, x: xv, m: mv, t: tv, slack: z })
+}
+
+/// A probe problem and its variables.
+struct Built {
+    prob: LmiProblem,
+    x: SymVar,
+    m: Vec<MatVar>,
+    t: ScalarVar,
+    slack: Option<Slack>,
 }
 
 /// Solves a probe problem in the coordinates of `scaling` and reads its point and certificate.
@@ -372,15 +385,20 @@ fn run_probe(
     rate: f64,
     scaling: &StateScaling,
     lmi: &LmiSettings,
-    built: (LmiProblem, SymVar, Vec<MatVar>, ScalarVar),
+    built: Built,
 ) -> Result<(Probe, LmiStatus)> {
-    let (prob, xv, mv, tv) = built;
+    let Built { prob, x: xv, m: mv, t: tv, slack } = built;
     let sol = solve(&prob, lmi)?;
     let probe = match sol.status {
         LmiStatus::Solved | LmiStatus::SolvedInaccurate | LmiStatus::VerificationFailed => {
             let xs = xv.value(&sol.x);
             let ms: Vec<Mat<f64>> = mv.iter().map(|v| v.value(&sol.x)).collect();
             let t = tv.value(&sol.x);
+            let z = slack.as_ref().map(|z| z.values(&sol.x));
+            let cert = |x: MatRef<'_, f64>| match &z {
+                Some(z) => certified_decay_rate_slack(scaled, x, &ms, z),
+                None => certified_decay_rate_for(scaled, x, &ms, pc),
+            };
             // Certified in the scaled coordinates (the power-of-two congruence is exact). A margin
             // point may have a singular X; X + εI keeps strict blocks strict for small ε.
             let n = xs.nrows();
@@ -389,7 +407,7 @@ fn run_probe(
                 .iter()
                 .map(|e| {
                     let xe = Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 });
-                    certified_decay_rate_for(scaled, xe.as_ref(), &ms, pc)
+                    cert(xe.as_ref())
                 })
                 .fold(f64::NEG_INFINITY, f64::max);
             let x = (certified > f64::NEG_INFINITY).then(|| {
@@ -431,9 +449,9 @@ fn margin_probe(
     let scaled = scaling.apply(sys)?;
     let n = sys.nstates();
     let mut built = decay_blocks(&scaled, pc, rate, &|_, t| Expr::scalar_identity(t, n))?;
-    let x = Expr::sym(built.1);
-    built.0.psd(x.clone(), 0.0, "X ⪰ 0")?;
-    built.0.equal(x.trace().sub(&Expr::identity(1, 1.0)), "tr X = 1")?;
+    let x = Expr::sym(built.x);
+    built.prob.psd(x.clone(), 0.0, "X ⪰ 0")?;
+    built.prob.equal(x.trace().sub(&Expr::identity(1, 1.0)), "tr X = 1")?;
     run_probe(&scaled, pc, rate, scaling, lmi, built)
 }
 
@@ -470,9 +488,9 @@ fn normalised_probe(
     };
     let r_inv = r.partial_piv_lu().inverse();
     let mut built = decay_blocks(&scaled, pc, rate, &|c, t| Expr::scalar_identity(t, n).lmul(r.as_ref()).scale(c))?;
-    let x = Expr::sym(built.1);
-    built.0.psd(x.sub(&Expr::constant(r.as_ref()).scale(1.0 / PROBE_CONDITION)), 0.0, "X ⪰ R/κ")?;
-    built.0.equal(x.lmul(r_inv.as_ref()).trace().sub(&Expr::identity(1, n as f64)), "tr(R⁻¹ X) = n")?;
+    let x = Expr::sym(built.x);
+    built.prob.psd(x.sub(&Expr::constant(r.as_ref()).scale(1.0 / PROBE_CONDITION)), 0.0, "X ⪰ R/κ")?;
+    built.prob.equal(x.lmul(r_inv.as_ref()).trace().sub(&Expr::identity(1, n as f64)), "tr(R⁻¹ X) = n")?;
     run_probe(&scaled, pc, rate, scaling, lmi, built)
 }
 

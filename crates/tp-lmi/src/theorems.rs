@@ -32,12 +32,12 @@
 //! The number of pair LMIs is R(R−1)/2 (276 for the wing's 24 vertices); each pair block is built
 //! from per-vertex terms computed once, so assembly is linear in the number of blocks.
 
-use crate::certificate::certified_decay_rate_for;
+use crate::certificate::{certified_decay_rate_for, certified_decay_rate_slack};
 use crate::error::{LmiError, Result};
 use crate::expr::Expr;
 use crate::pole_region::PoleRegion;
 use crate::problem::{LmiProblem, MAX_PROBLEM_BYTES};
-use crate::relaxation::{PairConditions, Relaxation};
+use crate::relaxation::{PairConditions, Relaxation, Slack};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -66,6 +66,10 @@ pub fn default_rate_margin(rate: f64) -> f64 {
 const RATE_MARGIN_ABS: f64 = 2.5e-4;
 /// Relative part of [`default_rate_margin`].
 const RATE_MARGIN_REL: f64 = 1e-4;
+/// Largest R·n of the slack relaxation's block [Z_rs]: its PSD cone of that size makes a dense
+/// block of R·n(R·n + 1)/2 rows in Clarabel's KKT system (1176 at 48; the wing's 96 gives 4656,
+/// about 3·10¹⁰ flops per factorisation).
+pub const MAX_SLACK_BLOCK: usize = 48;
 /// Halvings of the rate tried at most when looking for a solvable lower rate to rescale from.
 const CONTINUATION_HALVINGS: usize = 6;
 
@@ -432,8 +436,11 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     let (norm_label, bound_label) = labels(part);
     prob.psd(x.sub(&Expr::constant(floor.as_ref())), 0.0, norm_label)?;
     let first_decay = prob.blocks().len();
+    let slack = (s.pairs && s.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(&mut prob, rn, n));
     for r in 0..rn {
-        prob.nsd(g[r].sub(&bm(r, r)), s.strict_margin, format!("{part} vertex {r}"))?;
+        let blk = g[r].sub(&bm(r, r));
+        let blk = if let Some(z) = &slack { blk.sub(&z.vertex(r)) } else { blk };
+        prob.nsd(blk, s.strict_margin, format!("{part} vertex {r}"))?;
     }
     for pb in s.pair_conditions().blocks(rn) {
         let (r, q) = (pb.r, pb.s);
@@ -441,7 +448,14 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
         if pb.diagonal_weight != 0.0 {
             blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
         }
+        if let Some(z) = &slack {
+            blk = blk.sub(&z.pair(r, q));
+        }
         prob.nsd(blk, 0.0, format!("{part} {}", pb.label()))?;
+    }
+    // The slack matrices' block is part of the certificate (checked there, exactly).
+    if let Some(z) = &slack {
+        prob.nsd(z.block(), 0.0, format!("{part} slack matrices Z ⪯ 0"))?;
     }
     let decay_blocks = first_decay..prob.blocks().len();
     // Pole regions on the closed loops Ã_r X̃ − B̃_r M_s: a state similarity keeps the
@@ -498,7 +512,10 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     let returned_point = solution.status.is_feasible() || solution.status == LmiStatus::VerificationFailed;
     // The certificate is computed in the scaled coordinates: the congruence by a power-of-two D
     // is exact, so it is the certificate of the unscaled design too.
-    let certified = returned_point.then(|| certified_decay_rate_for(&scaled, xs.as_ref(), &mss, s.pair_conditions()));
+    let certified = returned_point.then(|| match &slack {
+        Some(z) => certified_decay_rate_slack(&scaled, xs.as_ref(), &mss, &z.values(&solution.x)),
+        None => certified_decay_rate_for(&scaled, xs.as_ref(), &mss, s.pair_conditions()),
+    });
     let certified_ok = certified.is_some_and(|c| c >= s.decay_rate);
     // Decay blocks are checked by the certificate (at α); the others by their eigenvalues.
     let others_pass = solution.verification.blocks.iter().enumerate().all(|(k, b)| b.passed || decay_blocks.contains(&k));
@@ -527,6 +544,19 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
 /// [`MAX_PROBLEM_BYTES`]: R vertex blocks (plus R(R−1)/2 pair blocks) of n × n, each holding a
 /// coefficient matrix per scalar variable it involves (X and up to two gains).
 pub(crate) fn check_design_size(sys: &PolytopicSystem, pc: PairConditions) -> Result<()> {
+    let k = sys.len() * sys.nstates();
+    if pc.pairs && pc.relaxation == Relaxation::Slack && sys.len() > 1 && k > MAX_SLACK_BLOCK {
+        return Err(LmiError::InvalidSetting {
+            name: "relaxation",
+            reason: format!(
+                "the slack relaxation's block [Z_rs] would be {k} × {k} (R = {} vertices × n = {} states), above {MAX_SLACK_BLOCK}: \
+                 its cone puts a dense {s} × {s} block into every interior-point factorisation; use \"tuan\" or \"plain\"",
+                sys.len(),
+                sys.nstates(),
+                s = k * (k + 1) / 2
+            ),
+        });
+    }
     let (n, m, r) = (sys.nstates() as f64, sys.ninputs().max(sys.noutputs()) as f64, sys.len() as f64);
     let blocks = r + pc.block_count(sys.len()) as f64;
     let bytes = blocks * 8.0 * n * n * (n * (n + 1.0) / 2.0 + 2.0 * m * n + 1.0);

@@ -531,11 +531,13 @@ def output_feedback(A, B, C, decay_rate: float, observer_decay_rate: float | Non
         Impose the vertex-pair conditions (default). ``False`` keeps only the vertex
         conditions: necessary, not sufficient for the scheduled loop, so the result's
         ``guaranteed`` is False and its message says so.
-    relaxation : {None, "plain", "tuan"}
+    relaxation : {None, "plain", "tuan", "slack"}
         How the pair conditions are written: ``None``/``"plain"`` Tanaka-Wang's
         Gamma_rs + Gamma_sr <= 0 (r < s); ``"tuan"`` Tuan et al. (IEEE TFS 9(2), 2001):
         (2/(R-1)) Gamma_rr + Gamma_rs + Gamma_sr <= 0 (r != s), no new variables, never more
-        conservative, twice the pair blocks.
+        conservative, twice the pair blocks; ``"slack"`` Liu & Zhang (Automatica 39(9), 2003):
+        slack matrices Gamma_rr <= Z_rr, Gamma_rs + Gamma_sr <= Z_rs + Z_rs', [Z_rs] <= 0, never
+        more conservative than plain, R(R+1)/2 more n x n variables and one Rn x Rn block.
     pole_region, observer_pole_region : PoleRegion, optional
         Where the controller's closed-loop poles (A - B F) and the estimation error's poles
         (A - K C) must lie, at every frozen blend, besides their decay rates.
@@ -708,7 +710,7 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
         Observer rate / controller rate for ``output_feedback``.
     pairs : bool
         Impose the vertex-pair conditions (see :func:`output_feedback`).
-    relaxation : {None, "plain", "tuan"}
+    relaxation : {None, "plain", "tuan", "slack"}
         How the pair conditions are written (see :func:`output_feedback`).
     pole_region, observer_pole_region : PoleRegion, optional
         Pole regions of the halves (see :func:`output_feedback`); with either, the rate is

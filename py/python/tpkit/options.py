@@ -29,8 +29,8 @@ Integrator = Literal["rk4", "midpoint", "heun", "euler"]
 """The fixed-step method of a closed-loop simulation."""
 SignModel = Literal["smooth", "true"]
 """The sign function of the plant's friction."""
-Relaxation = Literal["plain", "tuan"]
-"""How vertex-pair conditions are written: Tanaka-Wang's plain pairs, or Tuan et al.'s (2001)."""
+Relaxation = Literal["plain", "tuan", "slack"]
+"""How vertex-pair conditions are written: Tanaka-Wang's plain pairs, Tuan et al.'s (2001) or Liu & Zhang's slack matrices (2003)."""
 
 
 class LmiStatus(str, enum.Enum):

@@ -454,7 +454,24 @@ class PoleRegion:
     max_speed: Optional[float] = None
 
     def contains(self, z: complex) -> bool:
-        """Whether the complex number z lies in the (open) region."""
+        """Whether a complex number lies in the (open) region.
+
+        Parameters
+        ----------
+        z : complex
+            The point (a pole).
+
+        Returns
+        -------
+        bool
+
+        Examples
+        --------
+        >>> import tpkit
+        >>> r = tpkit.PoleRegion(disk=(-3.0, 2.0), min_damping=0.5)
+        >>> r.contains(-2 + 0.5j), r.contains(-0.5)
+        (True, False)
+        """
         z = complex(z)
         if self.disk is not None and not abs(z - float(self.disk[0])) < float(self.disk[1]):
             return False

@@ -39,6 +39,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lmi::synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(performance::performance, m)?)?;
     m.add_function(wrap_pyfunction!(performance::region_design, m)?)?;
+    m.add_function(wrap_pyfunction!(performance::state_feedback_ellipsoid, m)?)?;
     m.add_class::<performance::PyPerformanceDesign>()?;
     m.add_function(wrap_pyfunction!(lmi::decay_search, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::fingerprint, m)?)?;

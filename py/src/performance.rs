@@ -130,3 +130,30 @@ pub fn region_design<'py>(
     let d = native(py, || Ok(tpkit::lmi::state_feedback_for_region(&sys, &faces, &x0, pairs, &s)?))?;
     Ok(PyPerformanceDesign(d))
 }
+
+/// The largest invariant ellipsoid of the state-feedback loop u = −F(p) x inside the box faces,
+/// enlarged towards x0 (tp_lmi::state_feedback_ellipsoid): (status, X, scale, reference scale).
+#[pyfunction]
+#[pyo3(signature = (a, b, f, *, faces, x0, decay_rate, input_bound))]
+#[allow(clippy::too_many_arguments)]
+pub fn state_feedback_ellipsoid<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    f: PyReadonlyArray3<'py, f64>,
+    faces: Vec<(usize, f64, f64)>,
+    x0: Vec<f64>,
+    decay_rate: f64,
+    input_bound: Option<Vec<f64>>,
+) -> PyResult<(&'static str, Bound<'py, PyArray2<f64>>, f64, f64)> {
+    let am = mats(&a);
+    let n = am.first().map_or(0, Mat::nrows);
+    let c: Vec<Mat<f64>> = am.iter().map(|_| Mat::zeros(1, n)).collect();
+    let sys = PolytopicSystem::new(am, mats(&b), c).map_err(|e| to_py(py, e.into()))?;
+    let intervals: Vec<(usize, (f64, f64))> = faces.into_iter().map(|(i, lo, hi)| (i, (lo, hi))).collect();
+    let faces = tpkit::lmi::StateFace::from_box(n, &intervals).map_err(|e| to_py(py, e.into()))?;
+    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
+    let gains = mats(&f);
+    let e = native(py, || Ok(tpkit::lmi::state_feedback_ellipsoid(&sys, &gains, &faces, &[x0], &s)?))?;
+    Ok((e.status.name(), mat(py, &e.x), e.scale, e.reference_scale))
+}

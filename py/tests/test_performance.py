@@ -246,3 +246,45 @@ def test_the_wing_loop_gamma_at_one_speed_agrees_with_cvxpy(wing_cno, wing_desig
         assert peak_gain(Acl, np.vstack([B8[r], B8[r]]), Ccl) <= loop.bound * (1 + 1e-6)
     every_u = tpkit.hinf_observer_loop(A, B, C, s)
     assert every_u.success and loop.bound <= every_u.bound * (1 + 1e-6), (loop.bound, every_u.bound)
+
+
+def cvx_state_feedback_ellipsoid(A, B, F, faces, x0, tol=None):
+    """tp_lmi::state_feedback_ellipsoid in cvxpy: max t, X >= t R (R = x0 x0' + 0.01 diag r^2, r_i
+    = |x0_i|, else the face's bound, else the largest), every pair block at the rate margin, and
+    the faces X[i, i] <= b_i^2."""
+    R, n = A.shape[0], A.shape[1]
+    x0 = np.asarray(x0, dtype=float)
+    bound = {i: min(-lo, hi) for i, lo, hi in faces}
+    r = np.array([abs(x0[i]) if x0[i] != 0 else bound.get(i, 0.0) for i in range(n)])
+    r[r == 0] = max(r.max(), 1.0)
+    Rr = np.outer(x0, x0) + 1e-2 * np.diag(r ** 2)
+    X, t = cp.Variable((n, n), symmetric=True), cp.Variable()
+    cons = [X >> t * Rr] + [X[i, i] <= b * b for i, b in bound.items()]
+    for a, s in pairs(R):
+        S, k = (A[a] - B[a] @ F[a], 2.0) if a == s else (A[a] - B[a] @ F[s] + A[s] - B[s] @ F[a], 4.0)
+        G = S @ X + X @ S.T + k * DELTA * X
+        cons.append((G + G.T) / 2 << 0)
+    cp.Problem(cp.Maximize(t), cons).solve(solver="CLARABEL", **(tol or {}))
+    return t.value
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_state_feedback_ellipsoid_agrees_with_cvxpy(seed):
+    A, B = random_polytope(seed)
+    F = tpkit.hinf_state_feedback(A, B).gains
+    box, x0 = [(0, -1.0, 1.0), (1, -0.5, 2.0)], [1.0, 0.5, 0.25]
+    e = tpkit.state_feedback_ellipsoid(A, B, F, box=box, x0=x0)
+    assert e.success, e.status
+    np.testing.assert_allclose(e.reference_scale, cvx_state_feedback_ellipsoid(A, B, F, box, x0, TIGHT), rtol=1e-5)
+    z = e.scale * np.asarray(x0)
+    assert z @ np.linalg.solve(e.X, z) <= 1 + 1e-9 and e.X[0, 0] <= 1 + 1e-9 and e.X[1, 1] <= 0.25 + 1e-9
+
+
+def test_the_wing_state_feedback_ellipsoid_agrees_with_cvxpy(wing_design):
+    A, B, _, s = wing_design
+    box, x0 = [(1, -0.1, 0.1), (2, -2.5, 2.5), (3, -2.5, 2.5)], [0.01, 0.1, 0.0, 0.0]
+    e = tpkit.state_feedback_ellipsoid(A, B, s.controller.gains, box=box, x0=x0)
+    assert e.success, e.status
+    np.testing.assert_allclose(e.reference_scale, cvx_state_feedback_ellipsoid(A, B, s.controller.gains, box, x0, TIGHT),
+                               rtol=1e-5)
+    assert 0 < e.scale < 1  # alpha(0) = 0.1 is on the face

@@ -18,8 +18,8 @@ from .io import load
 from .lmi import (DecayRateSearch, DesignPart, PoleRegion, Synthesis, VertexSystems, max_decay_rate, observer,
                   output_feedback, state_feedback, vertex_systems)
 from .options import LmiStatus, Observed, SearchOutcome, SimStatus
-from .performance import (PerformanceDesign, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,
-                          state_feedback_for_region)
+from .performance import (InvariantEllipsoid, PerformanceDesign, h2_state_feedback, hinf_analysis, hinf_observer_loop,
+                          hinf_state_feedback, state_feedback_ellipsoid, state_feedback_for_region)
 from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, StabilityRegion, response_metrics, signal_metrics, simulate,
                   simulate_batch, simulate_wing, stability_region, wing_plant)
 from .study import wing_study
@@ -30,7 +30,7 @@ __all__ = [
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
     "max_decay_rate", "DecayRateSearch", "PoleRegion", "LmiStatus", "SearchOutcome", "SimStatus",
     "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop", "PerformanceDesign",
-    "state_feedback_for_region",
+    "state_feedback_for_region", "state_feedback_ellipsoid", "InvariantEllipsoid",
     "integral_action", "with_integrators", "split_integral_gains",
     "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
     "to_control", "models", "lmi", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",

@@ -38,6 +38,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "stability_region",
+    "state_feedback_ellipsoid",
     "synthesize",
     "tp_model_from_arrays",
     "transform",
@@ -393,6 +394,9 @@ def decay_search(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, design: str, ob
 def performance(a: np.ndarray, b: np.ndarray, c: np.ndarray, *, kind: str, bw: np.ndarray, cz: Optional[np.ndarray],
                 dzu: Optional[np.ndarray], dzw: Optional[np.ndarray], q: Optional[np.ndarray], r: Optional[np.ndarray],
                 f: Optional[np.ndarray], k: Optional[np.ndarray], pairs: bool, scaling_on: bool) -> PerformanceDesign: ...
+def state_feedback_ellipsoid(a: np.ndarray, b: np.ndarray, f: np.ndarray, *, faces: Sequence[tuple[int, float, float]],
+                             x0: Sequence[float], decay_rate: float,
+                             input_bound: Optional[Sequence[float]]) -> tuple[str, np.ndarray, float, float]: ...
 def region_design(a: np.ndarray, b: np.ndarray, *, faces: Sequence[tuple[int, float, float]], x0: Sequence[float],
                   decay_rate: float, input_bound: Optional[Sequence[float]], pairs: bool) -> PerformanceDesign: ...
 def fingerprint(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> str: ...

@@ -170,8 +170,8 @@ def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs
     --------
     >>> import tpkit
     >>> d = tpkit.h2_state_feedback([[[-1.0]]], [[[1.0]]], Q=[[1.0]], R=[[1.0]])
-    >>> round(d.bound ** 2, 4), round(float(d.gains[0, 0, 0]), 3)  # LQR: sqrt(2) - 1 both
-    (0.4142, 0.414)
+    >>> round(d.bound ** 2, 3), round(float(d.gains[0, 0, 0]), 3)  # LQR: sqrt(2) - 1 both (+ the rate margin)
+    (0.414, 0.414)
     """
     return _run("h2", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Q=Q, R=R, pairs=pairs, scaling=scaling)
 
@@ -292,5 +292,80 @@ def state_feedback_for_region(A, B, *, box, x0, decay_rate: float = 0.0, input_b
                              solver_status=d.solver_status)
 
 
+@dataclass(frozen=True)
+class InvariantEllipsoid:
+    """An invariant ellipsoid E = {x' X^-1 x <= 1} of a TP state-feedback loop inside Omega.
+
+    Attributes
+    ----------
+    status : LmiStatus
+        Whether it was found (only ``SOLVED`` and ``SOLVED_INACCURATE`` carry one).
+    X : numpy.ndarray
+        The ellipsoid's matrix (n x n).
+    scale : float
+        The largest beta with beta * x0 in E (0 without a certificate): x0 is certified when
+        ``scale >= 1``.
+    reference_scale : float
+        The objective: the largest t with X >= t R for the reference shape R of x0
+        (``tp_lmi::invariant``).
+    """
+
+    status: LmiStatus
+    X: np.ndarray
+    scale: float
+    reference_scale: float
+
+    @property
+    def success(self) -> bool:
+        """Whether an ellipsoid was certified."""
+        return self.status.is_feasible
+
+
+def state_feedback_ellipsoid(A, B, F, *, box, x0, decay_rate: float = 0.0, input_bound=None) -> InvariantEllipsoid:
+    """The largest invariant ellipsoid of the loop u = -F(p) x inside Omega's state faces,
+    enlarged towards x0 (``tp_lmi::state_feedback_ellipsoid``; Boyd et al. 1994, Sec. 5.2).
+
+    Invariant for every vertex pair A_r - B_r F_s at ``decay_rate`` (plus the rate margin), inside
+    the faces ``box`` and, with ``input_bound``, with |u_j| <= ``input_bound[j]`` on it; checked on
+    its own terms and shrunk exactly onto the faces after the solve.
+
+    Parameters
+    ----------
+    A, B : array_like, shape (R, n, n) and (R, n, m)
+        The vertex systems.
+    F : array_like, shape (R, m, n)
+        The controller's vertex gains (u = -F(p) x).
+    box : sequence of (int, float, float)
+        (state, lo, hi) for each scheduling parameter that is a state (lo < 0 < hi).
+    x0 : array_like, shape (n,)
+        The direction to enlarge E towards (the initial state to certify).
+    decay_rate : float
+        The decay rate V must have on E.
+    input_bound : sequence of float, optional
+        One bound per input.
+
+    Returns
+    -------
+    InvariantEllipsoid
+
+    Raises
+    ------
+    InvalidInputError
+        For faces that do not contain 0, a zero x0, or shapes that disagree.
+
+    Examples
+    --------
+    >>> import tpkit
+    >>> e = tpkit.state_feedback_ellipsoid([[[1.0]]], [[[1.0]]], [[[3.0]]], box=[(0, -1.0, 1.0)], x0=[0.5])
+    >>> e.success, round(e.scale, 4)  # a stable scalar loop: E is the face |x| <= 1, twice x0
+    (True, 2.0)
+    """
+    A, B, F = _stack("A", A), _stack("B", B), _stack("F", F)
+    st, X, scale, ref = _tpkit.state_feedback_ellipsoid(
+        A, B, F, faces=[(int(i), float(lo), float(hi)) for i, lo, hi in box], x0=[float(v) for v in np.ravel(x0)],
+        decay_rate=float(decay_rate), input_bound=None if input_bound is None else [float(v) for v in np.ravel(input_bound)])
+    return InvariantEllipsoid(status=LmiStatus(st), X=X, scale=scale, reference_scale=ref)
+
+
 __all__ = ["PerformanceDesign", "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop",
-           "state_feedback_for_region"]
+           "state_feedback_for_region", "InvariantEllipsoid", "state_feedback_ellipsoid"]

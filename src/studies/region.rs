@@ -4,7 +4,8 @@
 //! ([`tp_lmi::invariant`]) — and which the simulated loop of the user's own plant *does* bring
 //! to 0 (a batch of runs, [`tp_sim::LoopPlant::simulate_batch`]).
 //!
-//! The certificate covers the TP model under true-state scheduling; the simulation is the
+//! The certificate covers the TP model under true-state scheduling, on the slice of Ω that the
+//! loop's constant parameters fix ([`constant_slice`]: the wing's U); the simulation is the
 //! nonlinear plant. A certified initial state that the simulation does not bring to 0 would mean
 //! that the TP model misses the plant (approximation error, friction smoothing) — the map counts
 //! them as `certified_not_converged`, which is the first number to look at.

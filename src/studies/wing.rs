@@ -38,7 +38,7 @@ pub struct WingStudySettings {
     /// Wing parameters. Default set A (elastic axis a = −0.4); move the elastic axis with
     /// [`WingParams::with_elastic_axis`], which also updates x_α and c_mα.
     pub params: WingParams,
-    /// Ω: U, α, ḣ, α̇ intervals. Default the paper's [14,25]×[−0.1,0.1]×[−2.5,2.5]×[−2.5,2.5].
+    /// Ω: U, α, ḣ, α̇ intervals. Default the paper's `[14,25]×[−0.1,0.1]×[−2.5,2.5]×[−2.5,2.5]`.
     pub domain: [(f64, f64); 4],
     /// Grid points per axis. Default 102.
     pub grid_points: usize,

@@ -73,7 +73,7 @@ pub fn certified_decay_rate_for(sys: &PolytopicSystem, x: MatRef<'_, f64>, m: &[
 }
 
 /// The rate (X, M_r) prove under Liu & Zhang's slack conditions with the slack matrices `z`
-/// ([`crate::relaxation`]): Z = [Z_rs] is first made negative semidefinite exactly — its largest
+/// ([`crate::relaxation`]): Z = (Z_rs) is first made negative semidefinite exactly — its largest
 /// eigenvalue λ⁺ > 0, if any, is taken off the diagonal blocks (Z_rr − λ⁺I) — and then each
 /// block H_r − Z_rr + 2αX ⪯ 0, H_rs − (Z_rs + Z_rsᵀ) + 4αX ⪯ 0 holds up to the rate of
 /// [`certified_decay_rate`]'s pencil. −∞ when X is not positive definite or a count is off.

@@ -48,7 +48,7 @@ pub enum Relaxation {
     /// never more conservative, twice the pair blocks.
     Tuan,
     /// Liu & Zhang (2003): slack matrices Z_rs with Γ_rr ⪯ Z_rr, Γ_rs + Γ_sr ⪯ Z_rs + Z_rsᵀ
-    /// (r < s) and the Rn × Rn matrix [Z_rs] ⪯ 0 — never more conservative than plain pairs,
+    /// (r < s) and the Rn × Rn matrix (Z_rs) ⪯ 0 — never more conservative than plain pairs,
     /// at the price of R(R+1)/2 more n × n matrix variables and one Rn × Rn block.
     Slack,
 }
@@ -132,7 +132,7 @@ pub(crate) struct Slack {
     n: usize,
 }
 
-/// Their values in a solution: Z_rr and Z_rs (r < s, in the order of [`PairConditions::blocks`]).
+/// Their values in a solution: Z_rr and Z_rs (r < s, row by row).
 #[derive(Clone, Debug)]
 pub struct SlackValues {
     /// Z_rr.

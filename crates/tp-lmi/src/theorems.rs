@@ -66,7 +66,7 @@ pub fn default_rate_margin(rate: f64) -> f64 {
 const RATE_MARGIN_ABS: f64 = 2.5e-4;
 /// Relative part of [`default_rate_margin`].
 const RATE_MARGIN_REL: f64 = 1e-4;
-/// Largest R·n of the slack relaxation's block [Z_rs]: its PSD cone of that size makes a dense
+/// Largest R·n of the slack relaxation's block (Z_rs): its PSD cone of that size makes a dense
 /// block of R·n(R·n + 1)/2 rows in Clarabel's KKT system (1176 at 48; the wing's 96 gives 4656,
 /// about 3·10¹⁰ flops per factorisation).
 pub const MAX_SLACK_BLOCK: usize = 48;

@@ -105,6 +105,22 @@ pub fn performance<'py>(
     Ok(PyPerformanceDesign(design))
 }
 
+/// Vertex systems (A_r, B_r) without outputs and the box faces (state, lo, hi) of Ω.
+fn state_feedback_system<'py>(
+    py: Python<'py>,
+    a: &PyReadonlyArray3<'py, f64>,
+    b: &PyReadonlyArray3<'py, f64>,
+    faces: Vec<(usize, f64, f64)>,
+) -> PyResult<(PolytopicSystem, Vec<tpkit::lmi::StateFace>)> {
+    let am = mats(a);
+    let n = am.first().map_or(0, Mat::nrows);
+    let c: Vec<Mat<f64>> = am.iter().map(|_| Mat::zeros(1, n)).collect();
+    let sys = PolytopicSystem::new(am, mats(b), c).map_err(|e| to_py(py, e.into()))?;
+    let intervals: Vec<(usize, (f64, f64))> = faces.into_iter().map(|(i, lo, hi)| (i, (lo, hi))).collect();
+    let faces = tpkit::lmi::StateFace::from_box(n, &intervals).map_err(|e| to_py(py, e.into()))?;
+    Ok((sys, faces))
+}
+
 /// State-feedback gains and an invariant ellipsoid inside the box faces that certify the largest
 /// multiple of x0 (tp_lmi::state_feedback_for_region); `faces` are (state, lo, hi).
 #[pyfunction]
@@ -120,12 +136,7 @@ pub fn region_design<'py>(
     input_bound: Option<Vec<f64>>,
     pairs: bool,
 ) -> PyResult<PyPerformanceDesign> {
-    let am = mats(&a);
-    let n = am.first().map_or(0, Mat::nrows);
-    let c: Vec<Mat<f64>> = am.iter().map(|_| Mat::zeros(1, n)).collect();
-    let sys = PolytopicSystem::new(am, mats(&b), c).map_err(|e| to_py(py, e.into()))?;
-    let intervals: Vec<(usize, (f64, f64))> = faces.into_iter().map(|(i, lo, hi)| (i, (lo, hi))).collect();
-    let faces = tpkit::lmi::StateFace::from_box(n, &intervals).map_err(|e| to_py(py, e.into()))?;
+    let (sys, faces) = state_feedback_system(py, &a, &b, faces)?;
     let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
     let d = native(py, || Ok(tpkit::lmi::state_feedback_for_region(&sys, &faces, &x0, pairs, &s)?))?;
     Ok(PyPerformanceDesign(d))
@@ -146,12 +157,7 @@ pub fn state_feedback_ellipsoid<'py>(
     decay_rate: f64,
     input_bound: Option<Vec<f64>>,
 ) -> PyResult<(&'static str, Bound<'py, PyArray2<f64>>, f64, f64)> {
-    let am = mats(&a);
-    let n = am.first().map_or(0, Mat::nrows);
-    let c: Vec<Mat<f64>> = am.iter().map(|_| Mat::zeros(1, n)).collect();
-    let sys = PolytopicSystem::new(am, mats(&b), c).map_err(|e| to_py(py, e.into()))?;
-    let intervals: Vec<(usize, (f64, f64))> = faces.into_iter().map(|(i, lo, hi)| (i, (lo, hi))).collect();
-    let faces = tpkit::lmi::StateFace::from_box(n, &intervals).map_err(|e| to_py(py, e.into()))?;
+    let (sys, faces) = state_feedback_system(py, &a, &b, faces)?;
     let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
     let gains = mats(&f);
     let e = native(py, || Ok(tpkit::lmi::state_feedback_ellipsoid(&sys, &gains, &faces, &[x0], &s)?))?;

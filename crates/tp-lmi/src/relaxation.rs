@@ -108,6 +108,54 @@ impl PairConditions {
     }
 }
 
+/// The left-hand sides of a decay design's conditions, written once for every design that uses
+/// them (the theorems and the decay-rate search).
+pub(crate) struct DecayConditions {
+    /// Γ_rr (− Z_rr with slack matrices), one per vertex.
+    pub(crate) vertices: Vec<Expr>,
+    /// Each pair block of the relaxation with its Γ sum (− (Z_rs + Z_rsᵀ) with slack matrices).
+    pub(crate) pairs: Vec<(PairBlock, Expr)>,
+    /// The slack matrices, when the relaxation has them (their block (Z_rs) ⪯ 0 is to be added).
+    pub(crate) slack: Option<Slack>,
+}
+
+impl PairConditions {
+    /// The conditions for Γ_rs = `g[r]` − `bm(r, s)` (g_r = A_r X + X A_rᵀ + 2αX, bm(r, s) =
+    /// B_r M_s + M_sᵀ B_rᵀ), with the slack variables created in `prob` when needed.
+    pub(crate) fn decay_conditions(
+        &self,
+        prob: &mut LmiProblem,
+        n: usize,
+        g: &[Expr],
+        bm: &dyn Fn(usize, usize) -> Expr,
+    ) -> DecayConditions {
+        let rn = g.len();
+        let slack = (self.pairs && self.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(prob, rn, n));
+        let vertices = (0..rn)
+            .map(|r| {
+                let blk = g[r].sub(&bm(r, r));
+                if let Some(z) = &slack { blk.sub(&z.vertex(r)) } else { blk }
+            })
+            .collect();
+        let pairs = self
+            .blocks(rn)
+            .into_iter()
+            .map(|pb| {
+                let (r, q) = (pb.r, pb.s);
+                let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));
+                if pb.diagonal_weight != 0.0 {
+                    blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
+                }
+                if let Some(z) = &slack {
+                    blk = blk.sub(&z.pair(r, q));
+                }
+                (pb, blk)
+            })
+            .collect();
+        DecayConditions { vertices, pairs, slack }
+    }
+}
+
 /// One pair block: `diagonal_weight`·Γ_rr + Γ_rs + Γ_sr ⪯ 0, whose α-term is
 /// `rate_coefficient`·α·X.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -40,7 +40,7 @@ use crate::certificate::{certified_decay_rate_for, certified_decay_rate_slack};
 use crate::error::{LmiError, Result};
 use crate::expr::{Expr, MatVar, ScalarVar, SymVar};
 use crate::problem::LmiProblem;
-use crate::relaxation::{PairConditions, Relaxation, Slack};
+use crate::relaxation::{PairConditions, Slack};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -345,23 +345,14 @@ fn decay_blocks(sys: &PolytopicSystem, pc: PairConditions, rate: f64, slack: &dy
     let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
     let g: Vec<Expr> = (0..rn).map(|r| x.lmul(sys.a(r).as_ref()).plus_t().add(&x.scale(2.0 * rate))).collect();
     let bm = |r: usize, q: usize| ms[q].lmul(sys.b(r).as_ref()).plus_t();
-    let z = (pc.pairs && pc.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(&mut prob, rn, n));
-    for r in 0..rn {
-        let blk = g[r].sub(&bm(r, r)).add(&slack(2.0, tv));
-        let blk = if let Some(z) = &z { blk.sub(&z.vertex(r)) } else { blk };
-        prob.nsd(blk, 0.0, format!("vertex {r} + slack"))?;
+    let cond = pc.decay_conditions(&mut prob, n, &g, &bm);
+    for (r, blk) in cond.vertices.into_iter().enumerate() {
+        prob.nsd(blk.add(&slack(2.0, tv)), 0.0, format!("vertex {r} + slack"))?;
     }
-    for pb in pc.blocks(rn) {
-        let (r, q) = (pb.r, pb.s);
-        let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));
-        if pb.diagonal_weight != 0.0 {
-            blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
-        }
-        if let Some(z) = &z {
-            blk = blk.sub(&z.pair(r, q));
-        }
+    for (pb, blk) in cond.pairs {
         prob.nsd(blk.add(&slack(pb.rate_coefficient, tv)), 0.0, format!("{} + slack", pb.label()))?;
     }
+    let z = cond.slack;
     if let Some(z) = &z {
         prob.nsd(z.block(), 0.0, "slack matrices Z ⪯ 0")?;
     }

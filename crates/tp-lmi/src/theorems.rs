@@ -37,7 +37,7 @@ use crate::error::{LmiError, Result};
 use crate::expr::Expr;
 use crate::pole_region::PoleRegion;
 use crate::problem::{LmiProblem, MAX_PROBLEM_BYTES};
-use crate::relaxation::{PairConditions, Relaxation, Slack};
+use crate::relaxation::{PairConditions, Relaxation};
 use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -436,23 +436,14 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     let (norm_label, bound_label) = labels(part);
     prob.psd(x.sub(&Expr::constant(floor.as_ref())), 0.0, norm_label)?;
     let first_decay = prob.blocks().len();
-    let slack = (s.pairs && s.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(&mut prob, rn, n));
-    for r in 0..rn {
-        let blk = g[r].sub(&bm(r, r));
-        let blk = if let Some(z) = &slack { blk.sub(&z.vertex(r)) } else { blk };
+    let cond = s.pair_conditions().decay_conditions(&mut prob, n, &g, &bm);
+    for (r, blk) in cond.vertices.into_iter().enumerate() {
         prob.nsd(blk, s.strict_margin, format!("{part} vertex {r}"))?;
     }
-    for pb in s.pair_conditions().blocks(rn) {
-        let (r, q) = (pb.r, pb.s);
-        let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));
-        if pb.diagonal_weight != 0.0 {
-            blk = blk.add(&g[r].sub(&bm(r, r)).scale(pb.diagonal_weight));
-        }
-        if let Some(z) = &slack {
-            blk = blk.sub(&z.pair(r, q));
-        }
+    for (pb, blk) in cond.pairs {
         prob.nsd(blk, 0.0, format!("{part} {}", pb.label()))?;
     }
+    let slack = cond.slack;
     // The slack matrices' block is part of the certificate (checked there, exactly).
     if let Some(z) = &slack {
         prob.nsd(z.block(), 0.0, format!("{part} slack matrices Z ⪯ 0"))?;

@@ -360,6 +360,12 @@ impl PyTpModel {
         let w = self.interpolated(py, &p, clamp)?;
         Ok(vector(py, &self.tp.vertex_weights(&w)))
     }
+    /// The Lyapunov weights over `modes` and the bounds on their rates for |ṗ_n| ≤ `rates[n]`:
+    /// (modes, assignment of every vertex, bounds φ_l).
+    fn weight_rates(&self, py: Python<'_>, modes: Vec<usize>, rates: Vec<f64>) -> PyResult<(Vec<usize>, Vec<usize>, Vec<f64>)> {
+        let w = self.tp.weight_rates(&modes, &rates).map_err(|e| to_py(py, e.into()))?;
+        Ok((w.modes, w.assignment, w.bounds))
+    }
     /// Convex hull of every mode (`kinds`: one name per mode). Returns a new TPModel with
     /// `hull_report`.
     #[pyo3(signature = (kinds, *, seed=0))]

@@ -27,6 +27,8 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lmi::PyBlockCheck>()?;
     m.add_class::<lmi::PySearchStep>()?;
     m.add_class::<lmi::PyDecaySearchReport>()?;
+    m.add_class::<lmi::PyFinslerRate>()?;
+    m.add_class::<lmi::PyParameterDependentReport>()?;
     m.add_class::<sim::PyResponse>()?;
     m.add_class::<sim::PySignalMetrics>()?;
     m.add_class::<sim::PyPlant>()?;
@@ -42,6 +44,8 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(performance::state_feedback_ellipsoid, m)?)?;
     m.add_class::<performance::PyPerformanceDesign>()?;
     m.add_function(wrap_pyfunction!(lmi::decay_search, m)?)?;
+    m.add_function(wrap_pyfunction!(lmi::parameter_dependent, m)?)?;
+    m.add_function(wrap_pyfunction!(lmi::parameter_dependent_search, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(lmi::save_design, m)?)?;
     m.add_function(wrap_pyfunction!(sim::signal_metrics, m)?)?;

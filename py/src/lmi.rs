@@ -3,13 +3,14 @@
 
 use crate::convert::{mats, option, rows, stack, vector};
 use crate::errors::{native, to_py, tpkit_error};
-use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray3};
+use numpy::{PyArray1, PyArray3, PyReadonlyArray3};
 use pyo3::prelude::*;
 use tpkit::core::OptionName;
 use tpkit::lmi::{
     BlockCheck, ControllerDesign, ControllerObjective, ControllerSettings, DecaySearchReport, DecaySearchSettings, DecayTarget, DesignKind,
-    Disk, LmiStatus, ObserverDesign, ObserverObjective, ObserverSettings, PoleRegion, PolytopicSystem, Relaxation, Scaling, SearchMethod,
-    SearchStep, Verification,
+    Disk, FinslerRate, LmiStatus, LyapunovDependence, ObserverDesign, ObserverObjective, ObserverSettings, ParameterDependentSearch,
+    ParameterDependentSearchReport, ParameterDependentSettings, PoleRegion, PolytopicSystem, Relaxation, Scaling, SearchMethod, SearchStep,
+    Verification,
 };
 
 /// One verified LMI block: its smallest eigenvalue against its margin.
@@ -161,14 +162,27 @@ impl PyDesignPart {
         };
         g.map(|g| stack(py, g))
     }
-    /// The Lyapunov matrix: X = P₁⁻¹ (controller) or P = P₂ (observer).
+    /// The Lyapunov matrix: X = P₁⁻¹ (controller) or P = P₂ (observer), (n, n); for a
+    /// parameter-dependent design the stack of P_l, (L, n, n), V = xᵀ(Σ_l w̄_l P_l)x.
     #[getter]
-    fn lyapunov<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        let m = match &self.0 {
-            Part::Controller(c) => c.x.as_ref(),
-            Part::Observer(o) => o.p.as_ref(),
-        };
-        m.map(|m| rows(py, m))
+    fn lyapunov<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyAny>> {
+        match &self.0 {
+            Part::Controller(c) => match (&c.x, &c.parameter_dependent) {
+                (Some(x), _) => Some(rows(py, x).into_any()),
+                (None, Some(pd)) => Some(stack(py, &pd.matrices).into_any()),
+                (None, None) => None,
+            },
+            Part::Observer(o) => o.p.as_ref().map(|m| rows(py, m).into_any()),
+        }
+    }
+    /// For a parameter-dependent design: (assignment π(r) of every vertex, rate bounds φ_l,
+    /// Finsler scale μ); None otherwise.
+    #[getter]
+    fn lyapunov_dependence(&self) -> Option<(Vec<usize>, Vec<f64>, f64)> {
+        match &self.0 {
+            Part::Controller(c) => c.parameter_dependent.as_ref().map(|p| (p.assignment.clone(), p.rate_bounds.clone(), p.finsler)),
+            Part::Observer(_) => None,
+        }
     }
     /// The controller's input bound μ or the observer's gain bound κ, when minimised.
     #[getter]
@@ -482,6 +496,139 @@ pub fn decay_search<'py>(
         found.controller.map(|d| PyDesignPart(Part::Controller(Box::new(d)))),
         found.observer.map(|d| PyDesignPart(Part::Observer(Box::new(d)))),
     ))
+}
+
+fn dependence(assignment: Vec<usize>, rate_bounds: Vec<f64>) -> LyapunovDependence {
+    LyapunovDependence { assignment, rate_bounds }
+}
+
+/// State feedback with a parameter-dependent Lyapunov function (Mozelli et al. 2009).
+#[pyfunction]
+#[pyo3(signature = (a, b, c, decay_rate, *, assignment, rate_bounds, finsler, pairs, relaxation, scaling_on))]
+#[allow(clippy::too_many_arguments)]
+pub fn parameter_dependent<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    c: PyReadonlyArray3<'py, f64>,
+    decay_rate: f64,
+    assignment: Vec<usize>,
+    rate_bounds: Vec<f64>,
+    finsler: f64,
+    pairs: bool,
+    relaxation: &str,
+    scaling_on: bool,
+) -> PyResult<Designed> {
+    let sys = system(py, &a, &b, &c)?;
+    let s = ParameterDependentSettings {
+        decay_rate,
+        finsler,
+        pairs,
+        relaxation: option::<Relaxation>(py, relaxation)?,
+        scaling: scaling(scaling_on),
+        ..Default::default()
+    };
+    let dep = dependence(assignment, rate_bounds);
+    let d = native(py, || Ok(tpkit::lmi::parameter_dependent_state_feedback(&sys, &dep, &s)?))?;
+    Ok((
+        d.status.name(),
+        None,
+        format!("controller (parameter-dependent Lyapunov function): {}", d.status.name()),
+        Some(PyDesignPart(Part::Controller(Box::new(d)))),
+        None,
+    ))
+}
+
+/// What one Finsler scale μ gave in a parameter-dependent rate search.
+#[pyclass(name = "FinslerRate", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyFinslerRate {
+    /// μ, s.
+    finsler: f64,
+    /// The largest verified rate found with it.
+    rate: Option<f64>,
+    /// Whether it was searched to the tolerance (False: it could not beat an earlier μ).
+    complete: bool,
+    /// Clarabel solves spent on it.
+    solves: usize,
+}
+
+impl From<&FinslerRate> for PyFinslerRate {
+    fn from(f: &FinslerRate) -> Self {
+        PyFinslerRate { finsler: f.finsler, rate: f.rate, complete: f.complete, solves: f.solves }
+    }
+}
+
+#[pymethods]
+impl PyFinslerRate {
+    fn __repr__(&self) -> String {
+        format!(
+            "FinslerRate(finsler={}, rate={}, complete={})",
+            self.finsler,
+            crate::convert::opt(self.rate),
+            crate::convert::pybool(self.complete)
+        )
+    }
+}
+
+/// The report of a parameter-dependent rate search.
+#[pyclass(name = "ParameterDependentReport", module = "tpkit._tpkit", frozen)]
+pub struct PyParameterDependentReport(ParameterDependentSearchReport);
+
+#[pymethods]
+impl PyParameterDependentReport {
+    /// The largest verified rate over all μ.
+    #[getter]
+    fn rate(&self) -> Option<f64> {
+        self.0.rate
+    }
+    /// Per μ, in the order tried.
+    #[getter]
+    fn per_finsler(&self) -> Vec<PyFinslerRate> {
+        self.0.per_finsler.iter().map(PyFinslerRate::from).collect()
+    }
+    /// Clarabel solves in all.
+    #[getter]
+    fn solves(&self) -> usize {
+        self.0.solves
+    }
+    /// Seconds in all.
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.0.seconds
+    }
+}
+
+/// The largest decay rate with a parameter-dependent Lyapunov function: (report, design).
+#[pyfunction]
+#[pyo3(signature = (a, b, c, *, assignment, rate_bounds, finsler, refine, tol, max_rate, pairs, relaxation, scaling_on))]
+#[allow(clippy::too_many_arguments)]
+pub fn parameter_dependent_search<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, f64>,
+    b: PyReadonlyArray3<'py, f64>,
+    c: PyReadonlyArray3<'py, f64>,
+    assignment: Vec<usize>,
+    rate_bounds: Vec<f64>,
+    finsler: Vec<f64>,
+    refine: bool,
+    tol: f64,
+    max_rate: f64,
+    pairs: bool,
+    relaxation: &str,
+    scaling_on: bool,
+) -> PyResult<(PyParameterDependentReport, Option<PyDesignPart>)> {
+    let sys = system(py, &a, &b, &c)?;
+    let s = ParameterDependentSettings {
+        pairs,
+        relaxation: option::<Relaxation>(py, relaxation)?,
+        scaling: scaling(scaling_on),
+        ..Default::default()
+    };
+    let search = ParameterDependentSearch { finsler, refine, tol, max_rate, ..Default::default() };
+    let dep = dependence(assignment, rate_bounds);
+    let mut found = native(py, || Ok(tpkit::lmi::max_parameter_dependent_rate(&sys, &dep, &s, &search)?))?;
+    let design = found.design.take().map(|d| PyDesignPart(Part::Controller(Box::new(d))));
+    Ok((PyParameterDependentReport(found), design))
 }
 
 /// The fingerprint of vertex data (16 hex digits; see `PolytopicSystem::fingerprint`).

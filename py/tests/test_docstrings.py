@@ -10,7 +10,7 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 import tpkit
 
 MODULES = [tpkit, tpkit.core, tpkit.lmi, tpkit.sim, tpkit.io, tpkit.models, tpkit.options, tpkit.plot, tpkit.study,
-           tpkit.interop, tpkit.exceptions, tpkit.performance, tpkit.integral]
+           tpkit.interop, tpkit.exceptions, tpkit.performance, tpkit.integral, tpkit.parameter_dependent]
 
 # The entry points a user starts from carry every section, examples included.
 MAIN = {f"tpkit.{n}" for n in ("transform", "transform_samples", "hull", "output_feedback", "max_decay_rate", "load", "simulate_wing")}

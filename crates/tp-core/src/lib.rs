@@ -44,6 +44,7 @@ pub(crate) mod tensor;
 pub mod tolerances;
 pub mod tp_model;
 pub mod transform;
+pub mod weight_rates;
 pub mod weights;
 
 pub use domain::{Domain, Interval};
@@ -59,4 +60,5 @@ pub use sampling::{SampleTable, Samples, sample};
 pub use tolerances::Tolerances;
 pub use tp_model::{OutOfDomain, TpModel};
 pub use transform::{AccuracyReport, TransformReport, TransformSettings, accuracy, random_points, tp_transform};
+pub use weight_rates::WeightRates;
 pub use weights::ExactWeights;

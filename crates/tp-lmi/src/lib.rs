@@ -13,7 +13,9 @@
 //! margin with few solves ([`search`]). Their pair conditions can be relaxed ([`relaxation`]:
 //! Tuan et al. 2001) and their poles confined to LMI regions ([`pole_region`]: Chilali & Gahinet
 //! 1996). Beyond the decay rate: H∞ and H2 designs ([`performance`]), invariant ellipsoids inside
-//! Ω ([`invariant`]) and integral action ([`integral`]).
+//! Ω ([`invariant`]) and integral action ([`integral`]). A parameter-dependent Lyapunov function
+//! with bounded weight rates lifts the common quadratic function's ceiling where the weights
+//! move slowly ([`parameter_dependent`]: Mozelli, Palhares & Avellar 2009).
 //!
 //! Clarabel's dense kernels come from `tp-lapack` (pure Rust, on faer) by default, or from the
 //! system OpenBLAS with the `openblas` feature.
@@ -31,6 +33,7 @@ pub mod error;
 pub mod expr;
 pub mod integral;
 pub mod invariant;
+pub mod parameter_dependent;
 pub mod performance;
 pub mod pole_region;
 pub mod problem;
@@ -48,6 +51,11 @@ pub use expr::{Expr, MatVar, ScalarVar, SymVar};
 pub use integral::{IntegralGains, with_integrators};
 pub use invariant::{
     InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid, state_feedback_ellipsoid, state_feedback_for_region,
+};
+pub use parameter_dependent::{
+    FinslerRate, LyapunovDependence, ParameterDependentLyapunov, ParameterDependentSearch, ParameterDependentSearchReport,
+    ParameterDependentSettings, ParameterDependentValues, certified_parameter_dependent_rate, max_parameter_dependent_rate,
+    parameter_dependent_state_feedback,
 };
 pub use performance::{
     PerformanceChannels, PerformanceDesign, PerformanceSettings, h2_state_feedback, hinf_analysis, hinf_observer_loop, hinf_state_feedback,

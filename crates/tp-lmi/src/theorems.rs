@@ -294,7 +294,8 @@ pub struct ControllerDesign {
     pub certified_decay_rate: Option<f64>,
     /// Vertex gains F_r (m × n), row-major nested vectors.
     pub gains: Option<Vec<Vec<Vec<f64>>>>,
-    /// X = P₁ (n × n).
+    /// X = P₁ (n × n): V = xᵀX⁻¹x. `None` for a parameter-dependent design (its Lyapunov
+    /// matrices are in `parameter_dependent`).
     pub x: Option<Vec<Vec<f64>>>,
     /// The optimised input bound μ (for [`ControllerObjective::MinInputBound`]).
     pub input_bound: Option<f64>,
@@ -306,6 +307,10 @@ pub struct ControllerDesign {
     pub solves: usize,
     /// The LMI solution (status, timings, verification) of the final solve.
     pub solution: LmiSolution,
+    /// The parameter-dependent Lyapunov function, for designs of
+    /// [`crate::parameter_dependent`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameter_dependent: Option<crate::parameter_dependent::ParameterDependentLyapunov>,
 }
 
 /// An observer design x̂' = A x̂ + B u + Σ w_r K_r (y − C x̂).
@@ -645,6 +650,7 @@ pub(crate) fn controller_design(sys: &PolytopicSystem, decay_rate: f64, core: Co
         scaling: core.scaling,
         solves: core.solves,
         solution: core.solution,
+        parameter_dependent: None,
     }
 }
 

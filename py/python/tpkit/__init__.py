@@ -8,7 +8,7 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 >>> tp.ranks
 [1]
 """
-from . import exceptions, integral, interop, lmi, models, options, performance, plot, sim
+from . import exceptions, integral, interop, lmi, models, options, parameter_dependent, performance, plot, sim
 from ._tpkit import __version__
 from .core import AccuracyReport, HullDiagnostics, Model, TPModel, TransformReport, hull, hull_weights, transform, transform_samples
 from .exceptions import *  # noqa: F401,F403
@@ -18,6 +18,8 @@ from .io import load
 from .lmi import (DecayRateSearch, DesignPart, PoleRegion, Synthesis, VertexSystems, max_decay_rate, observer,
                   output_feedback, state_feedback, vertex_systems)
 from .options import LmiStatus, Observed, SearchOutcome, SimStatus
+from .parameter_dependent import (LyapunovDependence, ParameterDependentRate, lyapunov_dependence, max_parameter_dependent_rate,
+                                  parameter_dependent_state_feedback)
 from .performance import (InvariantEllipsoid, PerformanceDesign, h2_state_feedback, hinf_analysis, hinf_observer_loop,
                           hinf_state_feedback, state_feedback_ellipsoid, state_feedback_for_region)
 from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, StabilityRegion, response_metrics, signal_metrics, simulate,
@@ -31,7 +33,9 @@ __all__ = [
     "max_decay_rate", "DecayRateSearch", "PoleRegion", "LmiStatus", "SearchOutcome", "SimStatus",
     "hinf_state_feedback", "h2_state_feedback", "hinf_analysis", "hinf_observer_loop", "PerformanceDesign",
     "state_feedback_for_region", "state_feedback_ellipsoid", "InvariantEllipsoid",
+    "LyapunovDependence", "lyapunov_dependence", "parameter_dependent_state_feedback", "max_parameter_dependent_rate",
+    "ParameterDependentRate",
     "integral_action", "with_integrators", "split_integral_gains",
     "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study",
-    "to_control", "models", "lmi", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",
+    "to_control", "models", "lmi", "parameter_dependent", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

@@ -139,3 +139,24 @@ fn bad_output_paths_fail_before_the_work_and_name_the_path() {
     assert!(nested.is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ladder_command_prints_the_table_and_writes_its_report() {
+    let dir = std::env::temp_dir().join(format!("tpkit-ladder-{}", std::process::id()));
+    let out = tpkit().args(["ladder", "--grid", "12", "--hulls", "cno", "--no-pdlf", "--out"]).arg(&dir).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("plain") && stdout.contains("refused") && stdout.contains("Pole-region designs"), "{stdout}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("ladder.json")).unwrap()).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    for row in rows {
+        let (plain, tuan) = (row["plain"]["rate"].as_f64().unwrap(), row["tuan"]["rate"].as_f64().unwrap());
+        assert!(plain > 0.0 && tuan >= plain - 2e-3, "{row}");
+        assert!(row["pdlf_pitch"].is_null());
+        assert_eq!(row["pole_candidates"].as_array().unwrap().len(), 12);
+    }
+    let bad = tpkit().args(["ladder", "--hulls", "cnx"]).output().unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("cno"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -30,6 +30,26 @@ pub fn wing_study<'py>(py: Python<'py>, settings: Option<Bound<'py, PyDict>>) ->
     to_object(py, &rep)
 }
 
+/// The conservatism ladder on the wing (the CLI's `tpkit ladder`): the defaults with the dict's
+/// settings replaced; returns the report (the dict that ladder.json holds).
+#[pyfunction]
+#[pyo3(signature = (settings=None))]
+pub fn ladder_study<'py>(py: Python<'py>, settings: Option<Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let respell = |key: &str, v: Bound<'py, PyAny>| -> PyResult<Bound<'py, PyAny>> {
+        match (key, v.extract::<Vec<String>>()) {
+            ("hulls", Ok(names)) => {
+                let kinds = names.iter().map(|n| option::<HullKind>(py, n)).collect::<PyResult<Vec<_>>>()?;
+                to_object(py, &kinds)
+            }
+            _ => Ok(v),
+        }
+    };
+    let s: tpkit::studies::ladder::LadderSettings =
+        patched(py, tpkit::studies::ladder::LadderSettings::default(), settings.as_ref(), "ladder setting", respell)?;
+    let rep = native(py, || tpkit::studies::ladder::run_ladder(&s, &mut |_, _| {}))?;
+    to_object(py, &rep)
+}
+
 /// Default wing parameters (set "a" or "b") as a dict.
 #[pyfunction]
 #[pyo3(signature = (set="a"))]

@@ -51,3 +51,22 @@ def test_worked_systems_example_runs(tmp_path):
     for name in ("pendulum", "tora"):
         line = next(l for l in out.stdout.splitlines() if l.startswith(name))
         assert "completed" in line and "decay rate" in line, line
+
+
+def test_the_conservatism_ladder_reports_every_rung():
+    rep = tpkit.conservatism_ladder(grid_points=12, hulls=["cno"], parameter_dependent=False, pole_regions=[(200.0, None)])
+    (row,) = rep["rows"]
+    assert row["hull"] == "CNO" and row["vertices"] == 24
+    # The plain rung is the state-feedback search on the same vertices.
+    tp = tpkit.transform(tpkit.models.aeroelastic_wing(), [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)], 12).hull("cno")
+    A, B, _ = tpkit.vertex_systems(tp, 4, 1, C=np.eye(2, 4))
+    ref = tpkit.max_decay_rate(A, B, max_rate=50.0)
+    assert abs(row["plain"]["rate"] - ref.rate) <= 2e-3
+    assert row["tuan"]["rate"] >= row["plain"]["rate"] - 2e-3
+    # 24 vertices x 4 states: the slack block would be 96 x 96, refused with the reason.
+    assert row["slack"]["rate"] is None and "96" in row["slack"]["note"]
+    assert row["pdlf_speed"] is None and row["pdlf_frozen"] is None
+    (cand,) = [c for c in row["pole_candidates"] if c["objective"] == "MinInputBound"]
+    assert cand["max_speed"] == 200.0 and len(row["pole_candidates"]) == 2
+    with pytest.raises(tpkit.InvalidInputError, match="unknown ladder setting"):
+        tpkit.conservatism_ladder(grid_points=12, hulls=["cno"], colour="red")

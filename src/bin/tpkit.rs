@@ -145,6 +145,26 @@ enum Command {
         #[arg(long)]
         report: Option<PathBuf>,
     },
+    /// The conservatism ladder on the wing: the largest verified controller decay rate per hull
+    /// with plain, Tuan and slack pairs and with parameter-dependent Lyapunov functions, and the
+    /// fastest-settling pole-region design within the paper's control peak.
+    Ladder {
+        /// Grid points per axis (the paper uses 102).
+        #[arg(long, default_value_t = 102, value_parser = clap::value_parser!(u32).range(3..=4096))]
+        grid: u32,
+        /// The hulls compared, comma separated.
+        #[arg(long, default_value = "cno,snnn,irno,mvs", value_delimiter = ',', value_parser = parse_hull)]
+        hulls: Vec<HullKind>,
+        /// Skip the parameter-dependent Lyapunov functions (the slowest rungs).
+        #[arg(long)]
+        no_pdlf: bool,
+        /// The pitch-rate bound |α̇| of the pitch-dependent Lyapunov function, rad/s.
+        #[arg(long, default_value_t = 2.5, value_parser = positive)]
+        pitch_rate: f64,
+        /// Output directory for ladder.json.
+        #[arg(long, default_value = "out/ladder")]
+        out: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -202,6 +222,16 @@ fn main() -> ExitCode {
             };
             wing(&s, &out, report)
         }
+        Command::Ladder { grid, hulls, no_pdlf, pitch_rate, out } => {
+            let s = tpkit::studies::ladder::LadderSettings {
+                grid_points: grid as usize,
+                hulls,
+                parameter_dependent: !no_pdlf,
+                pitch_rate_bound: pitch_rate,
+                ..Default::default()
+            };
+            ladder(&s, &out)
+        }
     };
     match result {
         Ok(code) => code,
@@ -234,6 +264,71 @@ fn friction(out: &std::path::Path) -> Result<ExitCode, Box<dyn std::error::Error
     for f in files {
         println!("wrote {}", f.display());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn rung(r: Option<&tpkit::studies::ladder::Rung>) -> String {
+    match r {
+        None => "—".into(),
+        Some(r) => match r.rate {
+            Some(v) => format!("{v:.4} ({:.1} s)", r.seconds),
+            None if r.solves == 0 => "refused".into(),
+            None => "none".into(),
+        },
+    }
+}
+
+fn ladder(s: &tpkit::studies::ladder::LadderSettings, out: &std::path::Path) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let json = out.join("ladder.json");
+    prepare_outputs(out, &json)?;
+    let rep = tpkit::studies::ladder::run_ladder(s, &mut |stage, what| eprintln!("[{stage}] {what}"))?;
+    std::fs::write(&json, serde_json::to_string_pretty(&rep)?).map_err(|e| IoError::at(&json, e))?;
+    println!("Largest verified controller decay rate, 1/s (wall time), wing {}^4:", s.grid_points);
+    println!(
+        "{:<6} {:>4} {:>18} {:>18} {:>10} {:>18} {:>18} {:>18}",
+        "hull", "R", "plain", "tuan", "slack", "P(U)", "P(U,α) |α̇|≤ρ", "P(U,α) α frozen*"
+    );
+    for r in &rep.rows {
+        println!(
+            "{:<6} {:>4} {:>18} {:>18} {:>10} {:>18} {:>18} {:>18}",
+            r.hull.to_string(),
+            r.vertices,
+            rung(Some(&r.plain)),
+            rung(Some(&r.tuan)),
+            rung(Some(&r.slack)),
+            rung(r.pdlf_speed.as_ref()),
+            rung(r.pdlf_pitch.as_ref()),
+            rung(r.pdlf_frozen.as_ref())
+        );
+    }
+    println!("* a bound for slowly varying pitch, not a guarantee; slack is refused when its R·n × R·n block exceeds 48.");
+    println!(
+        "\nPole-region designs (Theorem 1 at {} 1/s, true-state scheduling), the fastest settling with max|u| < {}:",
+        s.pole_decay_rate, s.peak_limit
+    );
+    println!(
+        "{:<6} {:>11} {:>6} {:>6} {:>10} {:>10} {:>9} {:>9} {:>8}",
+        "hull", "gains", "h", "ζ", "pitch Ts", "plunge Ts", "pitch OS", "plunge OS", "max|u|"
+    );
+    let f = |v: Option<f64>, d: usize| v.map_or("—".to_string(), |x| format!("{x:.d$}"));
+    for r in &rep.rows {
+        match r.pole_best.map(|k| &r.pole_candidates[k]) {
+            Some(c) => println!(
+                "{:<6} {:>11} {:>6} {:>6} {:>10} {:>10} {:>8}% {:>8}% {:>8}",
+                r.hull.to_string(),
+                c.objective.name(),
+                f(c.max_speed, 0),
+                f(c.min_damping, 2),
+                f(c.pitch_settling, 3),
+                f(c.plunge_settling, 3),
+                f(c.pitch_overshoot, 1),
+                f(c.plunge_overshoot, 1),
+                f(c.peak_control, 1)
+            ),
+            None => println!("{:<6} no candidate settled within max|u| < {}", r.hull.to_string(), s.peak_limit),
+        }
+    }
+    println!("\nwrote {} ({:.1} s)", json.display(), rep.seconds);
     Ok(ExitCode::SUCCESS)
 }
 

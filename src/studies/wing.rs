@@ -342,7 +342,7 @@ pub struct StudyArtifacts {
 pub type Progress<'a> = &'a mut dyn FnMut(&str, &str);
 
 /// The output matrix of the study: the measured outputs are h and α.
-fn output_matrix() -> Mat<f64> {
+pub(crate) fn output_matrix() -> Mat<f64> {
     let c = AeroelasticWing::c_matrix();
     Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j])
 }
@@ -426,7 +426,7 @@ fn hint(design: &OutputFeedbackDesign) -> Option<String> {
 }
 
 /// Theorem 1 on the convex model's vertices: the decay rate searched or fixed, the design at it.
-fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputFeedbackDesign)> {
+pub(crate) fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiReport, OutputFeedbackDesign)> {
     let sys = PolytopicSystem::from_tp(cvx, 4, 1, Some(&output_matrix()))?;
     let phi = s.initial_state.iter().map(|v| v * v).sum::<f64>().sqrt();
     let min_input = s.controller_objective == ControllerObjective::MinInputBound;
@@ -497,7 +497,7 @@ fn guarantee_stage(s: &WingStudySettings, wing: &AeroelasticWing, cvx: &TpModel,
 }
 
 /// Both closed-loop runs (true-state and estimated scheduling) with their metrics.
-fn simulate_stage(
+pub(crate) fn simulate_stage(
     s: &WingStudySettings,
     wing: &AeroelasticWing,
     qlpv: &tp_sim::WingQlpv,

@@ -1,4 +1,5 @@
-"""The paper's wing study end to end (the CLI's ``tpkit wing``)."""
+"""The paper's wing study end to end (the CLI's ``tpkit wing``) and the conservatism ladder of
+its LMI conditions (the CLI's ``tpkit ladder``)."""
 from __future__ import annotations
 
 from . import _tpkit
@@ -45,3 +46,46 @@ def wing_study(*, decay: float | None = None, decay_tol: float = 1e-3, decay_max
             raise InvalidInputError(f"unknown wing parameters {sorted(unknown)}")
         settings["params"] = {**base, **settings["params"]}
     return _tpkit.wing_study(settings)
+
+
+def conservatism_ladder(*, grid_points: int = 102, hulls=("cno", "snnn", "irno", "mvs"), parameter_dependent: bool = True,
+                        pitch_rate_bound: float = 2.5, **settings) -> dict:
+    """The conservatism ladder on the wing, per hull.
+
+    The largest verified controller decay rate with one common quadratic Lyapunov function and
+    plain, Tuan and slack pairs (slack refused, with the reason, when its block is too large),
+    with parameter-dependent Lyapunov functions of the airspeed mode (rate 0), of the airspeed
+    and pitch modes with ``|d alpha/dt| <= pitch_rate_bound``, and with the pitch frozen (a
+    bound, not a guarantee for a moving pitch); then a sweep of pole-region Theorem 1 designs
+    simulated from the paper's initial state, and the fastest-settling one below the paper's
+    control peak of 52.
+
+    Parameters
+    ----------
+    grid_points : int
+        Grid points per axis (the paper's 102).
+    hulls : sequence of str
+        The hulls compared.
+    parameter_dependent : bool
+        Include the parameter-dependent rungs (20-60 s each on the wing).
+    pitch_rate_bound : float
+        The pitch-rate bound of the pitch-dependent Lyapunov function, rad/s.
+    **settings
+        Other settings by their Rust names: ``tol``, ``pole_decay_rate``, ``pole_regions``
+        (a list of ``(max_speed, min_damping)``, either None), ``peak_limit``.
+
+    Returns
+    -------
+    dict
+        The report, as the CLI writes it to ``ladder.json``: ``rows`` per hull with ``plain``,
+        ``tuan``, ``slack``, ``pdlf_speed``, ``pdlf_pitch``, ``pdlf_frozen`` (each ``rate``,
+        ``solves``, ``seconds``, ``note``), ``pole_candidates`` and ``pole_best``.
+
+    Raises
+    ------
+    InvalidInputError
+        For an unknown setting or a bad value.
+    """
+    settings.update(grid_points=int(grid_points), hulls=[str(h) for h in hulls], parameter_dependent=bool(parameter_dependent),
+                    pitch_rate_bound=float(pitch_rate_bound))
+    return _tpkit.ladder_study(settings)

@@ -52,7 +52,7 @@ impl PyPerformanceDesign {
 /// The H∞ / H2 designs and analyses on vertex systems A (R,n,n), B (R,n,m), C (R,q,n):
 /// `kind` is "hinf", "h2", "hinf_analysis" (gains `f`) or "hinf_loop" (gains `f`, `k`).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, *, kind, bw, cz, dzu, dzw, q, r, f, k, pairs, scaling_on))]
+#[pyo3(signature = (a, b, c, *, kind, bw, cz, dzu, dzw, q, r, f, k, pairs, relaxation, scaling_on))]
 #[allow(clippy::too_many_arguments)]
 pub fn performance<'py>(
     py: Python<'py>,
@@ -69,8 +69,10 @@ pub fn performance<'py>(
     f: Option<PyReadonlyArray3<'py, f64>>,
     k: Option<PyReadonlyArray3<'py, f64>>,
     pairs: bool,
+    relaxation: &str,
     scaling_on: bool,
 ) -> PyResult<PyPerformanceDesign> {
+    let relaxation = crate::convert::option::<tpkit::lmi::Relaxation>(py, relaxation)?;
     let sys = PolytopicSystem::new(mats(&a), mats(&b), mats(&c)).map_err(|e| to_py(py, e.into()))?;
     let bwm = mats(&bw);
     let channels = match (q, r, cz, dzu, dzw) {
@@ -85,7 +87,7 @@ pub fn performance<'py>(
         _ => return Err(tpkit_error(py, "InvalidInputError", "give either Q and R, or the performance output (Cz, Dzu, Dzw)")),
     }
     .map_err(|e| to_py(py, e.into()))?;
-    let s = PerformanceSettings { pairs, scaling: scaling_on, ..Default::default() };
+    let s = PerformanceSettings { pairs, relaxation, scaling: scaling_on, ..Default::default() };
     let design = match kind {
         "hinf" => native(py, || Ok(tpkit::lmi::hinf_state_feedback(&sys, &channels, &s)?))?,
         "h2" => native(py, || Ok(tpkit::lmi::h2_state_feedback(&sys, &channels, &s)?))?,
@@ -124,7 +126,7 @@ fn state_feedback_system<'py>(
 /// State-feedback gains and an invariant ellipsoid inside the box faces that certify the largest
 /// multiple of x0 (tp_lmi::state_feedback_for_region); `faces` are (state, lo, hi).
 #[pyfunction]
-#[pyo3(signature = (a, b, *, faces, x0, decay_rate, input_bound, pairs))]
+#[pyo3(signature = (a, b, *, faces, x0, decay_rate, input_bound, pairs, relaxation))]
 #[allow(clippy::too_many_arguments)]
 pub fn region_design<'py>(
     py: Python<'py>,
@@ -135,9 +137,11 @@ pub fn region_design<'py>(
     decay_rate: f64,
     input_bound: Option<Vec<f64>>,
     pairs: bool,
+    relaxation: &str,
 ) -> PyResult<PyPerformanceDesign> {
     let (sys, faces) = state_feedback_system(py, &a, &b, faces)?;
-    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
+    let relaxation = crate::convert::option::<tpkit::lmi::Relaxation>(py, relaxation)?;
+    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, relaxation, ..Default::default() };
     let d = native(py, || Ok(tpkit::lmi::state_feedback_for_region(&sys, &faces, &x0, pairs, &s)?))?;
     Ok(PyPerformanceDesign(d))
 }
@@ -145,7 +149,7 @@ pub fn region_design<'py>(
 /// The largest invariant ellipsoid of the state-feedback loop u = −F(p) x inside the box faces,
 /// enlarged towards x0 (tp_lmi::state_feedback_ellipsoid): (status, X, scale, reference scale).
 #[pyfunction]
-#[pyo3(signature = (a, b, f, *, faces, x0, decay_rate, input_bound))]
+#[pyo3(signature = (a, b, f, *, faces, x0, decay_rate, input_bound, relaxation))]
 #[allow(clippy::too_many_arguments)]
 pub fn state_feedback_ellipsoid<'py>(
     py: Python<'py>,
@@ -156,9 +160,11 @@ pub fn state_feedback_ellipsoid<'py>(
     x0: Vec<f64>,
     decay_rate: f64,
     input_bound: Option<Vec<f64>>,
+    relaxation: &str,
 ) -> PyResult<(&'static str, Bound<'py, PyArray2<f64>>, f64, f64)> {
     let (sys, faces) = state_feedback_system(py, &a, &b, faces)?;
-    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() };
+    let relaxation = crate::convert::option::<tpkit::lmi::Relaxation>(py, relaxation)?;
+    let s = tpkit::lmi::InvariantSettings { decay_rate, input_bound, relaxation, ..Default::default() };
     let gains = mats(&f);
     let e = native(py, || Ok(tpkit::lmi::state_feedback_ellipsoid(&sys, &gains, &faces, &[x0], &s)?))?;
     Ok((e.status.name(), mat(py, &e.x), e.scale, e.reference_scale))

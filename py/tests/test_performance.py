@@ -30,10 +30,21 @@ def pairs(R):
     return [(r, s) for r in range(R) for s in range(r, R)]
 
 
+def double_sum(R, phi, tuan=False):
+    """The blocks implying sum_rs w_r w_s phi(r, s) <= 0: phi(r, r), and phi(r, s) + phi(s, r)
+    for r < s (plain) or (2/(R-1)) phi(r, r) + phi(r, s) + phi(s, r) for r != s (Tuan et al. 2001)."""
+    out = [phi(r, r) for r in range(R)]
+    if tuan:
+        out += [2 / (R - 1) * phi(r, r) + phi(r, s) + phi(s, r) for r in range(R) for s in range(R) if s != r]
+    else:
+        out += [phi(r, s) + phi(s, r) for r in range(R) for s in range(r + 1, R)]
+    return out
+
+
 TIGHT = dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, max_iter=500)
 
 
-def cvx_hinf(A, B, F=None, **tol):
+def cvx_hinf(A, B, F=None, tuan=False, **tol):
     """The H-infinity LMIs of tp_lmi::performance in cvxpy (z = (x, u), Bw = B, Dzw = 0)."""
     R, n, m = A.shape[0], A.shape[1], B.shape[2]
     _, Cz, Dzu = default_channels(A, B)
@@ -48,28 +59,28 @@ def cvx_hinf(A, B, F=None, **tol):
                         [O, np.zeros((nz, m)), -g * np.eye(nz)]])
 
     cons = [X >> 0]
-    for r, s in pairs(R):
-        blk = phi(r, r) if r == s else phi(r, s) + phi(s, r)
+    for blk in double_sum(R, phi, tuan):
         cons.append((blk + blk.T) / 2 << 0)
     cp.Problem(cp.Minimize(g), cons).solve(solver="CLARABEL", **tol)
     return g.value
 
 
-def cvx_h2(A, B, **tol):
+def cvx_h2(A, B, tuan=False, **tol):
     R, n, m = A.shape[0], A.shape[1], B.shape[2]
     _, Cz, Dzu = default_channels(A, B)
     X, W = cp.Variable((n, n), symmetric=True), cp.Variable((n + m, n + m), symmetric=True)
     M = [cp.Variable((m, n)) for _ in range(R)]
     cons = []
-    for r, s in pairs(R):
-        L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
-        O = lambda a, b: Cz @ X - Dzu @ M[b]  # noqa: E731
-        if r == s:
-            lyap, bw, k, o = L(r, r) + L(r, r).T, B[r], 1.0, O(r, r)
-        else:
-            lyap, bw, k, o = L(r, s) + L(r, s).T + L(s, r) + L(s, r).T, B[r] + B[s], 2.0, (O(r, s) + O(s, r)) / 2
-        blk = cp.bmat([[lyap + 2 * k * DELTA * X, bw], [bw.T, -k * np.eye(m)]])
+    L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
+    O = lambda a, b: Cz @ X - Dzu @ M[b]  # noqa: E731
+
+    def phi(a, b):
+        return cp.bmat([[L(a, b) + L(a, b).T + 2 * DELTA * X, B[a]], [B[a].T, -np.eye(m)]])
+
+    for blk in double_sum(R, phi, tuan):
         cons.append((blk + blk.T) / 2 << 0)
+    for r, s in pairs(R):
+        o = O(r, r) if r == s else (O(r, s) + O(s, r)) / 2
         cost = cp.bmat([[W, o], [o.T, X]])
         cons.append((cost + cost.T) / 2 >> 0)
     cp.Problem(cp.Minimize(cp.trace(W)), cons).solve(solver="CLARABEL", **tol)
@@ -137,15 +148,14 @@ def test_the_wing_hinf_design_and_its_observer_loop(wing_cno, wing_design):
         assert peak_gain(Acl, Bcl, Ccl) <= loop.bound * (1 + 1e-6)
 
 
-def cvx_region(A, B, box, x0, input_bound=None):
+def cvx_region(A, B, box, x0, input_bound=None, tuan=False):
     """tp_lmi::state_feedback_for_region in cvxpy: max t."""
     R, n, m = A.shape[0], A.shape[1], B.shape[2]
     X, t = cp.Variable((n, n), symmetric=True), cp.Variable()
     M = [cp.Variable((m, n)) for _ in range(R)]
     cons = [X >> 0]
-    for r, s in pairs(R):
-        L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
-        blk = L(r, r) + L(r, r).T + 2 * DELTA * X if r == s else L(r, s) + L(r, s).T + L(s, r) + L(s, r).T + 4 * DELTA * X
+    L = lambda a, b: A[a] @ X - B[a] @ M[b]  # noqa: E731
+    for blk in double_sum(R, lambda a, b: L(a, b) + L(a, b).T + 2 * DELTA * X, tuan):
         cons.append((blk + blk.T) / 2 << 0)
     for i, lo, hi in box:
         cons.append(X[i, i] <= min(-lo, hi) ** 2)
@@ -248,7 +258,7 @@ def test_the_wing_loop_gamma_at_one_speed_agrees_with_cvxpy(wing_cno, wing_desig
     assert every_u.success and loop.bound <= every_u.bound * (1 + 1e-6), (loop.bound, every_u.bound)
 
 
-def cvx_state_feedback_ellipsoid(A, B, F, faces, x0, tol=None):
+def cvx_state_feedback_ellipsoid(A, B, F, faces, x0, tol=None, tuan=False):
     """tp_lmi::state_feedback_ellipsoid in cvxpy: max t, X >= t R (R = x0 x0' + 0.01 diag r^2, r_i
     = |x0_i|, else the face's bound, else the largest), every pair block at the rate margin, and
     the faces X[i, i] <= b_i^2."""
@@ -260,9 +270,11 @@ def cvx_state_feedback_ellipsoid(A, B, F, faces, x0, tol=None):
     Rr = np.outer(x0, x0) + 1e-2 * np.diag(r ** 2)
     X, t = cp.Variable((n, n), symmetric=True), cp.Variable()
     cons = [X >> t * Rr] + [X[i, i] <= b * b for i, b in bound.items()]
-    for a, s in pairs(R):
-        S, k = (A[a] - B[a] @ F[a], 2.0) if a == s else (A[a] - B[a] @ F[s] + A[s] - B[s] @ F[a], 4.0)
-        G = S @ X + X @ S.T + k * DELTA * X
+    def gamma(a, s):
+        S = A[a] - B[a] @ F[s]
+        return S @ X + X @ S.T + 2 * DELTA * X
+
+    for G in double_sum(R, gamma, tuan):
         cons.append((G + G.T) / 2 << 0)
     cp.Problem(cp.Maximize(t), cons).solve(solver="CLARABEL", **(tol or {}))
     return t.value
@@ -288,3 +300,28 @@ def test_the_wing_state_feedback_ellipsoid_agrees_with_cvxpy(wing_design):
     np.testing.assert_allclose(e.reference_scale, cvx_state_feedback_ellipsoid(A, B, s.controller.gains, box, x0, TIGHT),
                                rtol=1e-5)
     assert 0 < e.scale < 1  # alpha(0) = 0.1 is on the face
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_tuans_pairs_in_the_performance_and_invariance_designs_agree_with_cvxpy(seed):
+    A, B = random_polytope(seed, R=4)
+    h = tpkit.hinf_state_feedback(A, B, relaxation="tuan")
+    assert h.success, h.status
+    np.testing.assert_allclose(h.bound, cvx_hinf(A, B, tuan=True), rtol=1e-5)
+    # Never more conservative than the plain pairs.
+    assert h.bound <= tpkit.hinf_state_feedback(A, B).bound * (1 + 1e-6)
+    a = tpkit.hinf_analysis(A, B, h.gains, relaxation="tuan")
+    np.testing.assert_allclose(a.bound, cvx_hinf(A, B, F=h.gains, tuan=True), rtol=1e-5)
+    h2 = tpkit.h2_state_feedback(A, B, relaxation="tuan")
+    np.testing.assert_allclose(h2.bound, cvx_h2(A, B, tuan=True), rtol=1e-5)
+    assert h2.bound <= tpkit.h2_state_feedback(A, B).bound * (1 + 1e-6)
+    box, x0 = [(0, -1.0, 1.0), (1, -0.5, 2.0)], [1.0, 1.0, 0.5]
+    d = tpkit.state_feedback_for_region(A, B, box=box, x0=x0, input_bound=[2.0], relaxation="tuan")
+    np.testing.assert_allclose(d.bound, cvx_region(A, B, box, x0, input_bound=[2.0], tuan=True), rtol=1e-5)
+    assert d.bound >= tpkit.state_feedback_for_region(A, B, box=box, x0=x0, input_bound=[2.0]).bound * (1 - 1e-6)
+    e = tpkit.state_feedback_ellipsoid(A, B, h.gains, box=box, x0=x0, relaxation="tuan")
+    np.testing.assert_allclose(e.reference_scale, cvx_state_feedback_ellipsoid(A, B, h.gains, box, x0, TIGHT, tuan=True), rtol=1e-5)
+    with pytest.raises(tpkit.InvalidInputError, match="slack"):
+        tpkit.hinf_state_feedback(A, B, relaxation="slack")
+    with pytest.raises(tpkit.InvalidInputError, match="slack"):
+        tpkit.state_feedback_ellipsoid(A, B, h.gains, box=box, x0=x0, relaxation="slack")

@@ -17,6 +17,7 @@
 //! ```text
 //! G_rr ⪯ 0 for all r,     G_rs + G_sr ⪯ 0 for all r < s          (the pair conditions)
 //! ```
+//! (or Tuan et al.'s relaxed pairs, [`InvariantSettings::relaxation`], as in [`crate::relaxation`])
 //! and E = {z : zᵀX⁻¹z ≤ 1} lies inside Ω's state faces |c_kᵀx| ≤ b_k when c̃_kᵀ X c̃_k ≤ b_k²
 //! (c̃_k = (c_k, 0)). A trajectory from z(0) ∈ E then never leaves E ⊂ Ω, so the TP model stays
 //! exact along it and z → 0. E is enlarged along given directions v_j by maximising t subject to
@@ -89,13 +90,21 @@ pub struct InvariantSettings {
     pub decay_rate: f64,
     /// |u_j| ≤ b_j on E, one bound per input (`None`: no input bound). Default none.
     pub input_bound: Option<Vec<f64>>,
+    /// How the vertex-pair conditions are written: plain or Tuan's ([`crate::relaxation`]).
+    /// Default plain.
+    pub relaxation: crate::relaxation::Relaxation,
     /// Solver settings.
     pub lmi: LmiSettings,
 }
 
 impl Default for InvariantSettings {
     fn default() -> Self {
-        InvariantSettings { decay_rate: 0.0, input_bound: None, lmi: LmiSettings::default() }
+        InvariantSettings {
+            decay_rate: 0.0,
+            input_bound: None,
+            relaxation: crate::relaxation::Relaxation::Plain,
+            lmi: LmiSettings::default(),
+        }
     }
 }
 
@@ -301,17 +310,17 @@ fn ellipsoid(
     let tau = p.scalar_var();
     let x = Expr::sym(xv);
     p.psd(x.clone(), 0.0, "X ⪰ 0")?;
+    // Each block of the double sum Σ w_r w_s (He(M_rs X) + 2αX): Σ c·M_rs and its rate
+    // coefficient 2·Σ c (2 for a vertex, 4 for a plain pair, 4 + 4/(R−1) for Tuan's).
+    let pc = crate::relaxation::PairConditions { pairs: true, relaxation: settings.relaxation };
+    pc.refuse_slack("invariant ellipsoid")?;
     let mut decrease = Vec::with_capacity(verts * (verts + 1) / 2);
-    for r in 0..verts {
-        for s in r..verts {
-            let (sum, c, label) = if r == s {
-                (scaled(&m[r][r]), 2.0, format!("decrease, vertex {r}"))
-            } else {
-                (scaled(&(&m[r][s] + &m[s][r])), 4.0, format!("decrease, pair ({r}, {s})"))
-            };
-            p.nsd(x.lmul(sum.as_ref()).plus_t().add(&x.scale(c * rate)), 0.0, label)?;
-            decrease.push((sum, c));
-        }
+    for (label, terms) in pc.double_sum_terms(verts) {
+        let sum = terms.iter().fold(Mat::zeros(k, k), |acc, &(r, s, c)| acc + faer::Scale(c) * &m[r][s]);
+        let sum = scaled(&sum);
+        let c = 2.0 * terms.iter().map(|t| t.2).sum::<f64>();
+        p.nsd(x.lmul(sum.as_ref()).plus_t().add(&x.scale(c * rate)), 0.0, format!("decrease, {label}"))?;
+        decrease.push((sum, c));
     }
     // cᵀz = (D c)ᵀ z̃.
     let scaled_bounded: Vec<(Vec<f64>, f64)> = bounded.iter().map(|(c, b)| (c.iter().zip(&d).map(|(c, d)| c * d).collect(), *b)).collect();
@@ -454,6 +463,8 @@ pub fn state_feedback_for_region(
     settings: &InvariantSettings,
 ) -> Result<crate::performance::PerformanceDesign> {
     let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
+    let pc = crate::relaxation::PairConditions { pairs, relaxation: settings.relaxation };
+    pc.refuse_slack("invariant-set design")?;
     let zero: Vec<Mat<f64>> = (0..rn).map(|_| Mat::zeros(m, n)).collect();
     check(sys, &zero, None, faces, std::slice::from_ref(&x0.to_vec()), 1, settings)?;
     let scaling = StateScaling::equilibrate(sys);
@@ -467,15 +478,11 @@ pub fn state_feedback_for_region(
     let x = Expr::sym(xv);
     let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
     p.psd(x.clone(), 0.0, "X ⪰ 0")?;
-    let lyap = |r: usize, s: usize| x.lmul(sc.a(r).as_ref()).sub(&ms[s].lmul(sc.b(r).as_ref())).plus_t();
-    for r in 0..rn {
-        for s in r..rn {
-            if r == s {
-                p.nsd(lyap(r, r).add(&x.scale(2.0 * rate)), 0.0, format!("decrease, vertex {r}"))?;
-            } else if pairs {
-                p.nsd(lyap(r, s).add(&lyap(s, r)).add(&x.scale(4.0 * rate)), 0.0, format!("decrease, pair ({r}, {s})"))?;
-            }
-        }
+    // Γ_rs = He(A_r X − B_r M_s) + 2αX, as a relaxed double sum.
+    let gamma = |r: usize, s: usize| x.lmul(sc.a(r).as_ref()).sub(&ms[s].lmul(sc.b(r).as_ref())).plus_t().add(&x.scale(2.0 * rate));
+    for (label, terms) in pc.double_sum_terms(rn) {
+        let blk = terms.iter().fold(Expr::zeros(n, n), |acc, &(r, s, c)| acc.add(&gamma(r, s).scale(c)));
+        p.nsd(blk, 0.0, format!("decrease, {label}"))?;
     }
     for (k, f) in faces.iter().enumerate() {
         let c = Mat::from_fn(n, 1, |i, _| f.c[i] * d[i]);

@@ -162,13 +162,7 @@ impl ParameterDependentSettings {
         if !(self.finsler.is_finite() && self.finsler > 0.0) {
             return bad("finsler", self.finsler, "finite and > 0");
         }
-        if self.pairs && self.relaxation == Relaxation::Slack {
-            return Err(LmiError::InvalidSetting {
-                name: "relaxation",
-                reason: "the parameter-dependent design offers \"plain\" and \"tuan\" pairs, not \"slack\"".into(),
-            });
-        }
-        Ok(())
+        self.pair_conditions().refuse_slack("parameter-dependent design")
     }
     fn effective_rate_margin(&self) -> f64 {
         self.rate_margin.unwrap_or_else(|| default_rate_margin(self.decay_rate))
@@ -202,22 +196,6 @@ pub struct ParameterDependentValues {
     pub g: Mat<f64>,
     /// K̃_j.
     pub k: Vec<Mat<f64>>,
-}
-
-/// The terms (i, j, c_ij) of one block Σ c_ij Υ_ij of the relaxed double sum.
-type BlockTerms = Vec<(usize, usize, f64)>;
-
-/// Every block of the relaxed double sum, with its label.
-fn block_terms(pc: PairConditions, vertices: usize) -> Vec<(String, BlockTerms)> {
-    let mut out: Vec<_> = (0..vertices).map(|r| (format!("vertex {r}"), vec![(r, r, 1.0)])).collect();
-    for pb in pc.blocks(vertices) {
-        let mut t = vec![(pb.r, pb.s, 1.0), (pb.s, pb.r, 1.0)];
-        if pb.diagonal_weight != 0.0 {
-            t.push((pb.r, pb.r, pb.diagonal_weight));
-        }
-        out.push((pb.label(), t));
-    }
-    out
 }
 
 /// The parts of one block, numerically: Y₁₁ without the α term, its α coefficient D, Y₁₂, Y₂₂.
@@ -288,7 +266,7 @@ pub fn certified_parameter_dependent_rate(
     }
     let vals = ParameterDependentValues { p: ps, x, g: v.g.clone(), k: v.k.clone() };
     let mut rate = f64::INFINITY;
-    for (_, terms) in block_terms(pc, sys.len()) {
+    for (_, terms) in pc.double_sum_terms(sys.len()) {
         let b = numeric_block(sys, dep, &vals, &pphi, finsler, &terms);
         // Y(α) ⪯ 0 ⟺ Y₂₂ ≺ 0 and S₀ + αD ⪯ 0, S₀ = Y₁₁ − Y₁₂ Y₂₂⁻¹ Y₁₂ᵀ (Schur complement).
         let neg22 = symmetric((-&b.y22).as_ref());
@@ -380,7 +358,7 @@ pub fn parameter_dependent_state_feedback(
     let ggt = g.plus_t();
     prob.psd(ggt.sub(&Expr::identity(n, 1.0)), 0.0, "G + Gᵀ ⪰ I")?;
     let nij = |i: usize, j: usize| g.lmul(scaled.a(i).as_ref()).sub(&k[j].lmul(scaled.b(i).as_ref()));
-    for (label, terms) in block_terms(pc, rn) {
+    for (label, terms) in pc.double_sum_terms(rn) {
         let (mut y11, mut y12, mut y22) = (Expr::zeros(n, n), Expr::zeros(n, n), Expr::zeros(n, n));
         for (i, j, c) in terms {
             let nn = nij(i, j);

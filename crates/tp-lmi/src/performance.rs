@@ -39,6 +39,9 @@
 //! ∫ zᵀz dt ≤ tr W over unit impulses in the columns of B_w. [`PerformanceChannels::quadratic_cost`]
 //! builds C_z, D_zu from cost matrices Q, R (z = (Q^½ x, R^½ u)).
 //!
+//! Every double sum above (the H∞ blocks, the H2 decrease, the loop analysis) can be relaxed with
+//! Tuan et al.'s pairs ([`PerformanceSettings::relaxation`], [`crate::relaxation`]).
+//!
 //! The LMIs are solved in the state scaling of [`StateScaling::equilibrate`] (exact powers of
 //! two; γ and tr W are invariant).
 //!
@@ -51,6 +54,7 @@
 use crate::error::{LmiError, Result};
 use crate::expr::{Expr, ScalarVar};
 use crate::problem::LmiProblem;
+use crate::relaxation::{PairConditions, Relaxation};
 use crate::scaling::StateScaling;
 use crate::solve::{LmiSettings, LmiSolution, LmiStatus, solve};
 use crate::system::PolytopicSystem;
@@ -192,15 +196,25 @@ pub struct PerformanceSettings {
     /// Use the vertex-pair conditions (true) or the vertex conditions only (valid when B and the
     /// channels do not vary). Default true.
     pub pairs: bool,
+    /// How the pair conditions are written: plain or Tuan's ([`crate::relaxation`]; the slack
+    /// relaxation is for the decay designs). Default plain.
+    pub relaxation: Relaxation,
     /// Solve in the equilibrated state scaling. Default true.
     pub scaling: bool,
     /// Solver settings.
     pub lmi: LmiSettings,
 }
 
+impl PerformanceSettings {
+    /// The pair conditions in force.
+    pub fn pair_conditions(&self) -> PairConditions {
+        PairConditions { pairs: self.pairs, relaxation: self.relaxation }
+    }
+}
+
 impl Default for PerformanceSettings {
     fn default() -> Self {
-        PerformanceSettings { pairs: true, scaling: true, lmi: LmiSettings::default() }
+        PerformanceSettings { pairs: true, relaxation: Relaxation::Plain, scaling: true, lmi: LmiSettings::default() }
     }
 }
 
@@ -257,6 +271,8 @@ fn state_feedback_problem(
     h2: bool,
     s: &PerformanceSettings,
 ) -> Result<PerformanceDesign> {
+    let pc = s.pair_conditions();
+    pc.refuse_slack(if h2 { "H2 design" } else { "H∞ design" })?;
     let scaling = if s.scaling { StateScaling::equilibrate(sys) } else { StateScaling::identity(sys.nstates()) };
     let sc = scaling.apply(sys)?;
     let chs = ch.scaled(&scaling);
@@ -291,12 +307,16 @@ fn state_feedback_problem(
     let bound_var = if h2 {
         let wv = p.sym_var(nz);
         let w = Expr::sym(wv);
+        // The decrease is a double sum of Φ_rs = [He(A_r X − B_r M_s) + 2δX, B_w,r; ·, −I].
+        let phi = |a: usize, b: usize| {
+            Expr::block(&[vec![lyap(a, b).plus_t().add(&x.scale(2.0 * delta)), bw(a)], vec![bw(a).t(), Expr::identity(nw, -1.0)]])
+        };
+        for (label, terms) in pc.double_sum_terms(rn) {
+            let blk = terms.iter().fold(Expr::zeros(n + nw, n + nw), |acc, &(a, b, c)| acc.add(&phi(a, b).scale(c)));
+            p.nsd(blk, 0.0, format!("H2 decrease, {label}"))?;
+        }
+        // The cost is convex in the output matrix: its pair averages (weights w_r², 2w_r w_s).
         for &(r, q) in &list {
-            let k = if r == q { 1.0 } else { 2.0 };
-            let (l, b) =
-                if r == q { (lyap(r, r).plus_t(), bw(r)) } else { (lyap(r, q).plus_t().add(&lyap(q, r).plus_t()), bw(r).add(&bw(q))) };
-            let blk = Expr::block(&[vec![l.add(&x.scale(2.0 * k * delta)), b.clone()], vec![b.t(), Expr::identity(nw, -k)]]);
-            p.nsd(blk, 0.0, format!("H2 decrease ({r}, {q})"))?;
             let o = if r == q { out(r, r) } else { out(r, q).add(&out(q, r)).scale(0.5) };
             p.psd(Expr::block(&[vec![w.clone(), o.clone()], vec![o.t(), x.clone()]]), 0.0, format!("H2 cost ({r}, {q})"))?;
         }
@@ -304,16 +324,17 @@ fn state_feedback_problem(
         Err(wv)
     } else {
         let g = p.scalar_var();
-        for &(r, q) in &list {
-            let phi = |a: usize, b: usize| {
-                Expr::block(&[
-                    vec![lyap(a, b).plus_t().add(&x.scale(2.0 * delta)), bw(a), out(a, b).t()],
-                    vec![bw(a).t(), neg_gamma(g, nw), dzw(a).t()],
-                    vec![out(a, b), dzw(a), neg_gamma(g, nz)],
-                ])
-            };
-            let blk = if r == q { phi(r, r) } else { phi(r, q).add(&phi(q, r)) };
-            p.nsd(blk, 0.0, format!("H∞ ({r}, {q})"))?;
+        let phi = |a: usize, b: usize| {
+            Expr::block(&[
+                vec![lyap(a, b).plus_t().add(&x.scale(2.0 * delta)), bw(a), out(a, b).t()],
+                vec![bw(a).t(), neg_gamma(g, nw), dzw(a).t()],
+                vec![out(a, b), dzw(a), neg_gamma(g, nz)],
+            ])
+        };
+        let k = n + nw + nz;
+        for (label, terms) in pc.double_sum_terms(rn) {
+            let blk = terms.iter().fold(Expr::zeros(k, k), |acc, &(a, b, c)| acc.add(&phi(a, b).scale(c)));
+            p.nsd(blk, 0.0, format!("H∞, {label}"))?;
         }
         p.minimize_scalar(g, 1.0);
         Ok(g)
@@ -454,6 +475,7 @@ fn observer_loop_problem(
     nz_state: usize,
     s: &PerformanceSettings,
 ) -> Result<PerformanceDesign> {
+    s.pair_conditions().refuse_slack("H∞ loop analysis")?;
     let delta = default_rate_margin(0.0);
     // Balance Σ|A_cl| (as the invariant ellipsoid does) and scale the channels with it.
     let d = if s.scaling { crate::invariant::balancing(cl)? } else { vec![1.0; nz_state] };
@@ -474,9 +496,10 @@ fn observer_loop_problem(
             vec![cx, Expr::constant(dzw[k].as_ref()), neg_gamma(g, nz)],
         ])
     };
-    for (r, q) in pairs(rn, s.pairs) {
-        let blk = if r == q { phi(r * rn + r) } else { phi(r * rn + q).add(&phi(q * rn + r)) };
-        p.nsd(blk, 0.0, format!("H∞ loop ({r}, {q})"))?;
+    let k = nz_state + nw + nz;
+    for (label, terms) in s.pair_conditions().double_sum_terms(rn) {
+        let blk = terms.iter().fold(Expr::zeros(k, k), |acc, &(a, b, c)| acc.add(&phi(a * rn + b).scale(c)));
+        p.nsd(blk, 0.0, format!("H∞ loop, {label}"))?;
     }
     p.minimize_scalar(g, 1.0);
     let solution = solve(&p, &s.lmi)?;

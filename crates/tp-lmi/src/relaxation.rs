@@ -108,6 +108,41 @@ impl PairConditions {
     }
 }
 
+/// The terms (r, s, c_rs) of one block Σ c_rs Φ_rs of a relaxed double sum.
+pub(crate) type DoubleSumTerms = Vec<(usize, usize, f64)>;
+
+impl PairConditions {
+    /// The blocks that imply Σ_r Σ_s w_r w_s Φ_rs ⪯ 0 for every convex w, for any ordered-pair
+    /// matrix Φ_rs (the decay, H∞, H2 and invariance conditions alike): Φ_rr for every vertex,
+    /// and per pair block of the relaxation Φ_rs + Φ_sr (+ (2/(R−1)) Φ_rr for Tuan's), each
+    /// with its label. The slack relaxation needs its own variables and is built by
+    /// [`PairConditions::decay_conditions`] only: see [`PairConditions::refuse_slack`].
+    pub(crate) fn double_sum_terms(&self, vertices: usize) -> Vec<(String, DoubleSumTerms)> {
+        let mut out: Vec<_> = (0..vertices).map(|r| (format!("vertex {r}"), vec![(r, r, 1.0)])).collect();
+        for pb in self.blocks(vertices) {
+            let mut t = vec![(pb.r, pb.s, 1.0), (pb.s, pb.r, 1.0)];
+            if pb.diagonal_weight != 0.0 {
+                t.push((pb.r, pb.r, pb.diagonal_weight));
+            }
+            out.push((pb.label(), t));
+        }
+        out
+    }
+    /// An error for the slack relaxation in a design that offers plain and Tuan pairs only.
+    ///
+    /// # Errors
+    /// [`LmiError::InvalidSetting`] when the slack relaxation is asked for (with pairs on).
+    pub(crate) fn refuse_slack(&self, design: &str) -> crate::error::Result<()> {
+        if self.pairs && self.relaxation == Relaxation::Slack {
+            return Err(crate::error::LmiError::InvalidSetting {
+                name: "relaxation",
+                reason: format!("the {design} offers \"plain\" and \"tuan\" pairs, not \"slack\" (decay-rate designs only)"),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// The left-hand sides of a decay design's conditions, written once for every design that uses
 /// them (the theorems and the decay-rate search).
 pub(crate) struct DecayConditions {

@@ -17,8 +17,8 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import ShapeError
-from .lmi import _output_stack, _stack
-from .options import LmiStatus
+from .lmi import _output_stack, _relaxation, _stack
+from .options import LmiStatus, Relaxation
 
 
 @dataclass
@@ -72,7 +72,7 @@ def _channels(A, B, Bw, Cz, Dzu, Dzw):
 
 
 def _run(kind, A, B, C, *, Bw=None, Cz=None, Dzu=None, Dzw=None, Q=None, R=None, F=None, K=None, pairs=True,
-         scaling=True) -> PerformanceDesign:
+         relaxation=None, scaling=True) -> PerformanceDesign:
     A, B = _stack("A", A), _stack("B", B)
     Cs = _output_stack(C, A.shape[0], A.shape[1])
     if Q is not None or R is not None:
@@ -85,12 +85,13 @@ def _run(kind, A, B, C, *, Bw=None, Cz=None, Dzu=None, Dzw=None, Q=None, R=None,
         bw, cz, dzu, dzw = _channels(A, B, Bw, Cz, Dzu, Dzw)
         chans = dict(bw=bw, cz=cz, dzu=dzu, dzw=dzw, q=None, r=None)
     d = _tpkit.performance(A, B, Cs, kind=kind, **chans, f=None if F is None else _stack("F", F),
-                           k=None if K is None else _stack("K", K), pairs=bool(pairs), scaling_on=bool(scaling))
+                           k=None if K is None else _stack("K", K), pairs=bool(pairs),
+                           relaxation=_relaxation(relaxation), scaling_on=bool(scaling))
     return PerformanceDesign(kind=kind, status=LmiStatus(d.status), bound=d.bound, gains=d.gains, X=d.x,
                              solver_status=d.solver_status)
 
 
-def hinf_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+def hinf_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True, relaxation: Relaxation | None = None,
                         scaling: bool = True) -> PerformanceDesign:
     """H-infinity state feedback: the vertex gains minimising the L2 gain bound gamma from w to z.
 
@@ -108,6 +109,9 @@ def hinf_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bo
         The performance output z = Cz x + Dzu u + Dzw w. Default z = (x, u), Dzw = 0.
     pairs : bool
         Use the vertex-pair conditions (needed when B or the channels vary).
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: Tanaka-Wang's plain pairs (default) or Tuan et al.'s
+        (IEEE TFS 9(2), 2001), never more conservative.
     scaling : bool
         Solve in the equilibrated state scaling (gamma is invariant).
 
@@ -128,10 +132,10 @@ def hinf_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bo
     >>> round(d.bound, 3), round(float(d.gains[0, 0, 0]), 2)  # the optimum: 1/sqrt(2) at F = 1
     (0.707, 1.0)
     """
-    return _run("hinf", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, pairs=pairs, scaling=scaling)
+    return _run("hinf", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, pairs=pairs, relaxation=relaxation, scaling=scaling)
 
 
-def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs: bool = True,
+def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs: bool = True, relaxation: Relaxation | None = None,
                       scaling: bool = True) -> PerformanceDesign:
     """H2 (guaranteed quadratic cost) state feedback: minimise tr W (Boyd et al. 1994, Sec. 7.2).
 
@@ -151,6 +155,9 @@ def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs
         Cost matrices (Q >= 0, R > 0).
     pairs : bool
         Use the vertex-pair conditions.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: Tanaka-Wang's plain pairs (default) or Tuan et al.'s
+        (IEEE TFS 9(2), 2001), never more conservative.
     scaling : bool
         Solve in the equilibrated state scaling.
 
@@ -173,10 +180,10 @@ def h2_state_feedback(A, B, *, Bw=None, Cz=None, Dzu=None, Q=None, R=None, pairs
     >>> round(d.bound ** 2, 3), round(float(d.gains[0, 0, 0]), 3)  # LQR: sqrt(2) - 1 both (+ the rate margin)
     (0.414, 0.414)
     """
-    return _run("h2", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Q=Q, R=R, pairs=pairs, scaling=scaling)
+    return _run("h2", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Q=Q, R=R, pairs=pairs, relaxation=relaxation, scaling=scaling)
 
 
-def hinf_analysis(A, B, F, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+def hinf_analysis(A, B, F, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True, relaxation: Relaxation | None = None,
                   scaling: bool = True) -> PerformanceDesign:
     """The L2 gain bound gamma of given state-feedback gains F_r (u = -F(p) x).
 
@@ -190,6 +197,9 @@ def hinf_analysis(A, B, F, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool 
         The channels, as in :func:`hinf_state_feedback`.
     pairs : bool
         Use the vertex-pair conditions.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: Tanaka-Wang's plain pairs (default) or Tuan et al.'s
+        (IEEE TFS 9(2), 2001), never more conservative.
     scaling : bool
         Solve in the equilibrated state scaling.
 
@@ -202,10 +212,10 @@ def hinf_analysis(A, B, F, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool 
     ShapeError
         For gains or channels that do not fit.
     """
-    return _run("hinf_analysis", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, pairs=pairs, scaling=scaling)
+    return _run("hinf_analysis", A, B, None, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, pairs=pairs, relaxation=relaxation, scaling=scaling)
 
 
-def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True,
+def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None, pairs: bool = True, relaxation: Relaxation | None = None,
                        scaling: bool = True) -> PerformanceDesign:
     """The L2 gain bound gamma of an observer-based TP loop (paper eqs. 25-26) from w to z.
 
@@ -224,6 +234,9 @@ def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None,
         The channels, as in :func:`hinf_state_feedback` (z = (x, u) by default).
     pairs : bool
         Use the vertex-pair conditions.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: Tanaka-Wang's plain pairs (default) or Tuan et al.'s
+        (IEEE TFS 9(2), 2001), never more conservative.
     scaling : bool
         Solve in a balanced scaling of the loop.
 
@@ -240,11 +253,11 @@ def hinf_observer_loop(A, B, C, design, *, Bw=None, Cz=None, Dzu=None, Dzw=None,
     F, K = getattr(design, "controller_gains", None), getattr(design, "observer_gains", None)
     if F is None or K is None:
         raise ShapeError("the observer-based loop needs a design with controller and observer gains")
-    return _run("hinf_loop", A, B, C, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, K=K, pairs=pairs, scaling=scaling)
+    return _run("hinf_loop", A, B, C, Bw=Bw, Cz=Cz, Dzu=Dzu, Dzw=Dzw, F=F, K=K, pairs=pairs, relaxation=relaxation, scaling=scaling)
 
 
 def state_feedback_for_region(A, B, *, box, x0, decay_rate: float = 0.0, input_bound=None,
-                              pairs: bool = True) -> PerformanceDesign:
+                              pairs: bool = True, relaxation: Relaxation | None = None) -> PerformanceDesign:
     """State-feedback gains whose invariant ellipsoid inside Omega certifies the largest multiple
     t * x0 of an initial state (``tp_lmi::state_feedback_for_region``).
 
@@ -265,6 +278,9 @@ def state_feedback_for_region(A, B, *, box, x0, decay_rate: float = 0.0, input_b
         One bound per input.
     pairs : bool
         Use the vertex-pair conditions.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written: Tanaka-Wang's plain pairs (default) or Tuan et al.'s
+        (IEEE TFS 9(2), 2001), never more conservative.
 
     Returns
     -------
@@ -287,7 +303,7 @@ def state_feedback_for_region(A, B, *, box, x0, decay_rate: float = 0.0, input_b
     d = _tpkit.region_design(A, B, faces=[(int(i), float(lo), float(hi)) for i, lo, hi in box],
                              x0=[float(v) for v in np.ravel(x0)], decay_rate=float(decay_rate),
                              input_bound=None if input_bound is None else [float(v) for v in np.ravel(input_bound)],
-                             pairs=bool(pairs))
+                             pairs=bool(pairs), relaxation=_relaxation(relaxation))
     return PerformanceDesign(kind="region", status=LmiStatus(d.status), bound=d.bound, gains=d.gains, X=d.x,
                              solver_status=d.solver_status)
 
@@ -321,7 +337,8 @@ class InvariantEllipsoid:
         return self.status.is_feasible
 
 
-def state_feedback_ellipsoid(A, B, F, *, box, x0, decay_rate: float = 0.0, input_bound=None) -> InvariantEllipsoid:
+def state_feedback_ellipsoid(A, B, F, *, box, x0, decay_rate: float = 0.0, input_bound=None,
+                             relaxation: Relaxation | None = None) -> InvariantEllipsoid:
     """The largest invariant ellipsoid of the loop u = -F(p) x inside Omega's state faces,
     enlarged towards x0 (``tp_lmi::state_feedback_ellipsoid``; Boyd et al. 1994, Sec. 5.2).
 
@@ -343,6 +360,8 @@ def state_feedback_ellipsoid(A, B, F, *, box, x0, decay_rate: float = 0.0, input
         The decay rate V must have on E.
     input_bound : sequence of float, optional
         One bound per input.
+    relaxation : {None, "plain", "tuan"}
+        How the pair conditions are written (Tuan et al. 2001: never more conservative).
 
     Returns
     -------
@@ -363,7 +382,8 @@ def state_feedback_ellipsoid(A, B, F, *, box, x0, decay_rate: float = 0.0, input
     A, B, F = _stack("A", A), _stack("B", B), _stack("F", F)
     st, X, scale, ref = _tpkit.state_feedback_ellipsoid(
         A, B, F, faces=[(int(i), float(lo), float(hi)) for i, lo, hi in box], x0=[float(v) for v in np.ravel(x0)],
-        decay_rate=float(decay_rate), input_bound=None if input_bound is None else [float(v) for v in np.ravel(input_bound)])
+        decay_rate=float(decay_rate), input_bound=None if input_bound is None else [float(v) for v in np.ravel(input_bound)],
+        relaxation=_relaxation(relaxation))
     return InvariantEllipsoid(status=LmiStatus(st), X=X, scale=scale, reference_scale=ref)
 
 

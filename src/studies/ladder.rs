@@ -176,12 +176,13 @@ fn quadratic(sys: &PolytopicSystem, relaxation: Relaxation, tol: f64) -> Result<
 fn dependent(sys: &PolytopicSystem, cvx: &TpModel, modes: &[usize], rates: [f64; 4], tol: f64, note: String) -> Result<Rung> {
     let t = Instant::now();
     let dep: LyapunovDependence = cvx.weight_rates(modes, &rates)?.into();
+    let phi_max = dep.rate_bounds.iter().copied().fold(0.0, f64::max);
     let search = ParameterDependentSearch { tol, max_rate: 50.0, ..Default::default() };
     let found = max_parameter_dependent_rate(sys, &dep, &ParameterDependentSettings::default(), &search)?;
     let mu = found.design.as_ref().and_then(|d| d.parameter_dependent.as_ref()).map(|p| p.finsler);
     let note = match mu {
-        Some(mu) => format!("{note}; μ = {mu:.3e} s"),
-        None => note,
+        Some(mu) => format!("{note}; max φ_l = {phi_max:.4} 1/s; μ = {mu:.3e} s"),
+        None => format!("{note}; max φ_l = {phi_max:.4} 1/s"),
     };
     Ok(Rung { rate: found.rate, solves: found.solves, seconds: t.elapsed().as_secs_f64(), note: Some(note) })
 }

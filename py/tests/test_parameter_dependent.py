@@ -18,7 +18,7 @@ def polytope(seed, R=3, n=2):
 
 
 def cvx_feasible(A, B, alpha, mu, assignment, phi, tol=None):
-    """The conditions of tp_lmi::parameter_dependent: P_l >= I, G + G' >= I, P_l + X >= 0,
+    """The conditions of tp_lmi::parameter_dependent: P_l >= I, G + G' >= I, P_l + X >= 0 (phi_l > 0),
     Upsilon_ii <= 0 and Upsilon_ij + Upsilon_ji <= 0 (i < j), with
     Upsilon_ij = [P_phi + 2 alpha P_(j) + N + N', P_(j) - G + mu N'; ., -mu (G + G')],
     N = A_i G - B_i K_j, P_phi = sum_l phi_l (P_l + X)."""
@@ -38,7 +38,9 @@ def cvx_feasible(A, B, alpha, mu, assignment, phi, tol=None):
 
     cons = [sym(G + G.T) - np.eye(n) >> 0]
     for l in range(L):
-        cons += [P[l] - np.eye(n) >> 0, P[l] + X >> 0]
+        cons.append(P[l] - np.eye(n) >> 0)
+        if phi[l] > 0:
+            cons.append(P[l] + X >> 0)
     for i in range(R):
         cons.append(sym(ups(i, i)) << 0)
         for j in range(i + 1, R):

@@ -17,7 +17,7 @@
 //! (valid for any X̃ with P̃_l + X̃ ⪰ 0, since Σ_l ẇ̄_l = 0), it is implied by
 //!
 //! ```text
-//! P̃_l ≻ 0,   P̃_l + X̃ ⪰ 0,   Σ_i Σ_j w_i w_j Υ_ij ⪯ 0,   P̃_φ = Σ_l φ_l (P̃_l + X̃),
+//! P̃_l ≻ 0,   P̃_l + X̃ ⪰ 0 (φ_l > 0),   Σ_i Σ_j w_i w_j Υ_ij ⪯ 0,   P̃_φ = Σ_l φ_l (P̃_l + X̃),
 //! Υ_ij = [ P̃_φ + 2α P̃_(j) + N_ij + N_ijᵀ     P̃_(j) − G + μ N_ijᵀ ]      N_ij = A_i G − B_i K̃_j,
 //!        [ P̃_(j) − Gᵀ + μ N_ij            −μ (G + Gᵀ)          ]      P̃_(j) = P̃_π(j),
 //! ```
@@ -114,8 +114,8 @@ pub struct ParameterDependentSettings {
     pub decay_rate: f64,
     /// The rate margin δ: the LMIs are solved at α + δ. `None` = [`default_rate_margin`].
     pub rate_margin: Option<f64>,
-    /// μ > 0, the Finsler multiplier's scale, s (in the scaled coordinates' time, which is the
-    /// same time). Default 0.01.
+    /// μ > 0, the Finsler multiplier's scale, s (a state scaling leaves it unchanged). Default
+    /// 0.01.
     pub finsler: f64,
     /// Impose the pair conditions (default true).
     pub pairs: bool,
@@ -233,7 +233,8 @@ fn symmetric(m: MatRef<'_, f64>) -> Mat<f64> {
 
 /// The largest α for which the matrices `v` satisfy every block of the relaxed conditions
 /// (computed exactly, by a Schur complement and a generalised eigenvalue per block), with X̃
-/// first raised by the smallest multiple of I that makes every P̃_l + X̃ ⪰ 0 hold exactly. −∞
+/// first raised by the smallest multiple of I that makes P̃_l + X̃ ⪰ 0 hold exactly for every
+/// weight that can move (φ_l > 0; the others have ẇ̄_l = 0 and need no such condition). −∞
 /// when a P̃_l is not positive definite, G + Gᵀ is not, or a count is off.
 pub fn certified_parameter_dependent_rate(
     sys: &PolytopicSystem,
@@ -250,10 +251,10 @@ pub fn certified_parameter_dependent_rate(
     if ps.iter().any(|p| p.llt(Side::Lower).is_err()) {
         return f64::NEG_INFINITY;
     }
-    // The smallest shift of X̃ that makes every P̃_l + X̃ ⪰ 0 exactly.
+    // The smallest shift of X̃ that makes P̃_l + X̃ ⪰ 0 exactly for every l with φ_l > 0.
     let xs = symmetric(v.x.as_ref());
     let mut shift = 0.0f64;
-    for p in &ps {
+    for (p, _) in ps.iter().zip(&dep.rate_bounds).filter(|(_, phi)| **phi > 0.0) {
         match (p + &xs).self_adjoint_eigenvalues(Side::Lower) {
             Ok(ev) => shift = shift.max(-ev[0]),
             Err(_) => return f64::NEG_INFINITY,
@@ -343,13 +344,12 @@ pub fn parameter_dependent_state_feedback(
     let k: Vec<Expr> = kv.iter().map(|v| Expr::mat(*v)).collect();
     let mut pphi = Expr::zeros(n, n);
     if let Some(xv) = xv {
+        // Only the weights that can move need P̃_l + X̃ ⪰ 0 (ẇ̄_l = 0 where φ_l = 0).
         let x = Expr::sym(xv);
-        for (l, &phi) in dep.rate_bounds.iter().enumerate() {
+        for (l, &phi) in dep.rate_bounds.iter().enumerate().filter(|(_, phi)| **phi > 0.0) {
             let sum = p[l].add(&x);
             prob.psd(sum.clone(), 0.0, format!("P̃_{l} + X̃ ⪰ 0"))?;
-            if phi > 0.0 {
-                pphi = pphi.add(&sum.scale(phi));
-            }
+            pphi = pphi.add(&sum.scale(phi));
         }
     }
     for (l, pl) in p.iter().enumerate() {

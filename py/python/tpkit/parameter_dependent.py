@@ -153,7 +153,7 @@ def lyapunov_dependence(model, parameter_rates: Sequence[float], *, modes: Seque
     return LyapunovDependence(np.asarray(assignment, dtype=int), np.asarray(bounds, dtype=float), tuple(got))
 
 
-def _dependence(dependence, vertices: int) -> dict:
+def _dependence(dependence) -> dict:
     if not isinstance(dependence, LyapunovDependence):
         raise InvalidInputError(f"dependence must be a tpkit.LyapunovDependence, got {type(dependence).__name__}")
     return dependence._native()
@@ -204,7 +204,7 @@ def parameter_dependent_state_feedback(A, B, decay_rate: float, *, dependence: L
     """
     A, B = _stack("A", A), _stack("B", B)
     C = _output_stack(None, A.shape[0], A.shape[1])
-    d = _tpkit.parameter_dependent(A, B, C, float(decay_rate), **_dependence(dependence, A.shape[0]), finsler=float(finsler),
+    d = _tpkit.parameter_dependent(A, B, C, float(decay_rate), **_dependence(dependence), finsler=float(finsler),
                                    pairs=bool(pairs), relaxation=_relaxation(relaxation), scaling_on=bool(scaling))
     return _synthesis(d, A, B, C, bool(pairs), model)
 
@@ -281,7 +281,7 @@ def max_parameter_dependent_rate(A, B, *, dependence: LyapunovDependence,
     """
     A, B = _stack("A", A), _stack("B", B)
     C = _output_stack(None, A.shape[0], A.shape[1])
-    rep, ctrl = _tpkit.parameter_dependent_search(A, B, C, **_dependence(dependence, A.shape[0]),
+    rep, ctrl = _tpkit.parameter_dependent_search(A, B, C, **_dependence(dependence),
                                                   finsler=[float(m) for m in finsler], refine=bool(refine), tol=float(tol),
                                                   max_rate=float(max_rate), pairs=bool(pairs), relaxation=_relaxation(relaxation),
                                                   scaling_on=bool(scaling))

@@ -147,6 +147,7 @@ fn ladder_command_prints_the_table_and_writes_its_report() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("plain") && stdout.contains("refused") && stdout.contains("Pole-region designs"), "{stdout}");
+    assert!(stdout.contains("On the slice U = 20 m/s"), "{stdout}");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("ladder.json")).unwrap()).unwrap();
     let rows = report["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 1);

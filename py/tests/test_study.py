@@ -66,6 +66,9 @@ def test_the_conservatism_ladder_reports_every_rung():
     # 24 vertices x 4 states: the slack block would be 96 x 96, refused with the reason.
     assert row["slack"]["rate"] is None and "96" in row["slack"]["note"]
     assert row["pdlf_speed"] is None and row["pdlf_frozen"] is None
+    # On the U = 20 slice (8 vertices) the slack relaxation runs and is never below the plain pairs.
+    plain8, tuan8, slack8 = row["slice"]
+    assert row["slice_vertices"] == 8 and slack8["rate"] >= plain8["rate"] - 2e-3 and tuan8["rate"] >= plain8["rate"] - 2e-3
     (cand,) = [c for c in row["pole_candidates"] if c["objective"] == "MinInputBound"]
     assert cand["max_speed"] == 200.0 and len(row["pole_candidates"]) == 2
     with pytest.raises(tpkit.InvalidInputError, match="unknown ladder setting"):

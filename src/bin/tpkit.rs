@@ -302,6 +302,12 @@ fn ladder(s: &tpkit::studies::ladder::LadderSettings, out: &std::path::Path) -> 
         );
     }
     println!("* a bound for slowly varying pitch, not a guarantee; slack is refused when its R·n × R·n block exceeds 48.");
+    println!("\nOn the slice U = {} m/s (U held constant, as in the simulation):", s.slice_speed);
+    println!("{:<6} {:>4} {:>18} {:>18} {:>18}", "hull", "R", "plain", "tuan", "slack");
+    for r in &rep.rows {
+        let [p, t, k] = &r.slice;
+        println!("{:<6} {:>4} {:>18} {:>18} {:>18}", r.hull.to_string(), r.slice_vertices, rung(Some(p)), rung(Some(t)), rung(Some(k)));
+    }
     println!(
         "\nPole-region designs (Theorem 1 at {} 1/s, true-state scheduling), the fastest settling with max|u| < {}:",
         s.pole_decay_rate, s.peak_limit

@@ -6,7 +6,9 @@
 //!
 //! 1. the largest verified state-feedback decay rate with one common quadratic Lyapunov
 //!    function and plain pairs (Tanaka & Wang), with Tuan et al.'s pairs, and with Liu & Zhang's
-//!    slack matrices (refused, with the reason, when its R·n × R·n block is too large);
+//!    slack matrices (refused, with the reason, when its R·n × R·n block is too large — it is on
+//!    the wing's 24 vertices — so the three are also compared on the slice at the simulation's
+//!    airspeed, U held constant: 8 vertices, a 32 × 32 slack block);
 //! 2. with parameter-dependent Lyapunov functions ([`tp_lmi::parameter_dependent`]): depending
 //!    on the airspeed mode, whose rate is zero in every run (a guarantee at no cost); on the
 //!    airspeed and pitch modes with |α̇| ≤ the pitch rate's bound of Ω (2.5 rad/s: a regional
@@ -57,6 +59,9 @@ pub struct LadderSettings {
     pub pole_regions: Vec<(Option<f64>, Option<f64>)>,
     /// The control peak a pole-region design must stay below. Default 52 (the paper's).
     pub peak_limit: f64,
+    /// The airspeed of the slice on which plain, Tuan and slack pairs are also compared, m/s.
+    /// Default 20 (the simulation's).
+    pub slice_speed: f64,
 }
 
 impl Default for LadderSettings {
@@ -76,6 +81,7 @@ impl Default for LadderSettings {
             pole_decay_rate: 2.4,
             pole_regions,
             peak_limit: 52.0,
+            slice_speed: 20.0,
         }
     }
 }
@@ -144,6 +150,10 @@ pub struct LadderRow {
     pub pdlf_pitch: Option<Rung>,
     /// Of the airspeed and pitch modes with the pitch frozen: not a guarantee for moving pitch.
     pub pdlf_frozen: Option<Rung>,
+    /// Vertex systems of the slice at `slice_speed`.
+    pub slice_vertices: usize,
+    /// On that slice: plain, Tuan and slack pairs.
+    pub slice: [Rung; 3],
     /// Every pole-region design tried.
     pub pole_candidates: Vec<PoleCandidate>,
     /// The index of the fastest-settling candidate below the peak limit.
@@ -259,6 +269,14 @@ pub fn run_ladder(s: &LadderSettings, progress: &mut dyn FnMut(&str, &str)) -> R
         let plain = quadratic(&sys, Relaxation::Plain, s.tol)?;
         let tuan = quadratic(&sys, Relaxation::Tuan, s.tol)?;
         let slack = quadratic(&sys, Relaxation::Slack, s.tol)?;
+        let (sliced, _) = cvx.frozen(0, s.slice_speed)?;
+        let slice_sys = PolytopicSystem::from_tp(&sliced, 4, 1, Some(&output_matrix()))?;
+        progress(&name, &format!("the U = {} m/s slice: plain, Tuan, slack", s.slice_speed));
+        let slice = [
+            quadratic(&slice_sys, Relaxation::Plain, s.tol)?,
+            quadratic(&slice_sys, Relaxation::Tuan, s.tol)?,
+            quadratic(&slice_sys, Relaxation::Slack, s.tol)?,
+        ];
         let (mut pdlf_speed, mut pdlf_pitch, mut pdlf_frozen) = (None, None, None);
         if s.parameter_dependent {
             progress(&name, "parameter-dependent Lyapunov functions");
@@ -303,6 +321,8 @@ pub fn run_ladder(s: &LadderSettings, progress: &mut dyn FnMut(&str, &str)) -> R
             pdlf_speed,
             pdlf_pitch,
             pdlf_frozen,
+            slice_vertices: sliced.vertex_count(),
+            slice,
             pole_candidates,
             pole_best,
         });

@@ -53,7 +53,8 @@ def conservatism_ladder(*, grid_points: int = 102, hulls=("cno", "snnn", "irno",
     """The conservatism ladder on the wing, per hull.
 
     The largest verified controller decay rate with one common quadratic Lyapunov function and
-    plain, Tuan and slack pairs (slack refused, with the reason, when its block is too large),
+    plain, Tuan and slack pairs (slack refused, with the reason, when its block is too large; the
+    three also on the slice at ``slice_speed``, U held constant, where slack runs),
     with parameter-dependent Lyapunov functions of the airspeed mode (rate 0), of the airspeed
     and pitch modes with ``|d alpha/dt| <= pitch_rate_bound``, and with the pitch frozen (a
     bound, not a guarantee for a moving pitch); then a sweep of pole-region Theorem 1 designs
@@ -72,14 +73,15 @@ def conservatism_ladder(*, grid_points: int = 102, hulls=("cno", "snnn", "irno",
         The pitch-rate bound of the pitch-dependent Lyapunov function, rad/s.
     **settings
         Other settings by their Rust names: ``tol``, ``pole_decay_rate``, ``pole_regions``
-        (a list of ``(max_speed, min_damping)``, either None), ``peak_limit``.
+        (a list of ``(max_speed, min_damping)``, either None), ``peak_limit``, ``slice_speed``.
 
     Returns
     -------
     dict
         The report, as the CLI writes it to ``ladder.json``: ``rows`` per hull with ``plain``,
         ``tuan``, ``slack``, ``pdlf_speed``, ``pdlf_pitch``, ``pdlf_frozen`` (each ``rate``,
-        ``solves``, ``seconds``, ``note``), ``pole_candidates`` and ``pole_best``.
+        ``solves``, ``seconds``, ``note``), ``slice`` (plain, Tuan, slack on the slice),
+        ``pole_candidates`` and ``pole_best``.
 
     Raises
     ------

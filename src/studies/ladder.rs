@@ -48,14 +48,16 @@ pub struct LadderSettings {
     /// Tolerance of every rate search, s⁻¹ (relative to max(1, rate) for the
     /// parameter-dependent ones). Default 10⁻³.
     pub tol: f64,
-    /// Include the parameter-dependent Lyapunov functions (the slowest rows: 20–60 s each).
+    /// Include the parameter-dependent Lyapunov functions (the slowest rungs: 20–190 s each on
+    /// the wing).
     /// Default true.
     pub parameter_dependent: bool,
     /// The controller decay rate of the pole-region designs, s⁻¹. Default 2.4 (just below the
     /// common quadratic function's ceiling on the wing, about 2.49).
     pub pole_decay_rate: f64,
     /// The pole regions tried: (max speed h, min damping ζ). Default h ∈ {100, 200, 400} ×
-    /// ζ ∈ {none, 0.1} (on the wing, h ≤ 60 is infeasible at the rate 2 with one common X).
+    /// ζ ∈ {none, 0.1}: with one common X, much smaller speed bounds leave the wing no design
+    /// near its decay ceiling.
     pub pole_regions: Vec<(Option<f64>, Option<f64>)>,
     /// The control peak a pole-region design must stay below. Default 52 (the paper's).
     pub peak_limit: f64,

@@ -68,7 +68,7 @@ def conservatism_ladder(*, grid_points: int = 102, hulls=("cno", "snnn", "irno",
     hulls : sequence of str
         The hulls compared.
     parameter_dependent : bool
-        Include the parameter-dependent rungs (20-60 s each on the wing).
+        Include the parameter-dependent rungs (20-190 s each on the wing).
     pitch_rate_bound : float
         The pitch-rate bound of the pitch-dependent Lyapunov function, rad/s.
     **settings

@@ -12,6 +12,7 @@ pub use tp_lmi as lmi;
 pub use tp_sim as sim;
 
 pub mod error;
+pub mod hull_choice;
 pub mod io;
 pub mod studies;
 pub use studies::wing as study;

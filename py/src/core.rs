@@ -20,10 +20,10 @@ pub struct PyHullDiagnostics(pub HullDiagnostics);
 
 #[pymethods]
 impl PyHullDiagnostics {
-    /// The hull kind (its option name, e.g. "cno").
+    /// The hull kind (its option name, e.g. "cno"; "polygon-k" for a k-gon).
     #[getter]
-    fn kind(&self) -> &'static str {
-        self.0.kind.name()
+    fn kind(&self) -> String {
+        kind_name(&self.0.kind)
     }
     /// Number of vertices (columns of W).
     #[getter]
@@ -84,6 +84,33 @@ impl PyHullDiagnostics {
     #[getter]
     fn off_grid_error(&self) -> Option<f64> {
         self.0.off_grid_error
+    }
+    /// The optimised objective: CNO's norm of the -ln column maxima (0 = normal), MVS's volume.
+    #[getter]
+    fn objective(&self) -> Option<f64> {
+        self.0.objective
+    }
+    /// The local optima over the CNO/MVS starts.
+    #[getter]
+    fn spread(&self) -> Option<PyStartSpread> {
+        self.0.spread.clone().map(|s| PyStartSpread {
+            starts: s.starts,
+            best: s.best,
+            median: s.median,
+            worst: s.worst,
+            near_best: s.near_best,
+            budget_exhausted: s.budget_exhausted,
+        })
+    }
+    /// Range of the vertex systems over the range of the sampled systems along this mode.
+    #[getter]
+    fn vertex_spread(&self) -> Option<f64> {
+        self.0.vertex_spread
+    }
+    /// What a user may want to act on, one sentence each.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.0.warnings.iter().map(ToString::to_string).collect()
     }
     fn __repr__(&self) -> String {
         let d = &self.0;
@@ -220,6 +247,109 @@ impl PyTransformReport {
             self.mask(),
             self.error_bound()
         )
+    }
+}
+
+/// The option name of a hull kind ("polygon-k" for a k-gon).
+fn kind_name(kind: &HullKind) -> String {
+    match kind {
+        HullKind::Polygon(k) => format!("polygon-{k}"),
+        k => k.name().to_string(),
+    }
+}
+
+/// The objective values at the local optima of a CNO/MVS multistart.
+#[pyclass(name = "StartSpread", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyStartSpread {
+    /// Starts in all.
+    pub starts: usize,
+    /// Best value (the result's).
+    pub best: f64,
+    /// Median over the starts.
+    pub median: f64,
+    /// Worst finite value.
+    pub worst: f64,
+    /// Starts within 1 % of the best.
+    pub near_best: usize,
+    /// Local runs that ran out of evaluations.
+    pub budget_exhausted: usize,
+}
+
+#[pymethods]
+impl PyStartSpread {
+    fn __repr__(&self) -> String {
+        format!("StartSpread(starts={}, best={:.6e}, median={:.6e}, near_best={})", self.starts, self.best, self.median, self.near_best)
+    }
+}
+
+/// One scored combination of per-mode hulls of `hull(..., "auto")`.
+#[pyclass(name = "HullCandidate", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyHullCandidate {
+    /// The option of every mode, e.g. "cno (seed 1)", "polygon-5".
+    pub modes: Vec<String>,
+    /// Vertex systems of the convex model.
+    pub vertices: usize,
+    /// The objective (None: no value, e.g. an infeasible LMI).
+    pub value: Option<f64>,
+    /// "uniform" or "mode n".
+    pub stage: String,
+}
+
+#[pymethods]
+impl PyHullCandidate {
+    fn __repr__(&self) -> String {
+        format!("HullCandidate(modes={:?}, vertices={}, value={:?}, stage={:?})", self.modes, self.vertices, self.value, self.stage)
+    }
+}
+
+/// The gridded decay-rate bound along one mode: no hull of any kind certifies more.
+#[pyclass(name = "DecayBound", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyDecayBound {
+    /// The mode whose every grid point was used.
+    pub mode: usize,
+    /// Frozen systems in the bound.
+    pub points: usize,
+    /// The largest rate verified on them (None: not even 0).
+    pub rate: Option<f64>,
+    /// The first rate refused (the bound lies in [rate, refused]).
+    pub refused: Option<f64>,
+    /// Solves used.
+    pub solves: usize,
+}
+
+#[pymethods]
+impl PyDecayBound {
+    fn __repr__(&self) -> String {
+        format!("DecayBound(mode={}, points={}, rate={:?}, refused={:?})", self.mode, self.points, self.rate, self.refused)
+    }
+}
+
+/// What `hull(..., "auto")` chose, with every candidate scored.
+#[pyclass(name = "HullChoice", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyHullChoice {
+    /// The chosen option per mode.
+    pub modes: Vec<String>,
+    /// Its objective value.
+    pub value: f64,
+    /// Every candidate, in the order scored.
+    pub candidates: Vec<Py<PyHullCandidate>>,
+    /// (mode, option, reason) of the options a hull refused.
+    pub refused: Vec<(usize, String, String)>,
+    /// The gridded decay-rate bounds (decay-rate objective, modes of affine dimension >= 2).
+    pub bounds: Vec<Py<PyDecayBound>>,
+}
+
+#[pymethods]
+impl PyHullChoice {
+    fn __repr__(&self) -> String {
+        format!("HullChoice(modes={:?}, value={:.6e}, candidates={})", self.modes, self.value, self.candidates.len())
+    }
+}
+
+fn option_label(o: &tpkit::core::hull::ModeOption) -> String {
+    match o.seed {
+        Some(s) => format!("{} (seed {s})", kind_name(&o.kind)),
+        None => kind_name(&o.kind),
     }
 }
 
@@ -375,8 +505,96 @@ impl PyTpModel {
             .map(|k| option::<HullKind>(py, k).map(|kind| HullSettings { kind, seed, ..Default::default() }))
             .collect::<PyResult<Vec<_>>>()?;
         let (tp, diags) = native(py, || convex_hull(&self.tp, &settings).map_err(tpkit::Error::from))?;
-        let names = diags.iter().map(|d| d.kind.name().to_string()).collect();
+        let names = diags.iter().map(|d| kind_name(&d.kind)).collect();
         Ok(PyTpModel { tp, model: self.model.clone(), report: self.report.clone(), hull: Some(diags), hull_kinds: Some(names) })
+    }
+    /// The hull of every mode chosen by an objective (larger is better): the largest verified
+    /// state-feedback decay rate of the vertex systems (needs `states`, `inputs`), or
+    /// `objective(native_model) -> float | None`. Returns (model, choice).
+    #[pyo3(signature = (*, states=None, inputs=None, objective=None, kinds=None, seeds=vec![0, 1, 2], polygon_vertices=vec![4, 5, 6], passes=2, bounds=true, tol=1e-3, max_rate=1e3))]
+    #[allow(clippy::too_many_arguments)]
+    fn auto_hull(
+        &self,
+        py: Python<'_>,
+        states: Option<usize>,
+        inputs: Option<usize>,
+        objective: Option<Py<PyAny>>,
+        kinds: Option<Vec<String>>,
+        seeds: Vec<u64>,
+        polygon_vertices: Vec<usize>,
+        passes: usize,
+        bounds: bool,
+        tol: f64,
+        max_rate: f64,
+    ) -> PyResult<(PyTpModel, PyHullChoice)> {
+        use std::sync::Mutex;
+        use tpkit::core::hull::HullChoiceSettings;
+        use tpkit::hull_choice::{HullObjective, auto_hull};
+        let mut settings = HullChoiceSettings { seeds, polygon_vertices, passes, ..Default::default() };
+        if let Some(k) = kinds {
+            settings.kinds = k.iter().map(|k| option::<HullKind>(py, k)).collect::<PyResult<_>>()?;
+        }
+        let raised: Mutex<Option<PyErr>> = Mutex::new(None);
+        let auto = match objective {
+            Some(f) => {
+                let mut call = |m: &TpModel| -> tpkit::Result<Option<f64>> {
+                    Python::attach(|py| {
+                        let out = f.call1(py, (PyTpModel::new(m.clone()),)).and_then(|v| v.extract::<Option<f64>>(py));
+                        out.map_err(|e| {
+                            *raised.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                            tpkit::Error::Settings("the hull objective raised an exception".into())
+                        })
+                    })
+                };
+                let r = native(py, || auto_hull(&self.tp, &mut HullObjective::Custom(&mut call), &settings, false));
+                if let Some(e) = raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
+                    return Err(e);
+                }
+                r?
+            }
+            None => {
+                let (Some(n), Some(m)) = (states, inputs) else {
+                    return Err(tpkit_error(
+                        py,
+                        "InvalidInputError",
+                        "the decay-rate objective needs n_states and n_inputs (or give objective=)",
+                    ));
+                };
+                let mut d = tpkit::lmi::DecayObjective::new(n, m);
+                d.search = tpkit::lmi::DecaySearchSettings { tol, max_rate, ..Default::default() };
+                native(py, || auto_hull(&self.tp, &mut HullObjective::DecayRate(Box::new(d)), &settings, bounds))?
+            }
+        };
+        let c = &auto.choice;
+        let candidates = c
+            .candidates
+            .iter()
+            .map(|k| {
+                let modes = k.modes.iter().map(option_label).collect();
+                Py::new(py, PyHullCandidate { modes, vertices: k.vertices, value: k.value, stage: k.stage.clone() })
+            })
+            .collect::<PyResult<_>>()?;
+        let bounds = auto
+            .bounds
+            .iter()
+            .map(|b| Py::new(py, PyDecayBound { mode: b.mode, points: b.points, rate: b.rate, refused: b.refused, solves: b.solves }))
+            .collect::<PyResult<_>>()?;
+        let choice = PyHullChoice {
+            modes: c.modes.iter().map(option_label).collect(),
+            value: c.value,
+            candidates,
+            refused: c.refused.iter().map(|r| (r.mode, option_label(&r.option), r.reason.clone())).collect(),
+            bounds,
+        };
+        let names = c.diagnostics.iter().map(|d| kind_name(&d.kind)).collect();
+        let tp = PyTpModel {
+            tp: c.model.clone(),
+            model: self.model.clone(),
+            report: self.report.clone(),
+            hull: Some(c.diagnostics.clone()),
+            hull_kinds: Some(names),
+        };
+        Ok((tp, choice))
     }
     /// Max and mean error against the original model on seeded random points.
     #[pyo3(signature = (points=200, seed=1))]

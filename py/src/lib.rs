@@ -21,6 +21,10 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<core::PyTransformReport>()?;
     m.add_class::<core::PyAccuracyReport>()?;
     m.add_class::<core::PyHullDiagnostics>()?;
+    m.add_class::<core::PyStartSpread>()?;
+    m.add_class::<core::PyHullCandidate>()?;
+    m.add_class::<core::PyDecayBound>()?;
+    m.add_class::<core::PyHullChoice>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<lmi::PyDesignPart>()?;
     m.add_class::<lmi::PyVerification>()?;

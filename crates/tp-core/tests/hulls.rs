@@ -285,7 +285,7 @@ fn errors_carry_their_final_fields_and_settings_are_validated() {
     // Settings out of range are refused by name.
     for (bad, name) in [
         (HullSettings { max_evals: 0, ..Default::default() }, "max_evals"),
-        (HullSettings { nm_step: f64::NAN, ..Default::default() }, "nm_step"),
+        (HullSettings { ftol: f64::NAN, ..Default::default() }, "ftol"),
         (HullSettings { newton_tol: 2.0, ..Default::default() }, "newton_tol"),
         (HullSettings { cno_norm: -1.0, ..Default::default() }, "cno_norm"),
     ] {
@@ -293,5 +293,60 @@ fn errors_carry_their_final_fields_and_settings_are_validated() {
             Err(CoreError::InvalidSetting { name: n, .. }) => assert_eq!(n, name),
             other => panic!("{name}: {other:?}"),
         }
+    }
+}
+
+/// Seeded random weighting matrices as a HOSVD leaves them: [1, f₁ … f_{r−1}] orthonormalised,
+/// the fⱼ smooth random curves of t ∈ [0, 1] (`curve`) or a Gaussian point cloud.
+fn random_weights(rng: &mut tp_core::rng::SplitMix64, m: usize, r: usize, curve: bool) -> Mat<f64> {
+    let coeffs: Vec<f64> = (0..r * 8).map(|_| rng.normal()).collect();
+    let cloud: Vec<f64> = (0..m * r).map(|_| rng.normal()).collect();
+    Mat::from_fn(m, r, |i, j| {
+        if j == 0 {
+            return 1.0;
+        }
+        if !curve {
+            return cloud[i * r + j];
+        }
+        let t = i as f64 / (m - 1) as f64;
+        (0..4).map(|l| coeffs[j * 8 + 2 * l] * ((l + 1) as f64 * t + coeffs[j * 8 + 2 * l + 1]).sin()).sum()
+    })
+    .qr()
+    .compute_thin_Q()
+}
+
+/// Issue 19's seed robustness at fast sizes (the full sizes: `cargo bench --bench
+/// hull_robustness`): on 20 seeded random weight sets (r = 3–5, M = 50–120, curves and clouds), the
+/// default seed's CNO objective and MVS volume are within 1 % of the best of 8 seeds in at least
+/// 95 % of the cases; and every result reports its objective, its spread over the starts and
+/// vertices within the extent limit. (With the Nelder–Mead multistart this replaced, seed 0 was
+/// 2–5 % off the best seed on the TORA's rank-5 mode: `cargo run --release --example hull_seeds`.)
+#[test]
+fn cno_and_mvs_defaults_are_within_one_percent_of_the_best_seed() {
+    let mut rng = tp_core::rng::SplitMix64::new(19);
+    let sets: Vec<Mat<f64>> = (0..20).map(|c| random_weights(&mut rng, 50 + 7 * c, 3 + c % 3, c % 2 == 0)).collect();
+    for kind in [HullKind::Cno, HullKind::Mvs] {
+        let value = |u: &Mat<f64>, seed| {
+            let h = hull(u.as_ref(), &HullSettings { kind: kind.clone(), seed, ..Default::default() }).unwrap();
+            let d = &h.diagnostics;
+            let spread = d.spread.as_ref().expect("an optimised hull reports the spread over its starts");
+            assert_eq!(d.objective, Some(if kind == HullKind::Mvs { d.volume.unwrap() } else { spread.best }));
+            assert!(spread.near_best >= 1 && spread.starts >= 30 && spread.best <= spread.median && spread.median <= spread.worst);
+            // Recomputed from the weights: CNO's ‖(−ln maxᵢ)ᵢ‖₄ is the reported objective.
+            if kind == HullKind::Cno {
+                let direct = d.column_max.iter().map(|m| (-m.ln()).powi(4)).sum::<f64>().powf(0.25);
+                assert!((direct - spread.best).abs() <= 1e-9 * (1.0 + direct), "{direct} vs {}", spread.best);
+            }
+            d.objective.unwrap()
+        };
+        let within = sets
+            .iter()
+            .filter(|u| {
+                let default = value(u, 0);
+                let best = (1..8).map(|s| value(u, s)).fold(default, f64::min);
+                default <= 1.01 * best + 1e-12
+            })
+            .count();
+        assert!(within >= 19, "{kind}: the default is within 1 % of the best of 8 seeds in only {within} of 20 cases");
     }
 }

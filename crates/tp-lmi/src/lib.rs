@@ -13,7 +13,8 @@
 //! margin with few solves ([`search`]). Their pair conditions can be relaxed ([`relaxation`]:
 //! Tuan et al. 2001) and their poles confined to LMI regions ([`pole_region`]: Chilali & Gahinet
 //! 1996). Beyond the decay rate: H∞ and H2 designs ([`performance`]), invariant ellipsoids inside
-//! Ω ([`invariant`]) and integral action ([`integral`]). A parameter-dependent Lyapunov function
+//! Ω ([`invariant`]) and integral action ([`integral`]). The hull chosen by the design's decay
+//! rate, and the gridded bound no hull can beat, are scored here ([`hull_objective`]). A parameter-dependent Lyapunov function
 //! with bounded weight rates lifts the common quadratic function's ceiling where the weights
 //! move slowly ([`parameter_dependent`]: Mozelli, Palhares & Avellar 2009).
 //!
@@ -31,6 +32,7 @@ compile_error!("tp-lmi: enable one LAPACK provider, `faer-lapack` (the default) 
 pub mod certificate;
 pub mod error;
 pub mod expr;
+pub mod hull_objective;
 pub mod integral;
 pub mod invariant;
 pub mod parameter_dependent;
@@ -48,6 +50,7 @@ pub mod theorems;
 pub use certificate::{certified_decay_rate, certified_decay_rate_for, certified_decay_rate_slack};
 pub use error::{LmiError, Result};
 pub use expr::{Expr, MatVar, ScalarVar, SymVar};
+pub use hull_objective::{DecayBound, DecayObjective};
 pub use integral::{IntegralGains, with_integrators};
 pub use invariant::{
     InvariantEllipsoid, InvariantSettings, StateFace, invariant_ellipsoid, state_feedback_ellipsoid, state_feedback_for_region,

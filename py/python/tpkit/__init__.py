@@ -10,7 +10,8 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 """
 from . import exceptions, integral, interop, lmi, models, options, parameter_dependent, performance, plot, sim
 from ._tpkit import __version__
-from .core import AccuracyReport, HullDiagnostics, Model, TPModel, TransformReport, hull, hull_weights, transform, transform_samples
+from .core import (AccuracyReport, DecayBound, HullCandidate, HullChoice, HullDiagnostics, Model, StartSpread, TPModel,
+                   TransformReport, hull, hull_weights, transform, transform_samples)
 from .exceptions import *  # noqa: F401,F403
 from .integral import integral_action, split_integral_gains, with_integrators
 from .interop import to_control
@@ -28,6 +29,7 @@ from .study import conservatism_ladder, wing_study
 
 __all__ = [
     "__version__", "TPModel", "Model", "TransformReport", "AccuracyReport", "HullDiagnostics",
+    "HullChoice", "HullCandidate", "DecayBound", "StartSpread",
     "transform", "transform_samples", "hull", "hull_weights", "load",
     "output_feedback", "state_feedback", "observer", "vertex_systems", "VertexSystems", "Synthesis", "DesignPart",
     "max_decay_rate", "DecayRateSearch", "PoleRegion", "LmiStatus", "SearchOutcome", "SimStatus",

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import warnings
-from typing import Callable, Sequence, Union
+from typing import Callable, Literal, Sequence, Union
 
 import numpy as np
 
@@ -12,6 +12,10 @@ from .options import HullKind, MaskSource
 
 Model = _tpkit.Model
 HullDiagnostics = _tpkit.HullDiagnostics
+StartSpread = _tpkit.StartSpread
+HullChoice = _tpkit.HullChoice
+HullCandidate = _tpkit.HullCandidate
+DecayBound = _tpkit.DecayBound
 TransformReport = _tpkit.TransformReport
 AccuracyReport = _tpkit.AccuracyReport
 
@@ -33,12 +37,13 @@ class TPModel:
     1.25
     """
 
-    __slots__ = ("_native",)
+    __slots__ = ("_native", "_choice")
 
-    def __init__(self, native: _tpkit.TPModel):
+    def __init__(self, native: _tpkit.TPModel, choice: "HullChoice | None" = None):
         if not isinstance(native, _tpkit.TPModel):
             raise TypeError("TPModel is made by tpkit.transform, transform_samples, TPModel.from_arrays or tpkit.load")
         self._native = native
+        self._choice = choice
 
     @classmethod
     def from_arrays(cls, core, weights: Sequence, grid: Sequence) -> "TPModel":
@@ -137,6 +142,12 @@ class TPModel:
     def hull_report(self) -> list[HullDiagnostics] | None:
         """Hull diagnostics per mode (None before a hull and after loading from a file)."""
         return self._native.hull_report
+
+    @property
+    def hull_choice(self) -> HullChoice | None:
+        """What ``hull(..., "auto")`` chose: ``modes``, ``value``, every scored ``candidates``
+        entry, ``refused`` options and the gridded decay-rate ``bounds`` (None for other models)."""
+        return self._choice
 
     @property
     def hull_kinds(self) -> list[str] | None:
@@ -476,7 +487,11 @@ def _count(name: str, value, least: int) -> int:
     return int(value)
 
 
-def hull(model: TPModel, kind: HullKind | Sequence[HullKind] = "cno", *, seed: int = 0) -> TPModel:
+def hull(model: TPModel, kind: HullKind | Literal["auto"] | Sequence[HullKind] = "cno", *, seed: int = 0,
+         objective: Callable[[TPModel], float | None] | None = None, n_states: int | None = None,
+         n_inputs: int | None = None, kinds: Sequence[HullKind] | None = None, seeds: Sequence[int] = (0, 1, 2),
+         polygon_vertices: Sequence[int] = (4, 5, 6), bounds: bool = True, tol: float = 1e-3,
+         max_rate: float = 1e3) -> TPModel:
     """The convex hull of every mode of a TP model (paper Sec. 3.2, Definitions 8-10).
 
     Parameters
@@ -485,19 +500,42 @@ def hull(model: TPModel, kind: HullKind | Sequence[HullKind] = "cno", *, seed: i
         The model, usually the HOSVD-based form from :func:`transform`.
     kind : str or sequence of str
         One hull kind for every mode, or one per mode: ``sn``, ``nn``, ``snnn``, ``ino``,
-        ``irno`` (``rno``), ``cno``, ``no``, ``mvs``, ``box``.
+        ``irno`` (``rno``), ``cno``, ``no``, ``mvs``, ``box``; or ``"auto"``: the hull of every
+        mode chosen by ``objective`` among ``kinds`` (CNO and MVS for every seed of ``seeds``, and
+        tight polygons of ``polygon_vertices`` vertices on modes whose weights span a plane).
     seed : int
         Seed of the CNO/MVS multistart (same seed, same vertices).
+    objective : callable, optional
+        ``"auto"`` only: scores a convex TPModel, larger is better, None for no value. Default:
+        the largest verified state-feedback decay rate of its vertex systems (needs ``n_states``
+        and ``n_inputs``).
+    n_states, n_inputs : int, optional
+        ``"auto"`` with the decay-rate objective: S(p) = [A B] or [A B; C D] with A n x n.
+    kinds : sequence of str, optional
+        ``"auto"``: the kinds tried (default snnn, ino, irno, cno, mvs, box).
+    seeds : sequence of int
+        ``"auto"``: seeds of the CNO/MVS candidates.
+    polygon_vertices : sequence of int
+        ``"auto"``: vertex counts of the polygon candidates (modes of affine dimension 2).
+    bounds : bool
+        ``"auto"`` with the decay-rate objective: also compute the gridded bound along every mode of
+        affine dimension >= 2 (every grid point of that mode with the end points of the others,
+        one free gain per point): no hull of any kind certifies a larger rate.
+    tol, max_rate : float
+        ``"auto"`` with the decay-rate objective: the search's tolerance and upper end, 1/s.
 
     Returns
     -------
     TPModel
-        The same S(p) with convex weights; ``hull_report`` holds the diagnostics per mode.
+        The same S(p) with convex weights; ``hull_report`` holds the diagnostics per mode
+        (objective, spread over the starts, vertex spread, warnings) and, for ``"auto"``,
+        ``hull_choice`` the table of candidates.
 
     Raises
     ------
     InvalidInputError
-        For an unknown kind (the message lists the valid ones).
+        For an unknown kind (the message lists the valid ones), or ``"auto"`` without an
+        objective or the system's sizes.
     HullError
         When the weights cannot be made convex as asked.
 
@@ -508,13 +546,50 @@ def hull(model: TPModel, kind: HullKind | Sequence[HullKind] = "cno", *, seed: i
     >>> cvx = tpkit.hull(tp, "snnn")
     >>> cvx.hull_kinds, bool(cvx.weights(0).min() >= 0)
     (['snnn'], True)
+
+    The hull chosen by the largest verified state-feedback decay rate:
+
+    >>> sys = tpkit.transform(lambda p: [[0.0, 1.0, 0.0], [-1 - p[0] ** 2, -1.0, 1.0]], [(-1, 1)], 41)
+    >>> best = tpkit.hull(sys, "auto", n_states=2, n_inputs=1, kinds=["cno", "snnn"], seeds=[0])
+    >>> best.hull_choice.value > 0, len(best.hull_choice.candidates) >= 1
+    (True, True)
     """
     if not isinstance(model, TPModel):
         raise TypeError(f"model must be a tpkit.TPModel, got {type(model).__name__}")
-    kinds = [kind] * model.nparams if isinstance(kind, str) else list(kind)
-    if len(kinds) != model.nparams:
-        raise ShapeError(f"one hull kind per mode: {len(kinds)} kinds for {model.nparams} modes")
-    return TPModel(model._native.hull([str(k) for k in kinds], seed=_count("seed", seed, 0)))
+    if isinstance(kind, str) and kind.lower() == "auto":
+        return _auto_hull(model, objective=objective, n_states=n_states, n_inputs=n_inputs, kinds=kinds,
+                          seeds=seeds, polygon_vertices=polygon_vertices, bounds=bounds, tol=tol, max_rate=max_rate)
+    if objective is not None or kinds is not None:
+        raise InvalidInputError('objective= and kinds= apply to kind="auto" only')
+    kinds_ = [kind] * model.nparams if isinstance(kind, str) else list(kind)
+    if len(kinds_) != model.nparams:
+        raise ShapeError(f"one hull kind per mode: {len(kinds_)} kinds for {model.nparams} modes")
+    return TPModel(model._native.hull([str(k) for k in kinds_], seed=_count("seed", seed, 0)))
+
+
+def _auto_hull(model: TPModel, *, objective, n_states, n_inputs, kinds, seeds, polygon_vertices, bounds, tol,
+               max_rate) -> TPModel:
+    if objective is None and (n_states is None or n_inputs is None):
+        raise InvalidInputError('hull(..., "auto") needs n_states and n_inputs for the decay-rate objective, '
+                                'or objective=')
+    if objective is not None and not callable(objective):
+        raise InvalidInputError(f"objective must be callable (TPModel -> float | None), got {type(objective).__name__}")
+
+    def score(native):
+        v = objective(TPModel(native))
+        return None if v is None else float(v)
+
+    seeds_ = [_count("seeds", s, 0) for s in seeds]
+    poly = [_count("polygon_vertices", k, 3) for k in polygon_vertices]
+    if not seeds_:
+        raise InvalidInputError("seeds must name at least one seed")
+    native, choice = model._native.auto_hull(
+        states=None if n_states is None else _count("n_states", n_states, 1),
+        inputs=None if n_inputs is None else _count("n_inputs", n_inputs, 1),
+        objective=None if objective is None else score,
+        kinds=None if kinds is None else [str(k) for k in kinds], seeds=seeds_, polygon_vertices=poly,
+        bounds=bool(bounds), tol=float(tol), max_rate=float(max_rate))
+    return TPModel(native, choice)
 
 
 def hull_weights(u, kind: HullKind = "cno", *, seed: int = 0) -> tuple[np.ndarray, np.ndarray, HullDiagnostics]:

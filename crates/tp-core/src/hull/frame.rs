@@ -17,6 +17,8 @@ pub struct Frame {
     pub mu: Vec<f64>,
     /// Right singular vectors of the kept directions (r × d): U ≈ 1μ + Q·diag(s)·Zᵀ.
     pub z: Mat<f64>,
+    /// Largest distance of a sample from the centroid in these coordinates, max ‖qₖ‖.
+    pub radius: f64,
 }
 
 impl Frame {
@@ -34,7 +36,8 @@ impl Frame {
         let mut q = svd.U().subcols(0, d).to_owned();
         let signs = fix_signs(q.as_mut());
         let z = Mat::from_fn(r, d, |i, j| signs[j] * svd.V()[(i, j)]);
-        Ok(Frame { q, s: (0..d).map(|i| sv[i]).collect(), mu, z })
+        let radius = (0..m).map(|k| (0..d).map(|j| q[(k, j)] * q[(k, j)]).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        Ok(Frame { q, s: (0..d).map(|i| sv[i]).collect(), mu, z, radius })
     }
     /// Affine dimension d.
     pub fn dim(&self) -> usize {

@@ -19,14 +19,22 @@
 //! | [`HullKind::Snnn`] | convex | TP Tool's SN + uniform shrink (on the reduced frame) |
 //! | [`HullKind::Ino`] | SNNN, every column min 0 | SNNN's facets moved onto the data |
 //! | [`HullKind::Irno`] (also "rno") | INO + equal column maxima | Newton on the facet widths |
-//! | [`HullKind::Cno`] | close to normal | seeded multistart Nelder–Mead maximising ∏ maxᵢ |
+//! | [`HullKind::Cno`] | close to normal | seeded multistart BFGS minimising ‖(−ln maxᵢ)ᵢ‖_h |
 //! | [`HullKind::No`] | normal (every max = 1) | d = 1: the extreme samples; else a search among samples |
-//! | [`HullKind::Mvs`] | minimal-volume simplex | local optimum of d·ln Σb − ln|det A| from SNNN/IRNO/CNO |
+//! | [`HullKind::Mvs`] | minimal-volume simplex | seeded multistart BFGS minimising d·ln Σb − ln|det A| |
 //! | [`HullKind::Box`] | 2^d vertices, multilinear weights | bounding box in the principal frame |
 //! | [`HullKind::Prescribed`] | chosen samples as vertices | barycentric coordinates |
+//! | [`HullKind::Polygon`] | k ≥ 3 vertices, d = 2 only | corner cutting from MVS, Wachspress weights (`polygon.rs`) |
+//!
+//! CNO and MVS are multistarts of BFGS with analytic gradients (`simplex.rs`, `bfgs.rs`); their
+//! diagnostics carry the objective, the spread over the starts ([`StartSpread`]) and warnings
+//! ([`HullWarning`]); [`choose_hull`] picks the hull of every mode by a design objective
+//! ([`choice`]).
 
+mod bfgs;
+pub mod choice;
 mod frame;
-mod nelder_mead;
+mod polygon;
 mod simplex;
 
 use crate::error::{CoreError, Result};
@@ -36,7 +44,9 @@ use crate::tp_model::TpModel;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 
+pub use choice::{HullCandidate, HullChoice, HullChoiceSettings, ModeOption, RefusedOption, choose_hull};
 pub use frame::Frame;
+use simplex::SolveInfo;
 
 /// The hull types (serialised under their names as printed: "CNO", "IRNO", …, "box").
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,6 +81,9 @@ pub enum HullKind {
     Box,
     /// The simplex whose vertices are the given samples (row indices of U).
     Prescribed(Vec<usize>),
+    /// A convex polygon of k ≥ 3 vertices whose edges touch the samples, with Wachspress weights:
+    /// more vertices than the rank, hugging samples that span a plane (affine dimension 2 only).
+    Polygon(usize),
 }
 
 impl std::fmt::Display for HullKind {
@@ -86,6 +99,7 @@ impl std::fmt::Display for HullKind {
             HullKind::Mvs => "MVS",
             HullKind::Box => "box",
             HullKind::Prescribed(_) => "prescribed-vertex",
+            HullKind::Polygon(k) => return write!(f, "polygon-{k}"),
         };
         f.write_str(s)
     }
@@ -108,6 +122,7 @@ impl crate::names::OptionName for HullKind {
             HullKind::Mvs => "mvs",
             HullKind::Box => "box",
             HullKind::Prescribed(_) => "prescribed",
+            HullKind::Polygon(_) => "polygon",
         }
     }
     fn from_name(s: &str) -> std::result::Result<Self, crate::names::UnknownName> {
@@ -140,22 +155,23 @@ pub struct HullSettings {
     pub kind: HullKind,
     /// Seed of the CNO/MVS multistart (same seed → same vertices). Default 0.
     pub seed: u64,
-    /// Number of random starts of CNO/MVS besides the three deterministic ones (SNNN, IRNO and a
-    /// regular simplex). Default 4.
+    /// Number of seeded random rotations of a regular simplex among the CNO/MVS starts, besides
+    /// the three deterministic ones (SNNN, IRNO and a regular simplex). Default 8.
     pub random_starts: usize,
-    /// Nelder–Mead evaluations per run. Default 2000.
+    /// Number of seeded starts through samples that are extreme along random directions. Default 8.
+    pub sample_starts: usize,
+    /// Objective-and-gradient evaluations per local run (BFGS, stopping earlier when it
+    /// converges). Default 2000.
     pub max_evals: usize,
-    /// Nelder–Mead restarts from the best point of a start (stops early when one no longer
+    /// Local restarts from the best point of a start (stops early when one no longer
     /// improves). Default 2.
     pub restarts: usize,
     /// The norm h of the CNO objective ‖(−ln maxᵢ)ᵢ‖_h: small h lets a few maxima reach 1, large
     /// h spreads the deficits evenly (maximising the smallest maximum as h → ∞). Default 4.
     pub cno_norm: f64,
-    /// Initial Nelder–Mead step, relative to the normals' parametrisation. Default 0.2.
-    pub nm_step: f64,
-    /// Nelder–Mead stops when the simplex's objective values agree to this (relative). Default
-    /// 1e-12.
-    pub nm_ftol: f64,
+    /// A local run stops when four iterations in a row lower the objective by less than this
+    /// (relative). Default 1e-12.
+    pub ftol: f64,
     /// Newton iterations of IRNO on the facet widths. Default 100 (it ends in a few: the widths
     /// are piecewise linear in the normals).
     pub newton_iterations: usize,
@@ -171,12 +187,12 @@ impl Default for HullSettings {
         HullSettings {
             kind: HullKind::Cno,
             seed: 0,
-            random_starts: 4,
+            random_starts: 16,
+            sample_starts: 16,
             max_evals: 2000,
             restarts: 2,
             cno_norm: 4.0,
-            nm_step: 0.2,
-            nm_ftol: 1e-12,
+            ftol: 1e-12,
             newton_iterations: 100,
             newton_tol: 1e-13,
             tolerances: Tolerances::default(),
@@ -202,12 +218,12 @@ impl HullSettings {
         if self.newton_iterations == 0 {
             return bad("newton_iterations", "must be at least 1".into());
         }
-        for (name, v) in [("nm_step", self.nm_step), ("cno_norm", self.cno_norm)] {
+        for (name, v) in [("cno_norm", self.cno_norm)] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, format!("must be finite and positive, got {v}"));
             }
         }
-        for (name, v) in [("nm_ftol", self.nm_ftol), ("newton_tol", self.newton_tol)] {
+        for (name, v) in [("ftol", self.ftol), ("newton_tol", self.newton_tol)] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
                 return bad(name, format!("must be in [0, 1), got {v}"));
             }
@@ -253,11 +269,113 @@ pub struct HullDiagnostics {
     pub volume: Option<f64>,
     /// ‖W·T − U‖_max.
     pub reconstruction_error: f64,
-    /// Optimiser evaluations (CNO, MVS) or Newton iterations (IRNO); 0 for closed forms.
+    /// Optimiser evaluations (CNO, MVS; all starts) or Newton iterations (IRNO); 0 for closed forms.
     pub iterations: usize,
+    /// The optimised objective: CNO's ‖(−ln maxᵢ)ᵢ‖_h (0 = normal), MVS's volume in U's
+    /// coordinates; `None` for the other kinds.
+    pub objective: Option<f64>,
+    /// The local optima of the CNO/MVS starts (`None` for the other kinds).
+    pub spread: Option<StartSpread>,
+    /// How far the vertex systems reach beyond the sampled systems along this mode: the largest
+    /// over the system entries (and the other modes' vertices) of (range over the vertices) /
+    /// (range over the grid samples). 1 when the vertices are extreme samples; a tight simplex
+    /// around a curve is a few. Filled by [`hull_mode`] (it needs the core); `None` for a bare
+    /// weighting matrix.
+    pub vertex_spread: Option<f64>,
+    /// What a user may want to act on (empty when nothing stands out).
+    pub warnings: Vec<HullWarning>,
     /// Off-grid error of the TP model after the core is recomputed: max |S_TP(p) − S(p)| on seeded
     /// random points with interpolated weights (filled by [`convex_hull_checked`]).
     pub off_grid_error: Option<f64>,
+}
+
+/// The objective values at the local optima of a multistart (CNO, MVS): how much the result
+/// depends on where the local method starts. Many starts near `best` mean a robust optimum; a
+/// single one means more starts may find a better one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartSpread {
+    /// Number of starts.
+    pub starts: usize,
+    /// The best objective value (the result's).
+    pub best: f64,
+    /// The median over the starts.
+    pub median: f64,
+    /// The worst finite value.
+    pub worst: f64,
+    /// Starts that ended within [`NEAR_BEST_RTOL`] of the best.
+    pub near_best: usize,
+    /// Starts whose local method ran out of evaluations (`max_evals`) before it converged.
+    pub budget_exhausted: usize,
+}
+
+/// A start ends "near the best" within this fraction of the best objective value.
+pub const NEAR_BEST_RTOL: f64 = 0.01;
+
+impl StartSpread {
+    /// The spread of `values` (lower is better; infinite values are failed starts).
+    pub(crate) fn of(values: &[f64], budget_exhausted: usize) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let best = v.first().copied().unwrap_or(f64::INFINITY);
+        let near_best = v.iter().filter(|&&x| x <= best + NEAR_BEST_RTOL * best.abs()).count();
+        StartSpread {
+            starts: values.len(),
+            best,
+            median: v.get(v.len() / 2).copied().unwrap_or(f64::INFINITY),
+            worst: v.last().copied().unwrap_or(f64::INFINITY),
+            near_best,
+            budget_exhausted,
+        }
+    }
+}
+
+/// A hull's vertex systems count as far outside the sampled range when their
+/// [`HullDiagnostics::vertex_spread`] exceeds this: LMIs on such vertices are needlessly
+/// conservative (and badly scaled). Measured (`cargo test --release -p tpkit --test wing_hulls`):
+/// on the wing's U mode CNO 1.37, MVS 1.16, IRNO 1.83, SNNN 4.61; on the TORA's rank-5 mode CNO
+/// 1.52, MVS 1.42, IRNO 5.03, SNNN 10.6.
+pub const VERTEX_SPREAD_WARNING: f64 = 3.0;
+
+/// Something in a hull a user can act on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum HullWarning {
+    /// The vertex systems reach far beyond the sampled ones (e.g. the raw SNNN): try CNO or MVS,
+    /// whose vertices stay close to the samples.
+    VerticesFarOutside {
+        /// [`HullDiagnostics::vertex_spread`].
+        spread: f64,
+        /// [`VERTEX_SPREAD_WARNING`].
+        limit: f64,
+    },
+    /// Only one start of the multistart reached the best value: another start might find a
+    /// better hull (raise `random_starts`/`sample_starts`, or compare seeds).
+    SingleBestStart {
+        /// Starts in all.
+        starts: usize,
+    },
+    /// Local runs ran out of evaluations before they converged (raise `max_evals`).
+    BudgetExhausted {
+        /// How many.
+        runs: usize,
+    },
+}
+
+impl std::fmt::Display for HullWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HullWarning::VerticesFarOutside { spread, limit } => write!(
+                f,
+                "the vertex systems span {spread:.1}× the sampled systems' range (warning above {limit}): \
+                 LMIs on them are needlessly conservative; try CNO or MVS"
+            ),
+            HullWarning::SingleBestStart { starts } => {
+                write!(f, "only 1 of {starts} starts reached the best value: more starts or other seeds may find a better hull")
+            }
+            HullWarning::BudgetExhausted { runs } => {
+                write!(f, "{runs} local runs ran out of evaluations before converging: raise max_evals")
+            }
+        }
+    }
 }
 
 /// A hull of one weighting matrix: U = W·T.
@@ -335,6 +453,9 @@ pub fn hull(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
         let d = &mut h.diagnostics;
         d.reconstruction_error = ldexp(d.reconstruction_error, exp);
         d.volume = d.volume.map(|v| ldexp(v, exp.saturating_mul(d.affine_dim as i32))).filter(|v| v.is_finite());
+        if d.kind == HullKind::Mvs {
+            d.objective = d.volume;
+        }
         h
     };
     if h.t.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
@@ -373,23 +494,45 @@ fn hull_unit(u: MatRef<'_, f64>, settings: &HullSettings) -> Result<Hull> {
     check_input(u, &settings.kind)?;
     let tol = &settings.tolerances;
     let frame = Frame::new(u, tol.affine)?;
+    if let HullKind::Polygon(k) = settings.kind {
+        return polygon_hull(u, &frame, k, settings);
+    }
     if settings.kind == HullKind::Box {
         // Closed-form vertices: W may be rank deficient (2^d multilinear columns), T is exact.
         let t = frame.to_u(&frame.box_corners());
-        return finish(u, frame.boxed(), Some(t), &settings.kind, frame.dim(), 0, false, tol);
+        return finish(u, frame.boxed(), Some(t), &settings.kind, frame.dim(), SolveInfo::default(), false, tol);
     }
-    let (w, iterations, simplex) = match &settings.kind {
-        HullKind::Sn => (frame::sn(u), 0, false),
-        HullKind::Nn => (frame::nn(u, &frame), 0, false),
+    let (w, info, simplex) = match &settings.kind {
+        HullKind::Sn => (frame::sn(u), SolveInfo::default(), false),
+        HullKind::Nn => (frame::nn(u, &frame), SolveInfo::default(), false),
         HullKind::Box => unreachable!(),
-        HullKind::Snnn => (frame.snnn(), 0, true),
-        HullKind::Prescribed(rows) => (frame.prescribed(rows, tol.nn)?, 0, true),
+        HullKind::Snnn => (frame.snnn(), SolveInfo::default(), true),
+        HullKind::Prescribed(rows) => (frame.prescribed(rows, tol.nn)?, SolveInfo::default(), true),
         kind => {
-            let (w, it) = simplex::solve(&frame, kind, settings)?;
-            (w, it, true)
+            let (w, info) = simplex::solve(&frame, kind, settings)?;
+            (w, info, true)
         }
     };
-    finish(u, w, None, &settings.kind, frame.dim(), iterations, simplex, tol)
+    finish(u, w, None, &settings.kind, frame.dim(), info, simplex, tol)
+}
+
+/// [`HullKind::Polygon`]: corner cutting from the MVS triangle, Wachspress weights.
+fn polygon_hull(u: MatRef<'_, f64>, frame: &Frame, k: usize, settings: &HullSettings) -> Result<Hull> {
+    let kind = HullKind::Polygon(k);
+    if frame.dim() != 2 || k < 3 {
+        return Err(CoreError::NotConvexifiable {
+            kind,
+            reason: format!("a polygon needs samples of affine dimension 2 and k ≥ 3 vertices (dimension {}, k = {k})", frame.dim()),
+        });
+    }
+    let (w3, info) = simplex::solve(frame, &HullKind::Mvs, settings)?;
+    let (p, _) = crate::linalg::pinv(w3.as_ref(), settings.tolerances.reconstruction)?;
+    let triangle = crate::linalg::mul(p.as_ref(), frame.q.as_ref());
+    let poly = polygon::tight_polygon(frame, &triangle, k)?;
+    let w = polygon::wachspress(frame, &poly);
+    let t = frame.to_u(&Mat::from_fn(k, 2, |i, j| poly[i][j]));
+    let info = SolveInfo { iterations: info.iterations, objective: None, spread: None };
+    finish(u, w, Some(t), &kind, 2, info, false, &settings.tolerances)
 }
 
 /// T by least squares over all rows (W⁺U) unless given; then the diagnostics.
@@ -400,7 +543,7 @@ fn finish(
     t: Option<Mat<f64>>,
     kind: &HullKind,
     d: usize,
-    iterations: usize,
+    info: SolveInfo,
     simplex: bool,
     tol: &Tolerances,
 ) -> Result<Hull> {
@@ -445,13 +588,75 @@ fn finish(
         column_min,
         volume,
         reconstruction_error: recon,
-        iterations,
+        iterations: info.iterations,
+        objective: if *kind == HullKind::Mvs { volume.or(info.objective) } else { info.objective },
+        warnings: info.spread.as_ref().map(spread_warnings).unwrap_or_default(),
+        spread: info.spread,
+        vertex_spread: None,
         off_grid_error: None,
     };
     Ok(Hull { w, t, diagnostics })
 }
 
-/// The hull of one mode of a TP model, with the diagnostics; the mode index is filled into the
+fn spread_warnings(s: &StartSpread) -> Vec<HullWarning> {
+    let mut w = Vec::new();
+    if s.near_best < 2 && s.starts > 1 {
+        w.push(HullWarning::SingleBestStart { starts: s.starts });
+    }
+    if s.budget_exhausted > 0 {
+        w.push(HullWarning::BudgetExhausted { runs: s.budget_exhausted });
+    }
+    w
+}
+
+/// [`HullDiagnostics::vertex_spread`] of mode `n` of `model` (whose mode-n weights are `w`):
+/// streamed over the grid samples, memory of the core's size.
+fn vertex_spread(model: &TpModel, n: usize) -> f64 {
+    let ranks = model.ranks();
+    let (rows, cols) = model.shape();
+    let k = ranks[n];
+    let outer: usize = ranks[..n].iter().product();
+    let inner: usize = ranks[n + 1..].iter().product::<usize>() * rows * cols;
+    let core = model.core();
+    let w = model.weights(n);
+    let entries = outer * inner;
+    let (mut vlo, mut vhi) = (vec![f64::INFINITY; entries], vec![f64::NEG_INFINITY; entries]);
+    let (mut slo, mut shi) = (vec![f64::INFINITY; entries], vec![f64::NEG_INFINITY; entries]);
+    let mut sample = vec![0.0; inner];
+    for o in 0..outer {
+        let slab = &core[o * k * inner..(o + 1) * k * inner];
+        for j in 0..k {
+            for (e, &v) in slab[j * inner..(j + 1) * inner].iter().enumerate() {
+                vlo[o * inner + e] = vlo[o * inner + e].min(v);
+                vhi[o * inner + e] = vhi[o * inner + e].max(v);
+            }
+        }
+        for i in 0..w.nrows() {
+            sample.iter_mut().for_each(|x| *x = 0.0);
+            for j in 0..k {
+                let wij = w[(i, j)];
+                sample.iter_mut().zip(&slab[j * inner..(j + 1) * inner]).for_each(|(x, v)| *x += wij * v);
+            }
+            for (e, &v) in sample.iter().enumerate() {
+                slo[o * inner + e] = slo[o * inner + e].min(v);
+                shi[o * inner + e] = shi[o * inner + e].max(v);
+            }
+        }
+    }
+    let scale = core.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    (0..entries)
+        .filter(|&e| shi[e] - slo[e] > CONSTANT_ENTRY_RTOL * scale)
+        .map(|e| (vhi[e] - vlo[e]) / (shi[e] - slo[e]))
+        .fold(1.0, f64::max)
+}
+
+/// A system entry counts as constant along a mode when its sampled range is below this fraction
+/// of the core's largest entry (its vertices are then constant too: they are affine combinations
+/// of the samples).
+const CONSTANT_ENTRY_RTOL: f64 = 1e-9;
+
+/// The hull of one mode of a TP model, with the diagnostics (including
+/// [`HullDiagnostics::vertex_spread`] and its warning); the mode index is filled into the
 /// errors.
 ///
 /// # Errors
@@ -461,8 +666,20 @@ pub fn hull_mode(tp: &TpModel, mode: usize, settings: &HullSettings) -> Result<(
         return Err(CoreError::shape("mode index", format!("< {}", tp.grid().dim()), mode));
     }
     let h = hull(tp.weights(mode).as_ref(), settings).map_err(|e| CoreError::InMode { mode, source: Box::new(e) })?;
+    apply_hull(tp, mode, h)
+}
+
+/// The model with mode `mode`'s weights replaced by the hull `h` of them, with the diagnostics
+/// completed by [`HullDiagnostics::vertex_spread`] and its warning.
+pub(crate) fn apply_hull(tp: &TpModel, mode: usize, h: Hull) -> Result<(TpModel, HullDiagnostics)> {
     let model = tp.with_mode_factor(mode, h.w, &h.t)?;
-    Ok((model, h.diagnostics))
+    let mut diagnostics = h.diagnostics;
+    let spread = vertex_spread(&model, mode);
+    diagnostics.vertex_spread = Some(spread);
+    if spread > VERTEX_SPREAD_WARNING {
+        diagnostics.warnings.push(HullWarning::VerticesFarOutside { spread, limit: VERTEX_SPREAD_WARNING });
+    }
+    Ok((model, diagnostics))
 }
 
 /// Applies one hull per mode (`settings.len()` = N, or 1 for the same hull on every mode).

@@ -115,14 +115,22 @@ struct ModeOptions {
     label_to_distinct: Vec<(ModeOption, usize)>,
 }
 
-/// Weights that agree to this (max |ΔW|) are the same hull (converged multistarts from other
-/// seeds land within about 1e-8 of each other).
+/// Weights that agree to this (max |ΔW|, up to the order of the vertices) are the same hull:
+/// vertices that close change a decay rate far below its 10⁻³ search tolerance.
 const SAME_WEIGHTS_TOL: f64 = 1e-6;
 
+/// Whether two hulls have the same weighting functions, in any order (multistarts from other
+/// seeds reach the same simplex with its vertices numbered differently).
 fn same(a: &Hull, b: &Hull) -> bool {
-    a.w.nrows() == b.w.nrows()
-        && a.w.ncols() == b.w.ncols()
-        && (0..a.w.ncols()).all(|j| (0..a.w.nrows()).all(|i| (a.w[(i, j)] - b.w[(i, j)]).abs() <= SAME_WEIGHTS_TOL))
+    let (m, k) = (a.w.nrows(), a.w.ncols());
+    if b.w.nrows() != m || b.w.ncols() != k {
+        return false;
+    }
+    let mut used = vec![false; k];
+    (0..k).all(|j| {
+        let hit = (0..k).find(|&l| !used[l] && (0..m).all(|i| (a.w[(i, j)] - b.w[(i, l)]).abs() <= SAME_WEIGHTS_TOL));
+        hit.map(|l| used[l] = true).is_some()
+    })
 }
 
 fn mode_options(tp: &TpModel, mode: usize, settings: &HullChoiceSettings, refused: &mut Vec<RefusedOption>) -> ModeOptions {

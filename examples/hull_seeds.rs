@@ -21,7 +21,7 @@ fn main() {
     let grid = Grid::equidistant(&omega, &[points; 2]).expect("grid");
     let (tp, rep) = tp_transform(&tora.qlpv, &grid, &TransformSettings::default()).expect("transform");
     println!("TORA on ±45° × ±0.5, {points}² grid, ranks {:?}", rep.ranks);
-    println!("{:<5} {:>5} {:>14} {:>10} {:>9} {:>12}", "hull", "seed", "objective", "evals", "time [s]", "decay rate");
+    println!("{:<5} {:>5} {:>14} {:>10} {:>9} {:>12} {:>7}", "hull", "seed", "objective", "evals", "time [s]", "decay rate", "failed");
     for kind in [HullKind::Cno, HullKind::Mvs] {
         let mut rates = Vec::new();
         for seed in 0..seeds {
@@ -41,7 +41,8 @@ fn main() {
                 .and_then(|r| r.report.decay_rate)
                 .unwrap_or(f64::NAN);
             rates.push(rate);
-            println!("{:<5} {seed:>5} {objective:>14.6e} {:>10} {time:>9.3} {rate:>12.5}", kind.to_string(), d.iterations);
+            let failed = d.spread.as_ref().map_or(0, |s| s.failed);
+            println!("{:<5} {seed:>5} {objective:>14.6e} {:>10} {time:>9.3} {rate:>12.5} {failed:>7}", kind.to_string(), d.iterations);
         }
         let best = rates.iter().copied().filter(|r| r.is_finite()).fold(f64::NEG_INFINITY, f64::max);
         let worst = rates.iter().copied().fold(f64::INFINITY, |a, r| if r.is_finite() { a.min(r) } else { f64::NEG_INFINITY });

@@ -100,6 +100,7 @@ impl PyHullDiagnostics {
             worst: s.worst,
             near_best: s.near_best,
             budget_exhausted: s.budget_exhausted,
+            failed: s.failed,
         })
     }
     /// Range of the vertex systems over the range of the sampled systems along this mode.
@@ -273,6 +274,8 @@ pub struct PyStartSpread {
     pub near_best: usize,
     /// Local runs that ran out of evaluations.
     pub budget_exhausted: usize,
+    /// Starts that found no admissible simplex.
+    pub failed: usize,
 }
 
 #[pymethods]

@@ -306,6 +306,9 @@ pub struct StartSpread {
     pub near_best: usize,
     /// Starts whose local method ran out of evaluations (`max_evals`) before it converged.
     pub budget_exhausted: usize,
+    /// Starts outside the admissible simplices (degenerate, or a vertex beyond the extent limit)
+    /// that therefore found no local optimum.
+    pub failed: usize,
 }
 
 /// A start ends "near the best" within this fraction of the best objective value.
@@ -325,6 +328,7 @@ impl StartSpread {
             worst: v.last().copied().unwrap_or(f64::INFINITY),
             near_best,
             budget_exhausted,
+            failed: values.len() - v.len(),
         }
     }
 }

@@ -4,7 +4,7 @@
 //! ([`tp_lmi::DecayObjective::gridded_bound`]).
 
 use crate::Result;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tp_core::TpModel;
 use tp_core::hull::{Frame, HullChoice, HullChoiceSettings, choose_hull};
 use tp_lmi::{DecayBound, DecayObjective};
@@ -29,7 +29,7 @@ pub struct AutoHull {
 }
 
 /// The summary of an [`AutoHull`] for reports.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AutoHullReport {
     /// The chosen option of every mode (e.g. "CNO (seed 1)", "polygon-5").
     pub modes: Vec<String>,

@@ -161,3 +161,31 @@ fn ladder_command_prints_the_table_and_writes_its_report() {
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("cno"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `tpkit wing --hull auto`: the hull of every mode chosen by the controller's largest verified
+/// decay rate, the candidates and the gridded bound in report.json and on stdout (issue 19's
+/// `hull(tp, "auto")` in the study, issue 18's `--hull auto`).
+#[test]
+fn wing_hull_auto_reports_the_candidates_and_the_bound() {
+    let dir = std::env::temp_dir().join(format!("tpkit-cli-auto-{}", std::process::id()));
+    let out = tpkit()
+        .args(["wing", "--hull", "auto", "--grid", "12", "--t-final", "0.2", "--decay", "1.0", "--no-guarantee", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("hull chosen by the largest verified controller decay rate") && stdout.contains("gridded bound"), "{stdout}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let choice = &report["hull_choice"];
+    let value = choice["value"].as_f64().unwrap();
+    let values: Vec<f64> = choice["candidates"].as_array().unwrap().iter().filter_map(|c| c["value"].as_f64()).collect();
+    assert!(values.len() >= 6 && values.iter().all(|&v| v <= value) && values.contains(&value), "{choice}");
+    let refused = choice["bounds"][0]["refused"].as_f64().unwrap();
+    assert!(value <= refused + 1e-9, "{choice}");
+    // The chosen hull is what the study designed on: its vertex count is the report's.
+    let chosen = choice["candidates"].as_array().unwrap().iter().find(|c| c["value"].as_f64() == Some(value)).unwrap();
+    assert_eq!(chosen["vertices"], report["vertices"]);
+    assert_eq!(report["settings"]["hull_auto"], true);
+    let _ = std::fs::remove_dir_all(&dir);
+}

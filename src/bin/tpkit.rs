@@ -51,6 +51,17 @@ fn parse_hull(s: &str) -> Result<HullKind, String> {
     s.parse::<HullKind>().map_err(|e| e.to_string())
 }
 
+/// `--hull`: a hull kind, or "auto" (chosen by the decay rate).
+#[derive(Clone, Debug)]
+enum HullArg {
+    Kind(HullKind),
+    Auto,
+}
+
+fn parse_hull_or_auto(s: &str) -> Result<HullArg, String> {
+    if s.eq_ignore_ascii_case("auto") { Ok(HullArg::Auto) } else { parse_hull(s).map(HullArg::Kind) }
+}
+
 fn parse_relaxation(s: &str) -> Result<tpkit::lmi::Relaxation, String> {
     s.parse::<tpkit::lmi::Relaxation>().map_err(|e| e.to_string())
 }
@@ -91,9 +102,10 @@ enum Command {
         /// Initial pitch α(0), rad.
         #[arg(long, default_value_t = 0.1, value_parser = finite, allow_hyphen_values = true)]
         alpha0: f64,
-        /// Hull type: cno, snnn, irno, ino, mvs, box, …
-        #[arg(long, default_value = "cno", value_parser = parse_hull)]
-        hull: HullKind,
+        /// Hull type: cno, snnn, irno, ino, mvs, box, …, or auto (every kind scored by the largest
+        /// verified controller decay rate; the table and the gridded bound go into the report).
+        #[arg(long, default_value = "cno", value_parser = parse_hull_or_auto)]
+        hull: HullArg,
         /// Vertex-pair conditions of both LMI halves: plain (Tanaka–Wang), tuan (Tuan et al. 2001) or
         /// slack (Liu & Zhang 2003).
         #[arg(long, default_value = "plain", value_parser = parse_relaxation)]
@@ -203,7 +215,8 @@ fn main() -> ExitCode {
             let s = WingStudySettings {
                 params: WingParams::set_a().with_elastic_axis(a),
                 grid_points: grid as usize,
-                hull,
+                hull: if let HullArg::Kind(k) = &hull { k.clone() } else { HullKind::Cno },
+                hull_auto: matches!(hull, HullArg::Auto),
                 decay,
                 observer_factor,
                 controller_objective: if feasibility_gains { ControllerObjective::Feasibility } else { ControllerObjective::MinInputBound },
@@ -450,6 +463,25 @@ fn print_summary(rep: &StudyReport) {
     println!(
         "  paper's friction singular values: hdot 1009.52, alphadot 51.7953 (its other printed values are not reproducible, see README)"
     );
+    if let Some(c) = &rep.hull_choice {
+        println!("\nhull chosen by the largest verified controller decay rate ({} candidates):", c.candidates.len());
+        for k in &c.candidates {
+            let v = k.value.map_or("infeasible".to_string(), |v| format!("{v:.4}"));
+            let modes: Vec<String> = k.modes.iter().map(ToString::to_string).collect();
+            println!("  {:<8} {:>3} vertices  {v:>10}  {}", k.stage, k.vertices, modes.join(" | "));
+        }
+        println!("  chosen: {} → {:.4} 1/s", c.modes.join(" | "), c.value);
+        for b in &c.bounds {
+            let r = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.4}"));
+            println!(
+                "  gridded bound along mode {} ({} frozen systems): verified {}, refused {} 1/s (no hull certifies more)",
+                b.mode,
+                b.points,
+                r(b.rate),
+                r(b.refused)
+            );
+        }
+    }
     println!("\n{} hull ({:.1} ms): per-mode smallest column max (1 = normal):", rep.hull[0].kind, 1e3 * rep.timings.hull);
     for (n, d) in rep.hull.iter().enumerate() {
         println!(

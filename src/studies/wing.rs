@@ -44,6 +44,11 @@ pub struct WingStudySettings {
     pub grid_points: usize,
     /// Hull type of every mode. Default CNO.
     pub hull: HullKind,
+    /// Choose the hull of every mode by the largest verified controller decay rate instead
+    /// ([`crate::hull_choice::auto_hull`]: every kind, CNO/MVS for seeds 0–2, polygons on U, with
+    /// the gridded bound; `hull` is then unused). Default false.
+    #[serde(default)]
+    pub hull_auto: bool,
     /// Controller decay rate. Default the largest verified one (tolerance 10⁻³ s⁻¹, observer at its
     /// rate rule).
     pub decay: DecayChoice,
@@ -93,6 +98,7 @@ impl Default for WingStudySettings {
             domain: [(14.0, 25.0), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)],
             grid_points: 102,
             hull: HullKind::Cno,
+            hull_auto: false,
             decay: DecayChoice::Largest { tol: 1e-3, max: 20.0 },
             observer_factor: 3.0,
             controller_objective: ControllerObjective::MinInputBound,
@@ -283,6 +289,26 @@ pub struct Timings {
     pub total: f64,
 }
 
+/// The hull chosen by the controller's largest verified decay rate (state feedback, the study's
+/// scaling and relaxation), with the same off-grid check as a fixed hull.
+fn auto_hull_stage(
+    s: &WingStudySettings,
+    tp: &tp_core::TpModel,
+    qlpv: &impl tp_core::QlpvModel,
+) -> Result<(tp_core::TpModel, Vec<HullDiagnostics>, Option<crate::hull_choice::AutoHullReport>)> {
+    use crate::hull_choice::{HullObjective, auto_hull};
+    let mut d = tp_lmi::DecayObjective::new(4, 1);
+    d.controller.relaxation = s.relaxation;
+    d.controller.scaling = if s.scaling { tp_lmi::Scaling::Auto } else { tp_lmi::Scaling::Off };
+    d.search = tp_lmi::DecaySearchSettings { tol: 1e-3, max_rate: 20.0, ..Default::default() };
+    let auto = auto_hull(tp, &mut HullObjective::DecayRate(Box::new(d)), &tp_core::hull::HullChoiceSettings::default(), true)?;
+    let report = auto.report();
+    let acc = tp_core::accuracy(qlpv, &auto.choice.model, 200, 7)?;
+    let mut hull = auto.choice.diagnostics;
+    hull.iter_mut().for_each(|h| h.off_grid_error = Some(acc.max_abs_interpolated));
+    Ok((auto.choice.model, hull, Some(report)))
+}
+
 /// The study's report (`report.json`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyReport {
@@ -295,6 +321,10 @@ pub struct StudyReport {
     pub transform: TransformReport,
     /// Hull diagnostics per mode.
     pub hull: Vec<HullDiagnostics>,
+    /// With [`WingStudySettings::hull_auto`]: the choice, every candidate scored and the gridded
+    /// bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hull_choice: Option<crate::hull_choice::AutoHullReport>,
     /// LMI design.
     pub lmi: LmiReport,
     /// Metrics per scheduling mode.
@@ -374,9 +404,15 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     let (tp, transform) = tp_transform(&qlpv, &grid, &ts)?;
     let t_transform = t.elapsed().as_secs_f64();
 
-    progress("hull", &format!("{} hull of every mode", s.hull));
     let t = Instant::now();
-    let (cvx, hull, _) = convex_hull_checked(&tp, &[HullSettings::of(s.hull.clone())], &qlpv, 200, 7)?;
+    let (cvx, hull, hull_choice) = if s.hull_auto {
+        progress("hull", "choosing the hull of every mode by the largest verified controller decay rate");
+        auto_hull_stage(s, &tp, &qlpv)?
+    } else {
+        progress("hull", &format!("{} hull of every mode", s.hull));
+        let (cvx, hull, _) = convex_hull_checked(&tp, &[HullSettings::of(s.hull.clone())], &qlpv, 200, 7)?;
+        (cvx, hull, None)
+    };
     let t_hull = t.elapsed().as_secs_f64();
 
     progress("lmi", "Theorem 1: controller and observer LMIs");
@@ -405,6 +441,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         vertices: cvx.vertex_count(),
         transform,
         hull,
+        hull_choice,
         lmi,
         metrics,
         timings: Timings { transform: t_transform, hull: t_hull, lmi: t_lmi, simulate: t_sim, total: t_all.elapsed().as_secs_f64() },

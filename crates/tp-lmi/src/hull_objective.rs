@@ -18,7 +18,7 @@ use crate::search::{DecaySearchSettings, DecayTarget, SearchMethod, max_decay_ra
 use crate::system::PolytopicSystem;
 use crate::theorems::ControllerSettings;
 use faer::Mat;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tp_core::{OutOfDomain, TpModel};
 
 /// The largest verified state-feedback decay rate of a TP model's vertex systems.
@@ -39,7 +39,7 @@ pub struct DecayObjective {
 }
 
 /// The gridded upper bound of [`DecayObjective::gridded_bound`].
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DecayBound {
     /// The mode whose every grid point was used.
     pub mode: usize,

@@ -16,7 +16,9 @@ def wing_study(*, decay: float | None = None, decay_tol: float = 1e-3, decay_max
     decay_tol, decay_max : float
         Tolerance and upper end of that search, 1/s.
     **settings
-        Other settings by their Rust names: ``grid_points``, ``hull`` ("cno", ...), ``speed``,
+        Other settings by their Rust names: ``grid_points``, ``hull`` ("cno", ..., or "auto": every
+        kind scored by the largest verified controller decay rate, the table and the gridded bound
+        in the report's ``hull_choice``), ``speed``,
         ``t_final``, ``dt``, ``observer_factor``, ``controller_objective`` ("min_input" or
         ``"feasibility"``), ``plant_sign`` ("smooth" or "true"), ``initial_state``, ``params``
         (a dict of wing parameters), ``no_mask``, ``exact_weights``, ``scaling``, ``relaxation``
@@ -39,6 +41,9 @@ def wing_study(*, decay: float | None = None, decay_tol: float = 1e-3, decay_max
         settings["decay"] = {"Fixed": float(decay)}
     else:
         raise InvalidInputError(f"decay must be a number or None (the largest verified rate), got {decay!r}")
+    if isinstance(settings.get("hull"), str) and settings["hull"].lower() == "auto":
+        del settings["hull"]
+        settings["hull_auto"] = True
     if "params" in settings:
         base = _tpkit.wing_params("a")
         unknown = set(settings["params"]) - set(base)

@@ -106,3 +106,14 @@ def test_the_default_seed_is_as_good_as_the_best_of_eight(tora):
     for kind in ["cno", "mvs"]:
         vals = [tpkit.hull(tora, kind, seed=s).hull_report[0].objective for s in range(8)]
         assert vals[0] <= 1.01 * min(vals), (kind, vals)
+
+
+def test_wing_study_hull_auto_asks_the_native_study_for_the_chosen_hull(monkeypatch):
+    # The translation only (the study itself: tests/cli.rs runs `tpkit wing --hull auto`).
+    seen = {}
+    monkeypatch.setattr(tpkit.study._tpkit, "wing_study", lambda s: seen.update(s) or {"ok": True})
+    assert tpkit.wing_study(hull="auto", grid_points=12) == {"ok": True}
+    assert seen["hull_auto"] is True and "hull" not in seen and seen["grid_points"] == 12
+    seen.clear()
+    tpkit.wing_study(hull="mvs")
+    assert seen["hull"] == "mvs" and "hull_auto" not in seen

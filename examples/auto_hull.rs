@@ -1,9 +1,10 @@
 //! The hull chosen by the decay rate (`hull(tp, "auto")`) on the wing and on the TORA example of
-//! issue 19: every candidate scored, the choice, and the gridded bound no hull can beat.
+//! issue 19: the vertex spread of the main kinds, every candidate scored, the choice, and the
+//! gridded bound no hull can beat.
 //!
 //! `cargo run --release --example auto_hull [-- --points N --system wing|tora]`
 use std::time::Instant;
-use tpkit::core::hull::HullChoiceSettings;
+use tpkit::core::hull::{HullChoiceSettings, HullKind, HullSettings, convex_hull};
 use tpkit::core::{Domain, Grid, TransformSettings, tp_transform};
 use tpkit::hull_choice::{HullObjective, auto_hull};
 use tpkit::lmi::{DecayObjective, DecaySearchSettings};
@@ -27,6 +28,12 @@ fn main() {
         }
         other => panic!("--system wing|tora, not {other}"),
     };
+    println!("vertex spread per mode (vertex systems' range / sampled systems' range; warning above 3):");
+    for kind in [HullKind::Snnn, HullKind::Irno, HullKind::Cno, HullKind::Mvs] {
+        let (_, diags) = convex_hull(&tp, &[HullSettings::of(kind.clone())]).expect("hull");
+        let spreads: Vec<String> = diags.iter().map(|d| format!("{:.2}", d.vertex_spread.unwrap_or(f64::NAN))).collect();
+        println!("  {:<5} {}", kind.to_string(), spreads.join("  "));
+    }
     let t = Instant::now();
     let mut d = DecayObjective::new(4, 1);
     d.search = DecaySearchSettings { tol: 1e-3, max_rate, ..Default::default() };

@@ -156,9 +156,9 @@ pub struct HullSettings {
     /// Seed of the CNO/MVS multistart (same seed → same vertices). Default 0.
     pub seed: u64,
     /// Number of seeded random rotations of a regular simplex among the CNO/MVS starts, besides
-    /// the three deterministic ones (SNNN, IRNO and a regular simplex). Default 8.
+    /// the three deterministic ones (SNNN, IRNO and a regular simplex). Default 16.
     pub random_starts: usize,
-    /// Number of seeded starts through samples that are extreme along random directions. Default 8.
+    /// Number of seeded starts through samples that are extreme along random directions. Default 16.
     pub sample_starts: usize,
     /// Objective-and-gradient evaluations per local run (BFGS, stopping earlier when it
     /// converges). Default 2000.
@@ -335,9 +335,9 @@ impl StartSpread {
 
 /// A hull's vertex systems count as far outside the sampled range when their
 /// [`HullDiagnostics::vertex_spread`] exceeds this: LMIs on such vertices are needlessly
-/// conservative (and badly scaled). Measured (`cargo test --release -p tpkit --test wing_hulls`):
-/// on the wing's U mode CNO 1.37, MVS 1.16, IRNO 1.83, SNNN 4.61; on the TORA's rank-5 mode CNO
-/// 1.52, MVS 1.42, IRNO 5.03, SNNN 10.6.
+/// conservative (and badly scaled). Measured (`cargo run --release --example auto_hull -- --system
+/// wing|tora`): on the wing's U mode CNO 1.37, MVS 1.16, IRNO 1.83, SNNN 4.61; on the TORA's rank-5
+/// mode CNO 1.52, MVS 1.42, IRNO 5.03, SNNN 10.6.
 pub const VERTEX_SPREAD_WARNING: f64 = 3.0;
 
 /// Something in a hull a user can act on.

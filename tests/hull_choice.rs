@@ -73,7 +73,7 @@ fn auto_is_at_least_every_fixed_kind_on_the_wing_and_offers_polygons() {
 
 /// Issue 19's TORA: with the Nelder–Mead multistart the largest decay rate depended on the seed
 /// (CNO 0.078–0.135, MVS 0.114–0.220 over seeds 0–7; `cargo run --release --example hull_seeds`
-/// on 10e3b8c); now the default seed's rate is within 5 % of the best of 8 seeds.
+/// against 5367e92); now the default seed's rate is within 5 % of the best of 8 seeds.
 #[test]
 fn the_tora_decay_rate_no_longer_depends_on_the_hull_seed() {
     let tp = tora(201);

@@ -316,11 +316,11 @@ fn random_weights(rng: &mut tp_core::rng::SplitMix64, m: usize, r: usize, curve:
 }
 
 /// Issue 19's seed robustness at fast sizes (the full sizes: `cargo bench --bench
-/// hull_robustness`): on 20 seeded random weight sets (r = 3–5, M = 50–120, curves and clouds), the
+/// hull_robustness`): on 20 seeded random weight sets (r = 3–5, M = 50–183, curves and clouds), the
 /// default seed's CNO objective and MVS volume are within 1 % of the best of 8 seeds in at least
-/// 95 % of the cases; and every result reports its objective, its spread over the starts and
-/// vertices within the extent limit. (With the Nelder–Mead multistart this replaced, seed 0 was
-/// 2–5 % off the best seed on the TORA's rank-5 mode: `cargo run --release --example hull_seeds`.)
+/// 95 % of the cases; and every result reports its objective and its spread over the starts. (With the Nelder–Mead multistart this replaced, seed 0 was
+/// 1.7 % (CNO) and 4.6 % (MVS) off the best of 8 seeds on the TORA's rank-5 mode: `cargo run
+/// --release --example hull_seeds` against 5367e92.)
 #[test]
 fn cno_and_mvs_defaults_are_within_one_percent_of_the_best_seed() {
     let mut rng = tp_core::rng::SplitMix64::new(19);

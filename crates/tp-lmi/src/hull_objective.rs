@@ -111,9 +111,9 @@ impl DecayObjective {
         }
         let sys = PolytopicSystem::new(a, b, c)?;
         let controller = ControllerSettings { pairs: false, ..self.controller.clone() };
-        // Bisection on the verified design: the margin root can sit a little below the
-        // feasibility boundary of this many-block problem (measured on the wing: 2.644 against
-        // 2.658 by bisection), and a bound must not undershoot.
+        // Bisection on the verified design: on this many-block problem the margin root can sit
+        // below the feasibility boundary (seen on the wing's 816 frozen systems), and a bound
+        // must not undershoot.
         let search = DecaySearchSettings { method: SearchMethod::Bisection, ..self.search.clone() };
         let found = max_decay_rate(&sys, &DecayTarget::StateFeedback(controller), &search)?;
         Ok(DecayBound { mode, points: total, rate: found.report.decay_rate, refused: found.report.bracket.1, solves: found.report.solves })

@@ -24,8 +24,7 @@ const DEGENERATE_NORMALS_RTOL: f64 = 1e-10;
 /// centroid (in the frame's whitened coordinates, where every direction has unit spread) counts
 /// as degenerate. The CNO objective can improve towards simplices with two nearly parallel facets
 /// and a vertex at infinity, whose vertex systems are useless; tight simplices of whitened data
-/// keep their vertices within about d radii (the regular simplex around a ball: exactly d), and on
-/// the seeded random sets of `benches/hull_robustness.rs` within 2.5·d.
+/// keep their vertices within about d radii (the regular simplex around a ball: exactly d).
 const VERTEX_EXTENT_FACTOR: f64 = 4.0;
 /// The simplex is flat (Σ bᵢ ≈ 0) when Σ bᵢ is below this fraction of the widest facet width.
 const FLAT_SIMPLEX_RTOL: f64 = 1e-12;

@@ -5,6 +5,7 @@
 //! drawn and [`write_figure`] says so.
 
 use crate::error::{Error, Result};
+use crate::studies::design::{DesignSearchReport, FrontierPoint};
 use crate::studies::region::{Observed, RegionMap};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -240,5 +241,101 @@ pub fn stability_region(map: &RegionMap, labels: [&str; 2], title: &str, stem: &
     draw_region(SVGBackend::new(&svg, size).into_drawing_area(), map, labels, title)?;
     let png = stem.with_extension("png");
     draw_region(BitMapBackend::new(&png, size).into_drawing_area(), map, labels, title)?;
+    Ok(vec![png, svg])
+}
+
+/// One panel of the frontier figure: settling time (y) against max |u| (x, logarithmic).
+fn draw_frontier_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rep: &DesignSearchReport,
+    settling: fn(&FrontierPoint) -> f64,
+    pareto: fn(&FrontierPoint) -> bool,
+    (name, paper_settling): (&str, f64),
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let pts: Vec<&FrontierPoint> = rep.frontier.iter().filter(|p| settling(p).is_finite() && p.peak_control > 0.0).collect();
+    let paper_peak = rep.settings.targets.peak_control;
+    let (mut x0, mut x1) = pts.iter().fold((paper_peak, paper_peak), |(a, b), p| (a.min(p.peak_control), b.max(p.peak_control)));
+    (x0, x1) = (x0 / 1.5, x1 * 1.5);
+    let y1 = pts.iter().map(|p| settling(p)).fold(paper_settling, f64::max) * 1.08;
+    let mut chart = ChartBuilder::on(area)
+        .caption(format!("{name} settling vs max |u|"), ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d((x0..x1).log_scale(), 0.0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("max |u| (log)")
+        .y_desc(format!("{name} settling [s]"))
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    let grey = RGBColor(150, 150, 150);
+    let red = RGBColor(214, 39, 40);
+    chart
+        .draw_series(pts.iter().filter(|p| !pareto(p)).map(|p| Circle::new((p.peak_control, settling(p)), 3, grey.filled())))
+        .map_err(err)?
+        .label("verified design, simulated")
+        .legend(move |(x, y)| Circle::new((x + 8, y), 3, grey.filled()));
+    chart
+        .draw_series(pts.iter().filter(|p| pareto(p)).map(|p| Circle::new((p.peak_control, settling(p)), 5, red.filled())))
+        .map_err(err)?
+        .label("Pareto point")
+        .legend(move |(x, y)| Circle::new((x + 8, y), 5, red.filled()));
+    if let Some(b) = rep.best.map(|b| &rep.frontier[b]) {
+        chart
+            .draw_series([Cross::new((b.peak_control, settling(b)), 8, BLACK.stroke_width(2))])
+            .map_err(err)?
+            .label("closest to the paper's targets")
+            .legend(|(x, y)| Cross::new((x + 8, y), 6, BLACK.stroke_width(2)));
+    }
+    let blue = RGBColor(31, 119, 180);
+    chart
+        .draw_series([
+            PathElement::new(vec![(x0, paper_settling), (x1, paper_settling)], blue.stroke_width(1)),
+            PathElement::new(vec![(paper_peak, 0.0), (paper_peak, y1)], blue.stroke_width(1)),
+        ])
+        .map_err(err)?
+        .label(format!("paper's targets: {paper_settling} s, |u| ≤ {paper_peak}"))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], blue.stroke_width(1)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+fn draw_frontier<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rep: &DesignSearchReport, title: &str) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+    let areas = root.split_evenly((1, 2));
+    let t = &rep.settings.targets;
+    draw_frontier_panel(&areas[0], rep, |p| p.plunge_settling, |p| p.pareto_plunge, ("plunge", t.plunge_settling))?;
+    draw_frontier_panel(&areas[1], rep, |p| p.pitch_settling, |p| p.pareto_pitch, ("pitch", t.pitch_settling))?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The design search's frontier: per frontier point (a verified design's true-state run from one
+/// observer start) the plunge and the pitch settling time against max |u|, the Pareto points of
+/// each plane marked, the point closest to the paper's targets crossed, the targets drawn.
+pub fn design_frontier(rep: &DesignSearchReport, title: &str, stem: &Path) -> Result<Vec<PathBuf>> {
+    prepare(stem)?;
+    let size = (1200, 560);
+    let svg = stem.with_extension("svg");
+    draw_frontier(SVGBackend::new(&svg, size).into_drawing_area(), rep, title)?;
+    let png = stem.with_extension("png");
+    draw_frontier(BitMapBackend::new(&png, size).into_drawing_area(), rep, title)?;
     Ok(vec![png, svg])
 }

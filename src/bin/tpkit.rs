@@ -11,7 +11,8 @@ use tpkit::core::hull::HullKind;
 use tpkit::figures::{Panel, Series, weighting_functions, write_figure};
 use tpkit::lmi::ControllerObjective;
 use tpkit::sim::{SignModel, WingParams};
-use tpkit::study::{DecayChoice, StudyReport, WingStudySettings, run_wing_study};
+use tpkit::studies::design::{DesignSearchReport, DesignSearchSettings, run_wing_design};
+use tpkit::study::{DecayChoice, ObserverStart, StudyReport, WingStudySettings, run_wing_study};
 
 #[derive(Parser)]
 #[command(
@@ -60,6 +61,26 @@ enum HullArg {
 
 fn parse_hull_or_auto(s: &str) -> Result<HullArg, String> {
     if s.eq_ignore_ascii_case("auto") { Ok(HullArg::Auto) } else { parse_hull(s).map(HullArg::Kind) }
+}
+
+/// `--design`: the study's default design, or the search for the paper's closed-loop figures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum DesignArg {
+    /// Theorem 1 at the largest verified rate on the given hull (the main job).
+    Default,
+    /// Search hulls, rates, normalisations, observer rates and starts, pairs, pole regions, input
+    /// bounds and an airspeed-dependent Lyapunov function for the paper's figures; the frontier
+    /// goes into report.json (`design_search`) and `frontier.{png,svg}`.
+    Paper,
+}
+
+/// `--observer-start`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ObserverStartArg {
+    /// x̂(0) = 0.
+    Zero,
+    /// x̂(0) = C⁺ y(0): the measured h(0), α(0) and zero rates.
+    Output,
 }
 
 fn parse_relaxation(s: &str) -> Result<tpkit::lmi::Relaxation, String> {
@@ -150,6 +171,18 @@ enum Command {
         /// gain at the study's speed (about 1 s).
         #[arg(long)]
         no_guarantee: bool,
+        /// The observer's initial state: zero, or built from the measured y(0).
+        #[arg(long, value_enum, default_value = "zero")]
+        observer_start: ObserverStartArg,
+        /// `paper`: search the project's design levers for the paper's closed-loop figures (pitch
+        /// settling ≤ 0.2 s without overshoot, plunge settling ≤ 0.75 s, plunge overshoot ≤ 110 %,
+        /// max |u| ≤ 52) and report the frontier; the study's report is then the closest design's.
+        #[arg(long, value_enum, default_value = "default")]
+        design: DesignArg,
+        /// With `--design paper`: the hulls searched, comma separated (`auto` is the hull chosen by
+        /// the largest verified decay rate).
+        #[arg(long, value_delimiter = ',', value_parser = parse_hull_or_auto, default_value = "snnn,ino,irno,cno,mvs,box,auto")]
+        design_hulls: Vec<HullArg>,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -209,6 +242,9 @@ fn main() -> ExitCode {
             exact_weights,
             no_scaling,
             no_guarantee,
+            observer_start,
+            design,
+            design_hulls,
             out,
             report,
         } => {
@@ -231,9 +267,18 @@ fn main() -> ExitCode {
                 relaxation,
                 pole_region: tpkit::lmi::PoleRegion { disk: None, min_damping, max_speed },
                 guarantee: !no_guarantee,
+                observer_start: match observer_start {
+                    ObserverStartArg::Zero => ObserverStart::Zero,
+                    ObserverStartArg::Output => ObserverStart::FromOutput,
+                },
                 ..Default::default()
             };
-            wing(&s, &out, report)
+            let search = (design == DesignArg::Paper).then(|| DesignSearchSettings {
+                hulls: design_hulls.iter().filter_map(|h| if let HullArg::Kind(k) = h { Some(k.clone()) } else { None }).collect(),
+                auto_hull: design_hulls.iter().any(|h| matches!(h, HullArg::Auto)),
+                ..Default::default()
+            });
+            wing(&s, search.as_ref(), &out, report)
         }
         Command::Ladder { grid, hulls, no_pdlf, pitch_rate, out } => {
             let s = tpkit::studies::ladder::LadderSettings {
@@ -389,22 +434,37 @@ fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or("not settled".into(), |x| format!("{x:.3} {unit}"))
 }
 
-fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBuf>) -> Result<ExitCode, Box<dyn std::error::Error>> {
+fn wing(
+    s: &WingStudySettings,
+    search: Option<&DesignSearchSettings>,
+    out: &std::path::Path,
+    report_path: Option<PathBuf>,
+) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let t0 = Instant::now();
     let mut progress = |stage: &str, msg: &str| eprintln!("[{:>7.3} s] {stage}: {msg}", t0.elapsed().as_secs_f64());
     // Output locations are checked (and created) before the work, not after it.
     let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
     prepare_outputs(out, &report_path)?;
-    let (rep, art) = run_wing_study(s, &mut progress)?;
+    let (rep, art) = match search {
+        Some(ds) => run_wing_design(s, ds, &mut progress)?,
+        None => run_wing_study(s, &mut progress)?,
+    };
     print_summary(&rep);
+    if let Some(d) = &rep.design_search {
+        print_design_search(d);
+    }
     std::fs::write(&report_path, serde_json::to_string_pretty(&rep)?).map_err(|e| IoError::at(&report_path, e))?;
     let names = ["U [m/s]", "alpha [rad]", "hdot [m/s]", "alphadot [rad/s]"];
     let mut files = weighting_functions(
         &art.model,
         &names,
-        &format!("{} weighting functions of the wing (paper Fig. 3)", s.hull),
+        &format!("{} weighting functions of the wing (paper Fig. 3)", rep.hull[0].kind),
         &out.join("weights"),
     )?;
+    if let Some(d) = &rep.design_search {
+        let title = format!("Verified designs of the wing at U = {} m/s: settling against the control peak", s.speed);
+        files.extend(tpkit::figures::design_frontier(d, &title, &out.join("frontier"))?);
+    }
     for (r, m) in art.responses.iter().zip(&rep.metrics) {
         let tag = match m.scheduling {
             tpkit::sim::Scheduling::TrueState => "true_state",
@@ -448,6 +508,53 @@ fn wing(s: &WingStudySettings, out: &std::path::Path, report_path: Option<PathBu
         return Ok(ExitCode::from(EXIT_DIVERGED));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn print_design_search(d: &DesignSearchReport) {
+    println!("\nDesign search ({} designs, {} frontier points, {:.1} s)", d.designs.len(), d.frontier.len(), d.seconds);
+    for c in &d.ceilings {
+        println!(
+            "  {:<6} {:>3} vertices: ceiling {} 1/s",
+            c.hull.to_string(),
+            c.vertices,
+            c.rate.map_or("infeasible".into(), |r| format!("{r:.4}"))
+        );
+    }
+    println!(
+        "  {:>3} {:<11} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7}  design",
+        "#", "x̂(0)", "pitch s", "pitch %", "plunge s", "plunge %", "max |u|", "rate", "β"
+    );
+    let mut order: Vec<usize> = (0..d.frontier.len()).filter(|&k| d.frontier[k].pareto_plunge || d.frontier[k].pareto_pitch).collect();
+    if let Some(b) = d.best
+        && !order.contains(&b)
+    {
+        order.push(b);
+    }
+    order.sort_by(|&a, &b| d.frontier[a].peak_control.total_cmp(&d.frontier[b].peak_control));
+    for k in order {
+        let p = &d.frontier[k];
+        println!(
+            "  {:>3} {:<11} {:>8.3} {:>8.1} {:>8.3} {:>8.1} {:>9.2} {:>7.4} {:>7.3}  {}{}",
+            k,
+            format!("{:?}", p.observer_start),
+            p.pitch_settling,
+            p.pitch_overshoot,
+            p.plunge_settling,
+            p.plunge_overshoot,
+            p.peak_control,
+            p.certified_decay_rate,
+            p.certified_scale,
+            d.designs[p.design].levers.label(),
+            if Some(k) == d.best { "  ← closest to the paper's targets" } else { "" }
+        );
+    }
+    println!("  (rows: the Pareto points of plunge or pitch settling against max |u|, and the closest point)");
+    println!("  {:<18} {:>8} {:>8} {:>12} {:>22}", "target", "paper", "met by", "best", "best meeting the rest");
+    for t in &d.targets {
+        let v = |x: Option<f64>| x.map_or("none".into(), |v| format!("{v:.4}"));
+        println!("  {:<18} {:>8} {:>8} {:>12} {:>22}", t.target.to_string(), t.paper, t.met_by, v(t.best), v(t.best_meeting_others));
+    }
+    println!("  {}", d.conclusion);
 }
 
 fn print_summary(rep: &StudyReport) {
@@ -549,8 +656,16 @@ fn print_summary(rep: &StudyReport) {
         return;
     }
     println!(
-        "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {} ({:.3} s)",
-        rep.settings.speed, rep.settings.params.a, rep.settings.initial_state[0], rep.settings.initial_state[1], rep.timings.simulate
+        "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {}, {} ({:.3} s)",
+        rep.settings.speed,
+        rep.settings.params.a,
+        rep.settings.initial_state[0],
+        rep.settings.initial_state[1],
+        match rep.settings.observer_start {
+            ObserverStart::Zero => "observer from 0",
+            ObserverStart::FromOutput => "observer from y(0)",
+        },
+        rep.timings.simulate
     );
     println!("  {:<26} {:>12} {:>16} {:>16}", "metric (2 % band)", "paper", "ours: true p", "ours: estimated p");
     let m = &rep.metrics;

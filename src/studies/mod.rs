@@ -2,9 +2,11 @@
 //! hull, Theorem 1, closed loop, figures), the friction models' TP forms ([`friction`], §4),
 //! worked systems beyond the paper ([`systems`]: the pendulum on a cart, TORA), and the certified
 //! against the observed stability region of a design over a slice of initial states ([`region`]),
-//! and the conservatism ladder of the LMI conditions on the wing ([`ladder`]).
+//! the conservatism ladder of the LMI conditions on the wing ([`ladder`]), and the design search
+//! that looks for the paper's closed-loop figures with verified designs ([`design`]).
 //! Re-exported at the crate root as `tpkit::study` and `tpkit::friction`.
 
+pub mod design;
 pub mod friction;
 pub mod ladder;
 pub mod region;

@@ -58,8 +58,12 @@ pub struct WingStudySettings {
     pub controller_objective: ControllerObjective,
     /// Free-stream speed of the simulation, m/s. Default 20.
     pub speed: f64,
-    /// Initial plant state [h, α, ḣ, α̇]. Default [0.01, 0.1, 0, 0]; observer starts at 0.
+    /// Initial plant state [h, α, ḣ, α̇]. Default [0.01, 0.1, 0, 0].
     pub initial_state: [f64; 4],
+    /// The observer's initial state: 0 (default) or the least-norm state that reproduces the
+    /// measured y(0) ([`ObserverStart`]).
+    #[serde(default)]
+    pub observer_start: ObserverStart,
     /// Simulation horizon, s. Default 5.
     pub t_final: f64,
     /// RK4 step, s. Default 1e-4.
@@ -104,6 +108,7 @@ impl Default for WingStudySettings {
             controller_objective: ControllerObjective::MinInputBound,
             speed: 20.0,
             initial_state: [0.01, 0.1, 0.0, 0.0],
+            observer_start: ObserverStart::Zero,
             t_final: 5.0,
             dt: 1e-4,
             plant_sign: SignModel::Smooth,
@@ -120,6 +125,60 @@ impl Default for WingStudySettings {
 
 fn yes() -> bool {
     true
+}
+
+/// Where the observer starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ObserverStart {
+    /// x̂(0) = 0 (what the observer knows before the first measurement).
+    #[default]
+    Zero,
+    /// x̂(0) = C⁺ y(0) = Cᵀ(CCᵀ)⁻¹ C x(0): the least-norm state that reproduces the first
+    /// measurement (for the wing's y = (h, α): the measured h(0), α(0) and zero rates, which is
+    /// x(0) itself when the wing starts at rest).
+    FromOutput,
+}
+
+impl ObserverStart {
+    /// The observer's initial state for the plant state `x0` measured through `c` (rows of C),
+    /// or `None` for [`ObserverStart::Zero`].
+    ///
+    /// # Errors
+    /// [`Error::Settings`] when CCᵀ is singular (C's rows dependent) or the sizes differ.
+    pub fn estimate(self, c: &[Vec<f64>], x0: &[f64]) -> Result<Option<Vec<f64>>> {
+        match self {
+            ObserverStart::Zero => Ok(None),
+            ObserverStart::FromOutput => least_norm_state(c, x0).map(Some),
+        }
+    }
+}
+
+/// Cᵀ(CCᵀ)⁻¹ C x by Gauss–Jordan elimination with partial pivoting on the q × q matrix CCᵀ.
+fn least_norm_state(c: &[Vec<f64>], x: &[f64]) -> Result<Vec<f64>> {
+    let q = c.len();
+    if c.iter().any(|r| r.len() != x.len()) {
+        return Err(Error::Settings(format!("C has rows of other lengths than the state's {}", x.len())));
+    }
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
+    // [CCᵀ | Cx]
+    let mut m: Vec<Vec<f64>> = (0..q).map(|i| (0..q).map(|j| dot(&c[i], &c[j])).chain([dot(&c[i], x)]).collect()).collect();
+    let scale = m.iter().map(|r| r[..q].iter().fold(0.0f64, |a, v| a.max(v.abs()))).fold(0.0f64, f64::max);
+    for k in 0..q {
+        let piv = (k..q).max_by(|&a, &b| m[a][k].abs().total_cmp(&m[b][k].abs())).unwrap_or(k);
+        if m[piv][k].abs() <= 1e-12 * scale.max(f64::MIN_POSITIVE) {
+            return Err(Error::Settings("the observer start from y(0) needs C with independent rows".into()));
+        }
+        m.swap(k, piv);
+        let pivot_row = m[k].clone();
+        for (i, row) in m.iter_mut().enumerate() {
+            if i != k {
+                let f = row[k] / pivot_row[k];
+                row.iter_mut().zip(&pivot_row).for_each(|(v, p)| *v -= f * p);
+            }
+        }
+    }
+    let z: Vec<f64> = (0..q).map(|i| m[i][q] / m[i][i]).collect();
+    Ok((0..x.len()).map(|j| (0..q).map(|i| c[i][j] * z[i]).sum()).collect())
 }
 
 /// The metrics of one closed-loop run.
@@ -285,13 +344,17 @@ pub struct Timings {
     pub lmi: f64,
     /// Both simulations.
     pub simulate: f64,
+    /// The design search ([`super::design::run_wing_design`]: hulls, ceilings, every design's
+    /// solve, verification and runs), when it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design_search: Option<f64>,
     /// Everything.
     pub total: f64,
 }
 
 /// The hull chosen by the controller's largest verified decay rate (state feedback, the study's
 /// scaling and relaxation), with the same off-grid check as a fixed hull.
-fn auto_hull_stage(
+pub(crate) fn auto_hull_stage(
     s: &WingStudySettings,
     tp: &tp_core::TpModel,
     qlpv: &impl tp_core::QlpvModel,
@@ -332,6 +395,10 @@ pub struct StudyReport {
     /// Where and how well the guarantee holds (with `settings.guarantee`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guarantee: Option<GuaranteeReport>,
+    /// With `tpkit wing --design paper` ([`super::design::run_wing_design`]): every design tried,
+    /// the frontier and which target binds; the rest of the report is then the best design's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design_search: Option<super::design::DesignSearchReport>,
     /// Stage timings.
     pub timings: Timings,
 }
@@ -344,7 +411,8 @@ pub struct StudyReport {
 pub struct GuaranteeReport {
     /// The largest invariant ellipsoid inside Ω ([`tp_lmi::invariant`]): found or not.
     pub certificate: LmiStatus,
-    /// The largest β for which β·x(0) (observer from 0) is certified to converge without p
+    /// The largest β for which β·x(0) (observer from the study's [`ObserverStart`], scaled
+    /// with it) is certified to converge without p
     /// leaving Ω (0 without a certificate).
     pub certified_scale: f64,
     /// Whether the study's own x(0) is certified (β ≥ 1).
@@ -397,11 +465,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
 
     progress("transform", &format!("sampling the qLPV model on a {}^4 grid and HOSVD", s.grid_points));
     let t = Instant::now();
-    let ts = TransformSettings {
-        hosvd: HosvdSettings { mask: if s.no_mask { MaskSource::None } else { MaskSource::Model }, ..Default::default() },
-        ..Default::default()
-    };
-    let (tp, transform) = tp_transform(&qlpv, &grid, &ts)?;
+    let (tp, transform) = transform_stage(s, &qlpv, &grid)?;
     let t_transform = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -444,9 +508,27 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
         hull_choice,
         lmi,
         metrics,
-        timings: Timings { transform: t_transform, hull: t_hull, lmi: t_lmi, simulate: t_sim, total: t_all.elapsed().as_secs_f64() },
+        design_search: None,
+        timings: Timings {
+            transform: t_transform,
+            hull: t_hull,
+            lmi: t_lmi,
+            simulate: t_sim,
+            design_search: None,
+            total: t_all.elapsed().as_secs_f64(),
+        },
     };
     Ok((report, StudyArtifacts { model: cvx, responses, design }))
+}
+
+/// The TP model transformation of the study's grid (with the model's dependency mask unless
+/// `no_mask`).
+pub(crate) fn transform_stage(s: &WingStudySettings, qlpv: &tp_sim::WingQlpv, grid: &Grid) -> Result<(TpModel, TransformReport)> {
+    let ts = TransformSettings {
+        hosvd: HosvdSettings { mask: if s.no_mask { MaskSource::None } else { MaskSource::Model }, ..Default::default() },
+        ..Default::default()
+    };
+    Ok(tp_transform(qlpv, grid, &ts)?)
 }
 
 /// What to try when Theorem 1 failed.
@@ -493,12 +575,19 @@ pub(crate) fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiRepo
             (d, Some(found.report))
         }
     };
+    Ok((lmi_report(s, &design, search), design))
+}
+
+/// The report of a Theorem 1 design (`search`: the decay-rate search that found its rate).
+pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, search: Option<DecaySearchReport>) -> LmiReport {
+    let phi = s.initial_state.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let min_input = s.controller_objective == ControllerObjective::MinInputBound;
     let (c, o) = (&design.controller, &design.observer);
-    let lmi = LmiReport {
+    LmiReport {
         status: design.status,
         failed_part: design.failed_part,
         message: design.message.clone(),
-        hint: hint(&design),
+        hint: hint(design),
         controller_decay_rate: c.decay_rate,
         observer_decay_rate: o.decay_rate,
         search,
@@ -506,18 +595,24 @@ pub(crate) fn lmi_stage(s: &WingStudySettings, cvx: &TpModel) -> Result<(LmiRepo
         observer: PartReport::from_observer(o),
         gain_normalisation: if min_input { GainNormalisation::MinimalBounds } else { GainNormalisation::ControllerFeasibility },
         initial_state_bound: phi,
-    };
-    Ok((lmi, design))
+    }
 }
 
 /// The certified multiple of the initial state and the loop's L2 gain.
-fn guarantee_stage(s: &WingStudySettings, wing: &AeroelasticWing, cvx: &TpModel, design: &OutputFeedbackDesign) -> Result<GuaranteeReport> {
+pub(crate) fn guarantee_stage(
+    s: &WingStudySettings,
+    wing: &AeroelasticWing,
+    cvx: &TpModel,
+    design: &OutputFeedbackDesign,
+) -> Result<GuaranteeReport> {
     let t = Instant::now();
     let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let spec = plant.loop_spec(cvx, &gains);
+    let c_rows: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+    let estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
     let (certificate, certified_scale) =
-        super::region::certified_scale(&spec, &s.initial_state, None, &tp_lmi::InvariantSettings::default())?;
+        super::region::certified_scale(&spec, &s.initial_state, estimate.as_deref(), &tp_lmi::InvariantSettings::default())?;
     // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
     let (slice, slice_gains) = super::region::constant_slice(&spec)?;
     let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
@@ -553,8 +648,9 @@ pub(crate) fn simulate_stage(
     let ms = MetricSettings { settling_band: s.settling_band };
     let mut metrics = Vec::new();
     let mut responses = Vec::new();
+    let initial_estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
     for scheduling in [Scheduling::TrueState, Scheduling::Estimated] {
-        let ss = SimSettings { dt: s.dt, t_final: s.t_final, scheduling, ..Default::default() };
+        let ss = SimSettings { dt: s.dt, t_final: s.t_final, scheduling, initial_estimate: initial_estimate.clone(), ..Default::default() };
         let r = simulate(&plant, &mut ctrl, &s.initial_state, &ss)?;
         // A run that did not complete has no metrics (not zeros).
         let (pitch, plunge) = if r.success() {

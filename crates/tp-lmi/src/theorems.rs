@@ -358,6 +358,13 @@ pub struct OutputFeedbackDesign {
 }
 
 impl OutputFeedbackDesign {
+    /// Theorem 1's verdict from two halves designed separately (e.g. a parameter-dependent
+    /// controller, [`crate::parameter_dependent_state_feedback`], with a decay-rate observer):
+    /// feasible when both are, else the failing part's status, the controller's when both failed.
+    pub fn from_parts(controller: ControllerDesign, observer: ObserverDesign) -> Self {
+        combine(controller, observer)
+    }
+
     /// The vertex gains F_r, K_r as the typed value a simulation takes; `None` unless both
     /// halves were solved and verified.
     pub fn gains(&self) -> Option<tp_core::Gains> {

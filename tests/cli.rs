@@ -189,3 +189,31 @@ fn wing_hull_auto_reports_the_candidates_and_the_bound() {
     assert_eq!(report["settings"]["hull_auto"], true);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn wing_design_paper_writes_the_frontier_and_the_binding_target() {
+    let dir = std::env::temp_dir().join(format!("tpkit-cli-design-{}", std::process::id()));
+    let out = tpkit()
+        .args(["wing", "--design", "paper", "--design-hulls", "box", "--grid", "10", "--t-final", "1.5", "--no-guarantee", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("Design search") && stdout.contains("closest to the paper's targets"), "{stdout}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let d = &report["design_search"];
+    let frontier = d["frontier"].as_array().unwrap();
+    assert!(frontier.len() >= 8, "{d}");
+    assert_eq!(d["ceilings"].as_array().unwrap().len(), 1);
+    assert_eq!(d["ceilings"][0]["hull"]["Kind"], "box");
+    // The study's report is the closest point's design: its true-state peak is the point's.
+    let best = &frontier[d["best"].as_u64().unwrap() as usize];
+    assert_eq!(report["metrics"][0]["peak_control"], best["peak_control"]);
+    assert_eq!(report["settings"]["observer_start"], best["observer_start"]);
+    assert!(frontier.iter().any(|p| p["pareto_plunge"] == true) && frontier.iter().any(|p| p["pareto_pitch"] == true));
+    for f in ["frontier.png", "frontier.svg", "response_true_state.png"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -58,6 +58,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::stability_region, m)?)?;
     m.add_function(wrap_pyfunction!(sim::wing_plant, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_study, m)?)?;
+    m.add_function(wrap_pyfunction!(study::wing_design, m)?)?;
     m.add_function(wrap_pyfunction!(study::ladder_study, m)?)?;
     m.add_function(wrap_pyfunction!(study::wing_params, m)?)?;
     m.add_function(wrap_pyfunction!(study::load, m)?)?;

@@ -521,8 +521,8 @@ fn print_design_search(d: &DesignSearchReport) {
         );
     }
     println!(
-        "  {:>3} {:<11} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7}  design",
-        "#", "x̂(0)", "pitch s", "pitch %", "plunge s", "plunge %", "max |u|", "rate", "β"
+        "  {:>3} {:<11} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>7} {:>7}  design",
+        "#", "x̂(0)", "pitch s", "pitch %", "plunge s", "plunge %", "max |u|", "est. h s", "rate", "β"
     );
     let mut order: Vec<usize> = (0..d.frontier.len()).filter(|&k| d.frontier[k].pareto_plunge || d.frontier[k].pareto_pitch).collect();
     if let Some(b) = d.best
@@ -534,7 +534,7 @@ fn print_design_search(d: &DesignSearchReport) {
     for k in order {
         let p = &d.frontier[k];
         println!(
-            "  {:>3} {:<11} {:>8.3} {:>8.1} {:>8.3} {:>8.1} {:>9.2} {:>7.4} {:>7.3}  {}{}",
+            "  {:>3} {:<11} {:>8.3} {:>8.1} {:>8.3} {:>8.1} {:>9.2} {:>9} {:>7.4} {:>7.3}  {}{}",
             k,
             format!("{:?}", p.observer_start),
             p.pitch_settling,
@@ -542,13 +542,17 @@ fn print_design_search(d: &DesignSearchReport) {
             p.plunge_settling,
             p.plunge_overshoot,
             p.peak_control,
+            p.estimated_plunge_settling.map_or("-".into(), |v| format!("{v:.3}")),
             p.certified_decay_rate,
             p.certified_scale,
             d.designs[p.design].levers.label(),
             if Some(k) == d.best { "  ← closest to the paper's targets" } else { "" }
         );
     }
-    println!("  (rows: the Pareto points of plunge or pitch settling against max |u|, and the closest point)");
+    println!(
+        "  (rows: the Pareto points of plunge or pitch settling against max |u|, and the closest point; scheduled on the true state, \
+         est. h s: the plunge settling scheduled on the estimate; rate: certified; β: certified multiple of x(0))"
+    );
     println!("  {:<18} {:>8} {:>8} {:>12} {:>22}", "target", "paper", "met by", "best", "best meeting the rest");
     for t in &d.targets {
         let v = |x: Option<f64>| x.map_or("none".into(), |v| format!("{v:.4}"));

@@ -247,6 +247,9 @@ pub struct DesignSearchSettings {
     pub objectives: Vec<ControllerObjective>,
     /// How many of the designs closest to the targets are refined lever by lever. Default 3.
     pub refine: usize,
+    /// Refinement passes: each refines the closest designs not refined before (a refined
+    /// design's variants can be refined in the next pass). Default 2.
+    pub passes: usize,
     /// Observer rate multiples tried in the refinement (the base designs use the study's).
     /// Default 1.5 and 6.
     pub observer_factors: Vec<f64>,
@@ -270,6 +273,7 @@ impl Default for DesignSearchSettings {
             rate_fractions: vec![0.5, 0.8, 0.97],
             objectives: vec![ControllerObjective::MinInputBound, ControllerObjective::Feasibility],
             refine: 3,
+            passes: 2,
             observer_factors: vec![1.5, 6.0],
             pole_regions: vec![
                 PoleRegion { min_damping: Some(0.1), ..Default::default() },
@@ -352,8 +356,8 @@ pub struct DesignPoint {
     pub observer_certified_decay_rate: Option<f64>,
     /// The controller's input bound μ, when minimised or imposed.
     pub input_bound: Option<f64>,
-    /// The spectral abscissa of the frozen closed loop A − BF at p = (U, 0, 0, 0), the equilibrium
-    /// every run ends at, s⁻¹: its slowest mode.
+    /// The spectral abscissa of the frozen closed loop A(p) − B(p)F(p) at p = (U, 0, 0, 0), the
+    /// equilibrium every run ends at, s⁻¹: its slowest mode.
     pub equilibrium_abscissa: Option<f64>,
     /// The certified multiple of x(0) from each observer start (same order as `runs`), 0 without
     /// an invariant ellipsoid.
@@ -383,6 +387,14 @@ pub struct FrontierPoint {
     pub plunge_oscillations: usize,
     /// max |u|.
     pub peak_control: f64,
+    /// The plunge settling time in the [`WIDE_SETTLING_BAND`], s.
+    pub plunge_settling_wide_band: Option<f64>,
+    /// The same design and start scheduled on the estimate: pitch settling, s.
+    pub estimated_pitch_settling: Option<f64>,
+    /// … plunge settling, s.
+    pub estimated_plunge_settling: Option<f64>,
+    /// … max |u| (`None` when that run did not complete).
+    pub estimated_peak_control: Option<f64>,
     /// The design's certified decay rate, s⁻¹.
     pub certified_decay_rate: f64,
     /// The certified multiple of this x(0) (β ≥ 1: x(0) itself is certified).
@@ -460,7 +472,8 @@ fn hull_stage(s: &WingStudySettings, tp: &TpModel, qlpv: &tp_sim::WingQlpv, leve
             let (m, d, _) = convex_hull_checked(tp, &[HullSettings::of(k.clone())], qlpv, 200, 7)?;
             (m, d, None)
         }
-        HullLever::Auto => auto_hull_stage(s, tp, qlpv)?,
+        // The gridded bound is the study's (`--hull auto`), not a lever: left out here.
+        HullLever::Auto => auto_hull_stage(s, tp, qlpv, false)?,
     };
     let sys = PolytopicSystem::from_tp(&model, 4, 1, Some(&output_matrix()))?;
     let target = DecayTarget::StateFeedback(ControllerSettings { scaling: scaling(s), ..Default::default() });
@@ -533,16 +546,12 @@ fn equilibrium_abscissa(s: &WingStudySettings, h: &HullStage, design: &OutputFee
     let w = h.model.weights_at(&[s.speed, 0.0, 0.0, 0.0], OutOfDomain::Clamp)?;
     let v = h.model.vertex_weights(&w);
     let (n, m) = (h.sys.nstates(), h.sys.ninputs());
-    let mut acl = faer::Mat::<f64>::zeros(n, n);
-    for (r, &wr) in v.iter().enumerate() {
-        let (a, b) = (h.sys.a(r), h.sys.b(r));
-        for i in 0..n {
-            for j in 0..n {
-                let bf: f64 = (0..m).map(|k| b[(i, k)] * f[r][k][j]).sum();
-                acl[(i, j)] += wr * (a[(i, j)] - bf);
-            }
-        }
-    }
+    // The frozen PDC loop is A(p) − B(p)F(p) = Σ_r Σ_s w_r w_s (A_r − B_r F_s): blend each factor.
+    let blend = |f: &dyn Fn(usize) -> f64| v.iter().enumerate().map(|(r, wr)| wr * f(r)).sum::<f64>();
+    let fp: Vec<Vec<f64>> = (0..m).map(|k| (0..n).map(|j| blend(&|r| f[r][k][j])).collect()).collect();
+    let acl = faer::Mat::from_fn(n, n, |i, j| {
+        blend(&|r| h.sys.a(r)[(i, j)]) - (0..m).map(|k| blend(&|r| h.sys.b(r)[(i, k)]) * fp[k][j]).sum::<f64>()
+    });
     Ok(Some(spectral_abscissa(acl.as_ref())))
 }
 
@@ -593,6 +602,27 @@ fn evaluate(s: &WingStudySettings, h: &HullStage, l: DesignLevers, qlpv: &tp_sim
     Ok(point)
 }
 
+/// The refinement's variants of a design: one lever changed each.
+fn variants(ds: &DesignSearchSettings, base: &DesignLevers) -> Vec<DesignLevers> {
+    let mut out = Vec::new();
+    for &f in &ds.observer_factors {
+        out.push(DesignLevers { observer_factor: f, ..base.clone() });
+    }
+    if ds.tuan {
+        out.push(DesignLevers { relaxation: Relaxation::Tuan, ..base.clone() });
+    }
+    for &r in &ds.pole_regions {
+        out.push(DesignLevers { pole_region: r, ..base.clone() });
+    }
+    for &b in &ds.input_bounds {
+        out.push(DesignLevers { input_bound: Some(b), objective: ControllerObjective::Feasibility, ..base.clone() });
+    }
+    if ds.parameter_dependent {
+        out.push(DesignLevers { lyapunov: LyapunovLever::Airspeed, objective: ControllerObjective::Feasibility, ..base.clone() });
+    }
+    out
+}
+
 /// Evaluates the designs in parallel (each solve and run is single-threaded); the results keep the
 /// jobs' order, so the report does not depend on the thread count.
 fn evaluate_all(
@@ -632,6 +662,10 @@ fn frontier_points(k: usize, d: &DesignPoint, targets: &PaperTargets) -> Vec<Fro
             plunge_overshoot: plunge.overshoot_percent,
             plunge_oscillations: plunge.oscillations,
             peak_control: m.peak_control,
+            plunge_settling_wide_band: run.plunge_settling_wide_band,
+            estimated_pitch_settling: run.estimated.pitch.as_ref().and_then(|p| p.settling_time),
+            estimated_plunge_settling: run.estimated.plunge.as_ref().and_then(|p| p.settling_time),
+            estimated_peak_control: run.estimated.completed().then_some(run.estimated.peak_control),
             certified_decay_rate: d.certified_decay_rate.unwrap_or(0.0),
             certified_scale: scale,
             violation: 0.0,
@@ -696,7 +730,7 @@ fn conclusion(summary: &[TargetSummary], points: &[FrontierPoint], designs: &[De
         return format!(
             "every target met by design {} ({}), x̂(0) {:?}: pitch {:.3} s / {:.1} %, plunge {:.3} s / {:.1} %, max |u| {:.1}",
             bp.design,
-            designs[bp.design].levers.label(),
+            designs.get(bp.design).map_or_else(|| "?".to_string(), |d| d.levers.label()),
             bp.observer_start,
             bp.pitch_settling,
             bp.pitch_overshoot,
@@ -725,7 +759,7 @@ fn conclusion(summary: &[TargetSummary], points: &[FrontierPoint], designs: &[De
     parts.push(format!(
         "the closest run (design {}, {}, x̂(0) {:?}) meets {}: pitch {:.3} s / {:.1} %, plunge {:.3} s / {:.1} %, max |u| {:.1}",
         bp.design,
-        designs[bp.design].levers.label(),
+        designs.get(bp.design).map_or_else(|| "?".to_string(), |d| d.levers.label()),
         bp.observer_start,
         if met.is_empty() { "no target".into() } else { met.join(", ") },
         bp.pitch_settling,
@@ -734,6 +768,12 @@ fn conclusion(summary: &[TargetSummary], points: &[FrontierPoint], designs: &[De
         bp.plunge_overshoot,
         bp.peak_control
     ));
+    if let Some(w) = bp.plunge_settling_wide_band {
+        parts.push(format!("in a {:.0} % band its plunge settles in {w:.3} s", 100.0 * WIDE_SETTLING_BAND));
+    }
+    if let (Some(p), Some(h), Some(u)) = (bp.estimated_pitch_settling, bp.estimated_plunge_settling, bp.estimated_peak_control) {
+        parts.push(format!("scheduled on the estimate: pitch {p:.3} s, plunge {h:.3} s, max |u| {u:.1}"));
+    }
     if let Some(a) = designs.iter().filter_map(|d| d.equilibrium_abscissa).min_by(f64::total_cmp) {
         parts.push(format!(
             "no design moves the slowest pole of A − BF at the equilibrium p = (U, 0, 0, 0) left of {a:.3} 1/s, and a mode e^({a:.3} t) needs ln(50)/{:.3} = {:.3} s to fall to 2 %",
@@ -791,42 +831,37 @@ fn search(
     );
     let mut designs = evaluate_all(s, &stages, &jobs, qlpv)?;
     let mut owner: Vec<usize> = jobs.iter().map(|j| j.0).collect();
-    // Refine the designs closest to the targets, one lever at a time.
-    let mut ranked: Vec<(f64, usize)> = Vec::new();
-    for (k, d) in designs.iter().enumerate() {
-        if let Some(v) = frontier_points(k, d, &ds.targets).iter().map(|p| p.violation).min_by(f64::total_cmp) {
-            ranked.push((v, k));
-        }
-    }
-    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut jobs: Vec<(usize, DesignLevers)> = Vec::new();
-    for &(_, k) in ranked.iter().take(ds.refine) {
-        let base = designs[k].levers.clone();
-        let mut variants = Vec::new();
-        for &f in &ds.observer_factors {
-            variants.push(DesignLevers { observer_factor: f, ..base.clone() });
-        }
-        if ds.tuan {
-            variants.push(DesignLevers { relaxation: Relaxation::Tuan, ..base.clone() });
-        }
-        for &r in &ds.pole_regions {
-            variants.push(DesignLevers { pole_region: r, ..base.clone() });
-        }
-        for &b in &ds.input_bounds {
-            variants.push(DesignLevers { input_bound: Some(b), objective: ControllerObjective::Feasibility, ..base.clone() });
-        }
-        if ds.parameter_dependent {
-            variants.push(DesignLevers { lyapunov: LyapunovLever::Airspeed, objective: ControllerObjective::Feasibility, ..base.clone() });
-        }
-        for v in variants {
-            if !designs.iter().any(|d| d.levers == v) && !jobs.iter().any(|j| j.1 == v) {
-                jobs.push((owner[k], v));
+    // Refine the designs closest to the targets, one lever at a time, pass by pass.
+    let mut refined = vec![false; designs.len()];
+    for pass in 0..ds.passes {
+        let mut ranked: Vec<(f64, usize)> = Vec::new();
+        for (k, d) in designs.iter().enumerate() {
+            if let Some(v) = frontier_points(k, d, &ds.targets).iter().map(|p| p.violation).min_by(f64::total_cmp) {
+                ranked.push((v, k));
             }
         }
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let chosen: Vec<usize> = ranked.iter().map(|r| r.1).filter(|&k| !refined[k]).take(ds.refine).collect();
+        let mut jobs: Vec<(usize, DesignLevers)> = Vec::new();
+        for &k in &chosen {
+            refined[k] = true;
+            for v in variants(ds, &designs[k].levers) {
+                if !designs.iter().any(|d| d.levers == v) && !jobs.iter().any(|j| j.1 == v) {
+                    jobs.push((owner[k], v));
+                }
+            }
+        }
+        if jobs.is_empty() {
+            break;
+        }
+        progress(
+            "design",
+            &format!("pass {}: refining the {} closest designs lever by lever: {} designs", pass + 1, chosen.len(), jobs.len()),
+        );
+        designs.extend(evaluate_all(s, &stages, &jobs, qlpv)?);
+        owner.extend(jobs.iter().map(|j| j.0));
+        refined.resize(designs.len(), false);
     }
-    progress("design", &format!("refining the {} closest designs lever by lever: {} designs", ds.refine.min(ranked.len()), jobs.len()));
-    designs.extend(evaluate_all(s, &stages, &jobs, qlpv)?);
-    owner.extend(jobs.iter().map(|j| j.0));
     let mut frontier: Vec<FrontierPoint> = designs.iter().enumerate().flat_map(|(k, d)| frontier_points(k, d, &ds.targets)).collect();
     mark_pareto(&mut frontier);
     let best = frontier
@@ -914,4 +949,95 @@ pub fn run_wing_design(
         },
     };
     Ok((rep, StudyArtifacts { model: h.model, responses, design }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(plunge: f64, pitch: f64, peak: f64) -> FrontierPoint {
+        FrontierPoint {
+            design: 0,
+            observer_start: ObserverStart::Zero,
+            pitch_settling: pitch,
+            pitch_overshoot: 0.0,
+            plunge_settling: plunge,
+            plunge_overshoot: 100.0,
+            plunge_oscillations: 4,
+            peak_control: peak,
+            plunge_settling_wide_band: None,
+            estimated_pitch_settling: None,
+            estimated_plunge_settling: None,
+            estimated_peak_control: None,
+            certified_decay_rate: 1.0,
+            certified_scale: 1.0,
+            violation: 0.0,
+            meets: [false; 5],
+            pareto_plunge: false,
+            pareto_pitch: false,
+        }
+    }
+
+    #[test]
+    fn pareto_points_are_those_no_other_point_beats_in_both() {
+        // (plunge settling, pitch settling, max |u|)
+        let mut pts = vec![
+            point(1.0, 0.5, 10.0),          // Pareto in both
+            point(1.2, 0.4, 5.0),           // Pareto in both
+            point(1.3, 0.6, 6.0),           // dominated by the second in both
+            point(0.9, 0.7, 50.0),          // Pareto (plunge), dominated for pitch by the first
+            point(1.0, 0.5, 10.0),          // a tie with the first: not strictly beaten, Pareto too
+            point(f64::INFINITY, 0.1, 1.0), // never settled: not a plunge point; pitch Pareto
+        ];
+        mark_pareto(&mut pts);
+        let plunge: Vec<bool> = pts.iter().map(|p| p.pareto_plunge).collect();
+        let pitch: Vec<bool> = pts.iter().map(|p| p.pareto_pitch).collect();
+        assert_eq!(plunge, [true, true, false, true, true, false]);
+        // the last point (0.1 s at |u| = 1) beats every pitch point with a larger peak and a slower pitch
+        assert_eq!(pitch, [false, false, false, false, false, true]);
+    }
+
+    #[test]
+    fn violations_and_summaries_follow_the_paper_targets() {
+        let t = PaperTargets::default();
+        assert_eq!((t.pitch_settling, t.plunge_settling, t.plunge_overshoot, t.peak_control), (0.2, 0.75, 110.0, 52.0));
+        let mut pts = vec![point(1.5, 0.1, 26.0), point(1.1, 0.3, 5.0)];
+        for p in &mut pts {
+            for (i, tg) in Target::ALL.iter().enumerate() {
+                let v = tg.violation(tg.value(p), &t);
+                p.meets[i] = v == 0.0;
+                p.violation += v;
+            }
+        }
+        // first: plunge 1.5/0.75 − 1 = 1; second: pitch 0.3/0.2 − 1 = 0.5, plunge 1.1/0.75 − 1
+        assert!((pts[0].violation - 1.0).abs() < 1e-15);
+        assert!((pts[1].violation - (0.5 + 1.1 / 0.75 - 1.0)).abs() < 1e-15);
+        let s = summaries(&pts, &t);
+        let plunge = &s[2];
+        assert_eq!((plunge.target, plunge.met_by, plunge.best, plunge.best_point), (Target::PlungeSettling, 0, Some(1.1), Some(1)));
+        // the plunge target is met by no point, so it is ignored for the others; the second point
+        // misses the pitch settling (which the first meets), so among the points that meet every
+        // other attainable target the best plunge settling is the first's 1.5 s.
+        assert_eq!(plunge.best_meeting_others, Some(1.5));
+        assert_eq!((s[0].met_by, s[0].best_meeting_others), (1, Some(0.1)));
+        let c = conclusion(&s, &pts, &[], Some(0));
+        assert!(c.contains("plunge settling binds") && c.contains("best 1.100 of 2 runs"), "{c}");
+    }
+
+    #[test]
+    fn settings_with_bad_values_are_refused() {
+        let bad = [
+            DesignSearchSettings { rate_fractions: vec![1.5], ..Default::default() },
+            DesignSearchSettings { rate_fractions: vec![], ..Default::default() },
+            DesignSearchSettings { objectives: vec![], ..Default::default() },
+            DesignSearchSettings { observer_factors: vec![f64::NAN], ..Default::default() },
+            DesignSearchSettings { input_bounds: vec![-1.0], ..Default::default() },
+            DesignSearchSettings { hulls: vec![], auto_hull: false, ..Default::default() },
+            DesignSearchSettings { targets: PaperTargets { plunge_settling: 0.0, ..Default::default() }, ..Default::default() },
+        ];
+        for s in bad {
+            assert!(matches!(s.validate(), Err(Error::Settings(_))), "{s:?}");
+        }
+        assert!(DesignSearchSettings::default().validate().is_ok());
+    }
 }

@@ -353,18 +353,20 @@ pub struct Timings {
 }
 
 /// The hull chosen by the controller's largest verified decay rate (state feedback, the study's
-/// scaling and relaxation), with the same off-grid check as a fixed hull.
+/// scaling and relaxation), with the same off-grid check as a fixed hull, and with `bounds` the
+/// gridded bound along each planar mode.
 pub(crate) fn auto_hull_stage(
     s: &WingStudySettings,
     tp: &tp_core::TpModel,
     qlpv: &impl tp_core::QlpvModel,
+    bounds: bool,
 ) -> Result<(tp_core::TpModel, Vec<HullDiagnostics>, Option<crate::hull_choice::AutoHullReport>)> {
     use crate::hull_choice::{HullObjective, auto_hull};
     let mut d = tp_lmi::DecayObjective::new(4, 1);
     d.controller.relaxation = s.relaxation;
     d.controller.scaling = if s.scaling { tp_lmi::Scaling::Auto } else { tp_lmi::Scaling::Off };
     d.search = tp_lmi::DecaySearchSettings { tol: 1e-3, max_rate: 20.0, ..Default::default() };
-    let auto = auto_hull(tp, &mut HullObjective::DecayRate(Box::new(d)), &tp_core::hull::HullChoiceSettings::default(), true)?;
+    let auto = auto_hull(tp, &mut HullObjective::DecayRate(Box::new(d)), &tp_core::hull::HullChoiceSettings::default(), bounds)?;
     let report = auto.report();
     let acc = tp_core::accuracy(qlpv, &auto.choice.model, 200, 7)?;
     let mut hull = auto.choice.diagnostics;
@@ -471,7 +473,7 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     let t = Instant::now();
     let (cvx, hull, hull_choice) = if s.hull_auto {
         progress("hull", "choosing the hull of every mode by the largest verified controller decay rate");
-        auto_hull_stage(s, &tp, &qlpv)?
+        auto_hull_stage(s, &tp, &qlpv, true)?
     } else {
         progress("hull", &format!("{} hull of every mode", s.hull));
         let (cvx, hull, _) = convex_hull_checked(&tp, &[HullSettings::of(s.hull.clone())], &qlpv, 200, 7)?;
@@ -672,4 +674,29 @@ pub(crate) fn simulate_stage(
         responses.push(r);
     }
     Ok((metrics, responses))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_observer_start_from_the_output_is_the_least_norm_state() {
+        let wing_c: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+        let x0 = [0.01, 0.1, 0.3, -0.2];
+        assert_eq!(ObserverStart::Zero.estimate(&wing_c, &x0).unwrap(), None);
+        assert_eq!(ObserverStart::FromOutput.estimate(&wing_c, &x0).unwrap(), Some(vec![0.01, 0.1, 0.0, 0.0]));
+        // A general C: C x̂ = C x and x̂ ⊥ null(C) (here spanned by n = (1, −1, 1)).
+        let c = vec![vec![1.0, 1.0, 0.0], vec![0.0, 1.0, 1.0]];
+        let x = [0.3, -0.7, 2.0];
+        let xh = ObserverStart::FromOutput.estimate(&c, &x).unwrap().unwrap();
+        for row in &c {
+            let (a, b): (f64, f64) = (row.iter().zip(&xh).map(|(u, v)| u * v).sum(), row.iter().zip(&x).map(|(u, v)| u * v).sum());
+            assert!((a - b).abs() < 1e-14, "{a} {b}");
+        }
+        assert!((xh[0] - xh[1] + xh[2]).abs() < 1e-14, "{xh:?}");
+        // Dependent rows and wrong sizes are errors, not NaNs.
+        assert!(ObserverStart::FromOutput.estimate(&[vec![1.0, 0.0], vec![2.0, 0.0]], &[1.0, 1.0]).is_err());
+        assert!(ObserverStart::FromOutput.estimate(&[vec![1.0, 0.0]], &[1.0, 1.0, 0.0]).is_err());
+    }
 }

@@ -25,7 +25,7 @@ from .performance import (InvariantEllipsoid, PerformanceDesign, h2_state_feedba
                           hinf_state_feedback, state_feedback_ellipsoid, state_feedback_for_region)
 from .sim import (BatchResult, ClosedLoopResponse, Plant, SignalMetrics, StabilityRegion, response_metrics, signal_metrics, simulate,
                   simulate_batch, simulate_wing, stability_region, wing_plant)
-from .study import conservatism_ladder, wing_study
+from .study import conservatism_ladder, wing_design, wing_study
 
 __all__ = [
     "__version__", "TPModel", "Model", "TransformReport", "AccuracyReport", "HullDiagnostics",
@@ -38,6 +38,6 @@ __all__ = [
     "LyapunovDependence", "lyapunov_dependence", "parameter_dependent_state_feedback", "max_parameter_dependent_rate",
     "ParameterDependentRate",
     "integral_action", "with_integrators", "split_integral_gains",
-    "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study", "conservatism_ladder",
+    "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study", "wing_design", "conservatism_ladder",
     "to_control", "models", "lmi", "parameter_dependent", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",
 ] + exceptions.__all__

@@ -258,6 +258,9 @@ class Synthesis:
             When the model's vertex systems (in its vertex order) are not those designed on.
         """
         n, m = self._sizes()
+        return self._bind(model, n, m, C)
+
+    def _bind(self, model, n: int, m: int, C=None) -> "Synthesis":
         vs = vertex_systems(model, n, m, self.C[0] if C is None and self.C is not None else C)
         if vs.fingerprint != self.fingerprint:
             raise DesignMismatchError(
@@ -418,7 +421,9 @@ def _synthesis(parts, A, B, C, pairs: bool, model) -> Synthesis:
         message += " (pair conditions off: no guarantee for the scheduled loop)"
     s = Synthesis(status=LmiStatus(status), message=message, controller=ctrl, observer=obs,
                   fingerprint=_tpkit.fingerprint(A, B, C), pairs=pairs, failed_part=failed, C=C, model_info=_info(model))
-    return s if model is None else s.bind(model)
+    # The sizes come from the vertex data, so a design whose controller failed (no gains) is
+    # still bound and returned as the outcome it is.
+    return s if model is None else s._bind(model, A.shape[1], B.shape[2])
 
 
 @dataclass(frozen=True)

@@ -776,7 +776,7 @@ fn conclusion(summary: &[TargetSummary], points: &[FrontierPoint], designs: &[De
     }
     if let Some(a) = designs.iter().filter_map(|d| d.equilibrium_abscissa).min_by(f64::total_cmp) {
         parts.push(format!(
-            "no design moves the slowest pole of A − BF at the equilibrium p = (U, 0, 0, 0) left of {a:.3} 1/s, and a mode e^({a:.3} t) needs ln(50)/{:.3} = {:.3} s to fall to 2 %",
+            "no design moves the slowest pole of A(p) − B(p)F(p) at the equilibrium p = (U, 0, 0, 0) left of {a:.3} 1/s, and a mode e^({a:.3} t) needs ln(50)/{:.3} = {:.3} s to fall to 2 %",
             -a,
             50f64.ln() / -a
         ));

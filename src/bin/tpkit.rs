@@ -553,6 +553,17 @@ fn print_design_search(d: &DesignSearchReport) {
         "  (rows: the Pareto points of plunge or pitch settling against max |u|, and the closest point; scheduled on the true state, \
          est. h s: the plunge settling scheduled on the estimate; rate: certified; β: certified multiple of x(0))"
     );
+    for start in [ObserverStart::Zero, ObserverStart::FromOutput] {
+        let pts: Vec<_> = d.frontier.iter().filter(|p| p.observer_start == start).collect();
+        let min = |f: &dyn Fn(&&tpkit::studies::design::FrontierPoint) -> f64| pts.iter().map(f).fold(f64::INFINITY, f64::min);
+        println!(
+            "  from x̂(0) {start:?}: {} runs, smallest pitch overshoot {:.1} %, shortest pitch settling {:.3} s, shortest plunge settling {:.3} s",
+            pts.len(),
+            min(&|p| p.pitch_overshoot),
+            min(&|p| p.pitch_settling),
+            min(&|p| p.plunge_settling)
+        );
+    }
     println!("  {:<18} {:>8} {:>8} {:>12} {:>22}", "target", "paper", "met by", "best", "best meeting the rest");
     for t in &d.targets {
         let v = |x: Option<f64>| x.map_or("none".into(), |v| format!("{v:.4}"));

@@ -216,4 +216,7 @@ fn wing_design_paper_writes_the_frontier_and_the_binding_target() {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let _ = std::fs::remove_dir_all(&dir);
+    // The search's hull list without the search is a usage error, not silently ignored.
+    let out = tpkit().args(["wing", "--design-hulls", "box", "--grid", "6"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(64), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -100,3 +100,48 @@ fn leaving_the_domain_is_its_own_status() {
     }
     assert!(!r.success());
 }
+
+/// The fixed-size loop blends the wing's vertex data mode by mode and keeps the airspeed mode's
+/// contraction (U is a constant of the run): the trajectory must be the direct Σ_r w_r M_r blend's
+/// (a weight source without the tensor-product structure takes that path) to rounding.
+#[test]
+fn the_mode_by_mode_blend_reproduces_the_direct_blend() {
+    use tpkit::sim::{AeroelasticWing, ObserverController, Scheduling, SimSettings, TpScheduler, VertexWeights, WingPlant, simulate};
+    struct Direct(TpScheduler);
+    impl VertexWeights for Direct {
+        fn nparams(&self) -> usize {
+            self.0.nparams()
+        }
+        fn vertex_count(&self) -> usize {
+            self.0.vertex_count()
+        }
+        fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
+            self.0.vertex_weights(p, out)
+        }
+    }
+    let s = WingStudySettings { grid_points: 22, decay: DecayChoice::Fixed(2.0), t_final: 0.01, guarantee: false, ..Default::default() };
+    let (_, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
+    let (f, k) = (art.design.controller.gains.clone().unwrap(), art.design.observer.gains.clone().unwrap());
+    let cr: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+    let plant = WingPlant { wing: AeroelasticWing::default(), speed: 20.0 };
+    for scheduling in [Scheduling::TrueState, Scheduling::Estimated] {
+        let ss = SimSettings { scheduling, t_final: 3.0, record_every: 1, ..Default::default() };
+        let mut by_mode = ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), &f, &k).unwrap();
+        let direct = ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), &f, &k).unwrap();
+        let mut direct = direct.with_weights(Box::new(Direct(TpScheduler::new(&art.model)))).unwrap();
+        let a = simulate(&plant, &mut by_mode, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap();
+        let b = simulate(&plant, &mut direct, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap();
+        assert!(a.success() && b.success() && a.time.len() == 30_001);
+        let mut worst = 0.0f64;
+        for i in 0..4 {
+            let (xa, xb) = (a.state(i), b.state(i));
+            let scale = xb.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            worst = worst.max(xa.iter().zip(&xb).fold(0.0f64, |m, (u, v)| m.max((u - v).abs())) / scale);
+        }
+        let (ua, ub) = (a.input(0), b.input(0));
+        let uscale = ub.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        worst = worst.max(ua.iter().zip(&ub).fold(0.0f64, |m, (u, v)| m.max((u - v).abs())) / uscale);
+        assert!(worst <= 1e-9, "{scheduling:?}: largest difference {worst:.3e} of the signal's range");
+        eprintln!("{scheduling:?}: mode-by-mode vs direct blend, largest difference {worst:.3e} of the range");
+    }
+}

@@ -181,8 +181,9 @@ enum Command {
         design: DesignArg,
         /// With `--design paper`: the hulls searched, comma separated (`auto` is the hull chosen by
         /// the largest verified decay rate).
-        #[arg(long, value_delimiter = ',', value_parser = parse_hull_or_auto, default_value = "snnn,ino,irno,cno,mvs,box,auto")]
-        design_hulls: Vec<HullArg>,
+        /// [default: snnn,ino,irno,cno,mvs,box,auto]
+        #[arg(long, value_delimiter = ',', value_parser = parse_hull_or_auto)]
+        design_hulls: Option<Vec<HullArg>>,
         /// Output directory for the report and figures.
         #[arg(long, default_value = "out/wing")]
         out: PathBuf,
@@ -273,10 +274,17 @@ fn main() -> ExitCode {
                 },
                 ..Default::default()
             };
-            let search = (design == DesignArg::Paper).then(|| DesignSearchSettings {
-                hulls: design_hulls.iter().filter_map(|h| if let HullArg::Kind(k) = h { Some(k.clone()) } else { None }).collect(),
-                auto_hull: design_hulls.iter().any(|h| matches!(h, HullArg::Auto)),
-                ..Default::default()
+            if design == DesignArg::Default && design_hulls.is_some() {
+                eprintln!("error: --design-hulls needs --design paper");
+                return ExitCode::from(EXIT_USAGE);
+            }
+            let search = (design == DesignArg::Paper).then(|| match &design_hulls {
+                None => DesignSearchSettings::default(),
+                Some(h) => DesignSearchSettings {
+                    hulls: h.iter().filter_map(|h| if let HullArg::Kind(k) = h { Some(k.clone()) } else { None }).collect(),
+                    auto_hull: h.iter().any(|h| matches!(h, HullArg::Auto)),
+                    ..Default::default()
+                },
             });
             wing(&s, search.as_ref(), &out, report)
         }

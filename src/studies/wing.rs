@@ -338,7 +338,7 @@ pub struct LmiReport {
 pub struct Timings {
     /// Sampling + HOSVD + accuracy report.
     pub transform: f64,
-    /// Hulls of all modes.
+    /// Hulls of all modes (0 with the design search, whose hulls are in `design_search`).
     pub hull: f64,
     /// LMIs (bisection included).
     pub lmi: f64,

@@ -8,7 +8,7 @@
 //! with A(p), B(p), F(p), K(p) blended from the vertex matrices by the TP weights at p, p taken
 //! from the true state or from the estimate ([`Scheduling`]). Integrated by RK4 with a fixed step.
 
-use crate::control::{Scheduling, TpScheduler, VertexWeights, blend};
+use crate::control::{Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
@@ -204,6 +204,113 @@ impl Horizon {
     }
 }
 
+/// The loop's vertex matrices stacked per vertex — A, B, K, F and (when it varies) C, each
+/// column-major — and blended in one pass per RK4 stage.
+///
+/// With tensor-product weights ([`VertexWeights::mode_weights`]) the first mode is contracted
+/// on its own, Σ_{i₁} w₁,ᵢ₁(p₁) M[i₁, …], and that contraction is kept while p₁ does not change
+/// (a parameter that is a constant of the run, like the wing's airspeed): each stage then blends
+/// R/I₁ instead of R vertices (the wing: 8 instead of 24). A p₁ that moves at every stage is
+/// blended directly. Both are Σ_r w_r M_r up to rounding.
+struct StackedVertices {
+    /// R × `width` values.
+    data: Vec<f64>,
+    width: usize,
+    ranks: Option<Vec<usize>>,
+    /// (R/I₁) × `width`: the data contracted over the first mode at `lead_p`.
+    lead: Vec<f64>,
+    lead_p: Option<u64>,
+    /// The first parameter at the previous stage (bits), to tell a constant from a moving one.
+    last_p: Option<u64>,
+    modes: Vec<f64>,
+    weights: Vec<f64>,
+}
+
+impl StackedVertices {
+    fn new<const N: usize, const M: usize, const Q: usize>(ctrl: &ObserverController<'_, N, M, Q>) -> Self {
+        let with_c = ctrl.c_common.is_none();
+        let width = N * N + N * M + N * Q + M * N + if with_c { Q * N } else { 0 };
+        let mut data = Vec::with_capacity(ctrl.a.len() * width);
+        for r in 0..ctrl.a.len() {
+            data.extend_from_slice(ctrl.a[r].as_slice());
+            data.extend_from_slice(ctrl.b[r].as_slice());
+            data.extend_from_slice(ctrl.k[r].as_slice());
+            data.extend_from_slice(ctrl.f[r].as_slice());
+            if with_c {
+                data.extend_from_slice(ctrl.c[r].as_slice());
+            }
+        }
+        let ranks = ctrl.scheduler.mode_ranks().map(<[usize]>::to_vec).filter(|r| r.iter().product::<usize>() == ctrl.a.len());
+        let modes = vec![0.0; ranks.as_ref().map_or(0, |r| r.iter().sum())];
+        let lead = vec![0.0; ranks.as_ref().map_or(0, |r| ctrl.a.len() / r[0] * width)];
+        StackedVertices { data, width, ranks, lead, lead_p: None, last_p: None, modes, weights: vec![0.0; ctrl.a.len()] }
+    }
+
+    /// Σ_r w_r(p) M_r into `out` (`width` values); returns whether p was inside Ω.
+    fn blend(&mut self, sched: &mut dyn VertexWeights, p: &[f64], out: &mut [f64]) -> bool {
+        let w = self.width;
+        let Some(ranks) = &self.ranks else {
+            let inside = sched.vertex_weights(p, &mut self.weights);
+            Self::combine(&self.weights, &self.data, w, out);
+            return inside;
+        };
+        let Some(inside) = sched.mode_weights(p, &mut self.modes) else {
+            let inside = sched.vertex_weights(p, &mut self.weights);
+            Self::combine(&self.weights, &self.data, w, out);
+            return inside;
+        };
+        let (i1, rest) = (ranks[0], self.data.len() / w / ranks[0]);
+        let p1 = p[0].to_bits();
+        let constant = self.last_p == Some(p1);
+        self.last_p = Some(p1);
+        if self.lead_p == Some(p1) || constant {
+            if self.lead_p != Some(p1) {
+                self.lead.iter_mut().for_each(|v| *v = 0.0);
+                for (i, &wi) in self.modes[..i1].iter().enumerate() {
+                    let block = &self.data[i * rest * w..(i + 1) * rest * w];
+                    self.lead.iter_mut().zip(block).for_each(|(l, d)| *l += wi * d);
+                }
+                self.lead_p = Some(p1);
+            }
+            // The product weights of the modes after the first: one per vertex of the contraction.
+            tensor_product_into(&self.modes[i1..], &ranks[1..], &mut self.weights[..rest]);
+            Self::combine(&self.weights[..rest], &self.lead, w, out);
+        } else {
+            // A moving first parameter: the full product weights, blended directly.
+            tensor_product_into(&self.modes, ranks, &mut self.weights);
+            Self::combine(&self.weights, &self.data, w, out);
+        }
+        inside
+    }
+
+    fn combine(weights: &[f64], data: &[f64], w: usize, out: &mut [f64]) {
+        out[..w].iter_mut().for_each(|v| *v = 0.0);
+        for (wr, m) in weights.iter().zip(data.chunks_exact(w)) {
+            if *wr != 0.0 {
+                out[..w].iter_mut().zip(m).for_each(|(o, d)| *o += wr * d);
+            }
+        }
+    }
+}
+
+/// The tensor product of per-mode weight vectors (stored one after the other, with `ranks`)
+/// into `out` (C order, last mode fastest).
+fn tensor_product_into(modes: &[f64], ranks: &[usize], out: &mut [f64]) {
+    out[0] = 1.0;
+    let (mut len, mut off) = (1, 0);
+    for &r in ranks {
+        let wm = &modes[off..off + r];
+        for v in (0..len).rev() {
+            let base = out[v];
+            for j in (0..r).rev() {
+                out[v * r + j] = base * wm[j];
+            }
+        }
+        len *= r;
+        off += r;
+    }
+}
+
 /// Simulates the closed loop from plant state `x0` (observer from `settings.initial_estimate`).
 ///
 /// # Errors
@@ -234,9 +341,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         None => SVector::<f64, N>::zeros(),
     };
     let np = ctrl.scheduler.nparams();
-    let rv = ctrl.vertex_count();
     let mut p = vec![0.0; np];
-    let mut w = vec![0.0; rv];
     let every = s.record_every.max(1);
     let horizon = Horizon::new(s.t_final, s.dt, every, 3 * N + M + Q + 1)?;
     let steps = horizon.steps;
@@ -244,14 +349,20 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut outside_time = 0.0;
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
-    // Control law and weights at a state; returns (u, inside Ω).
-    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, p: &mut [f64], w: &mut [f64], z: &Pair<N>| {
+    let mut stack = StackedVertices::new(ctrl);
+    let mut blended = vec![0.0; stack.width];
+    let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
+    let o_c = o_f + M * N;
+    // Control law and blended matrices at a state; returns (u, inside Ω), `blended` holding A, B,
+    // K, F (and C) at p.
+    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], blended: &mut [f64], z: &Pair<N>| {
         match s.scheduling {
             Scheduling::TrueState => plant.scheduling(&z.0, p),
             Scheduling::Estimated => plant.scheduling(&z.1, p),
         }
-        let inside = ctrl.scheduler.vertex_weights(p, w);
-        let u = -(blend(w, &ctrl.f) * z.1);
+        let inside = stack.blend(ctrl.scheduler.as_mut(), p, blended);
+        let f = SMatrix::<f64, M, N>::from_column_slice(&blended[o_f..o_f + M * N]);
+        let u = -(f * z.1);
         (u, inside)
     };
     let mut status = SimStatus::Completed;
@@ -261,7 +372,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             return Err(SimError::Interrupted { time: t });
         }
         if step % every == 0 || step == steps {
-            let (u, _) = law(ctrl, &mut p, &mut w, &z);
+            let (u, _) = law(ctrl, &mut stack, &mut p, &mut blended, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
         }
         let bad = (0..N).find(|&i| {
@@ -279,7 +390,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
                 ),
             };
             if step % every != 0 {
-                let (u, _) = law(ctrl, &mut p, &mut w, &z);
+                let (u, _) = law(ctrl, &mut stack, &mut p, &mut blended, &z);
                 resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
             }
             break;
@@ -290,13 +401,13 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         // The first RK4 stage is evaluated at the step's start: its domain check is the step's.
         let mut first_inside: Option<bool> = None;
         let mut rhs = |tt: f64, zz: &Pair<N>| -> Pair<N> {
-            let (u, inside) = law(ctrl, &mut p, &mut w, zz);
+            let (u, inside) = law(ctrl, &mut stack, &mut p, &mut blended, zz);
             first_inside.get_or_insert(inside);
             let y = plant.output(&zz.0);
-            let a = blend(&w, &ctrl.a);
-            let b = blend(&w, &ctrl.b);
-            let c = ctrl.c_common.unwrap_or_else(|| blend(&w, &ctrl.c));
-            let k = blend(&w, &ctrl.k);
+            let a = SMatrix::<f64, N, N>::from_column_slice(&blended[..o_b]);
+            let b = SMatrix::<f64, N, M>::from_column_slice(&blended[o_b..o_k]);
+            let k = SMatrix::<f64, N, Q>::from_column_slice(&blended[o_k..o_f]);
+            let c = ctrl.c_common.unwrap_or_else(|| SMatrix::<f64, Q, N>::from_column_slice(&blended[o_c..o_c + Q * N]));
             let dx = plant.rhs(tt, &zz.0, &u);
             let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
             Pair(dx, dxh)

@@ -21,6 +21,18 @@ pub trait VertexWeights {
     fn take_error(&mut self) -> Option<String> {
         None
     }
+    /// The ranks I₁, …, I_N when the weights are a tensor product w_r = ∏ₙ wₙ,ᵢₙ(pₙ) that
+    /// [`VertexWeights::mode_weights`] can write mode by mode (the simulator then blends mode by
+    /// mode and keeps the blend over a mode whose parameter does not move). Default: none.
+    fn mode_ranks(&self) -> Option<&[usize]> {
+        None
+    }
+    /// Writes the per-mode weights wₙ(pₙ) one after the other (mode n's at Σ_{k<n} I_k) into
+    /// `out`; returns whether p was inside the domain, or `None` when the source has no
+    /// tensor-product structure (the default).
+    fn mode_weights(&mut self, _p: &[f64], _out: &mut [f64]) -> Option<bool> {
+        None
+    }
 }
 
 /// Tensor product of per-mode weight vectors into `out` (C order, last mode fastest), expanded
@@ -109,6 +121,14 @@ pub struct TpScheduler {
     vertices: usize,
     scratch: Vec<f64>,
     offsets: Vec<usize>,
+    /// (Mₖ − 1)/(last − first) per axis: the cell guess of an equidistant grid.
+    inverse_steps: Vec<f64>,
+    /// 1/(x_{i+1} − x_i) per cell of each axis.
+    inverse_widths: Vec<Vec<f64>>,
+    /// The parameter (bits) each axis's weights in `scratch` belong to.
+    last: Vec<Option<u64>>,
+    /// Whether that parameter was inside the axis.
+    last_inside: Vec<bool>,
 }
 
 impl TpScheduler {
@@ -116,7 +136,7 @@ impl TpScheduler {
     pub fn new(tp: &TpModel) -> Self {
         let n = tp.grid().dim();
         let ranks = tp.ranks();
-        let axes = (0..n).map(|k| tp.grid().axis(k).points().to_vec()).collect();
+        let axes: Vec<Vec<f64>> = (0..n).map(|k| tp.grid().axis(k).points().to_vec()).collect();
         let weights = (0..n)
             .map(|k| {
                 let w = tp.weights(k);
@@ -127,7 +147,25 @@ impl TpScheduler {
         for k in 0..n {
             offsets[k + 1] = offsets[k] + ranks[k];
         }
-        TpScheduler { axes, weights, vertices: ranks.iter().product(), scratch: vec![0.0; offsets[n]], ranks, offsets }
+        let inverse_steps = (0..n)
+            .map(|k| {
+                let ax = &axes[k];
+                (ax.len() - 1) as f64 / (ax[ax.len() - 1] - ax[0])
+            })
+            .collect();
+        let inverse_widths = axes.iter().map(|ax| ax.windows(2).map(|c| 1.0 / (c[1] - c[0])).collect()).collect();
+        TpScheduler {
+            axes,
+            weights,
+            vertices: ranks.iter().product(),
+            scratch: vec![0.0; offsets[n]],
+            ranks,
+            offsets,
+            inverse_steps,
+            inverse_widths,
+            last: vec![None; n],
+            last_inside: vec![true; n],
+        }
     }
 }
 
@@ -140,28 +178,52 @@ impl VertexWeights for TpScheduler {
     }
     /// The vertex weights ∏ₙ wₙ,ᵢₙ(pₙ) by linear interpolation; false when p was clamped.
     fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
+        let inside = self.interpolate(p);
+        let (scratch, offsets, ranks) = (&self.scratch, &self.offsets, &self.ranks);
+        tensor_product((0..ranks.len()).map(|k| &scratch[offsets[k]..offsets[k] + ranks[k]]), out);
+        inside
+    }
+    fn mode_ranks(&self) -> Option<&[usize]> {
+        Some(&self.ranks)
+    }
+    fn mode_weights(&mut self, p: &[f64], out: &mut [f64]) -> Option<bool> {
+        let inside = self.interpolate(p);
+        out[..self.scratch.len()].copy_from_slice(&self.scratch);
+        Some(inside)
+    }
+}
+
+impl TpScheduler {
+    /// The per-mode interpolated weights into `scratch` (mode k's at `offsets[k]`); false when p
+    /// was clamped. An axis whose parameter is the previous call's (a constant of the run, like
+    /// the wing's airspeed) keeps its weights.
+    fn interpolate(&mut self, p: &[f64]) -> bool {
         let mut inside = true;
         for k in 0..self.axes.len() {
+            let x = p[k];
+            if self.last[k] == Some(x.to_bits()) {
+                inside &= self.last_inside[k];
+                continue;
+            }
             let ax = &self.axes[k];
             let m = ax.len();
-            let x = p[k];
             let xc = x.clamp(ax[0], ax[m - 1]);
-            inside &= xc == x;
-            // Equidistant grids locate in O(1); otherwise binary search.
-            let h = (ax[m - 1] - ax[0]) / (m - 1) as f64;
-            let mut i = (((xc - ax[0]) / h) as usize).min(m - 2);
+            let axis_inside = xc == x;
+            // Equidistant grids locate in O(1) (the guess is checked); otherwise binary search.
+            let mut i = (((xc - ax[0]) * self.inverse_steps[k]) as usize).min(m - 2);
             if !(ax[i] <= xc && xc <= ax[i + 1]) {
                 i = ax.partition_point(|g| *g <= xc).saturating_sub(1).min(m - 2);
             }
-            let t = ((xc - ax[i]) / (ax[i + 1] - ax[i])).clamp(0.0, 1.0);
+            let t = ((xc - ax[i]) * self.inverse_widths[k][i]).clamp(0.0, 1.0);
             let r = self.ranks[k];
             let w = &self.weights[k];
+            let o = self.offsets[k];
             for j in 0..r {
-                self.scratch[self.offsets[k] + j] = (1.0 - t) * w[i * r + j] + t * w[(i + 1) * r + j];
+                self.scratch[o + j] = (1.0 - t) * w[i * r + j] + t * w[(i + 1) * r + j];
             }
+            (self.last[k], self.last_inside[k]) = (Some(x.to_bits()), axis_inside);
+            inside &= axis_inside;
         }
-        let (scratch, offsets, ranks) = (&self.scratch, &self.offsets, &self.ranks);
-        tensor_product((0..ranks.len()).map(|k| &scratch[offsets[k]..offsets[k] + ranks[k]]), out);
         inside
     }
 }

@@ -38,6 +38,12 @@ fn the_generic_loop_reproduces_the_fixed_size_loop_on_the_wing() {
         for (a, b) in g.inputs.iter().zip(&f.inputs) {
             assert!((a[0] - b[0]).abs() <= 1e-12 * (1.0 + b[0].abs()));
         }
+        // The recorded weights are the model's own at the recorded parameters (the loop blends
+        // mode by mode and no longer keeps the full weight vector between stages).
+        for (p, w) in g.params.iter().zip(&g.weights).step_by(97) {
+            let expect = art.model.vertex_weights(&art.model.weights_at(p, tpkit::core::OutOfDomain::Clamp).unwrap());
+            assert!(w.iter().zip(&expect).all(|(a, b)| (a - b).abs() <= 1e-14), "{w:?} vs {expect:?}");
+        }
     }
 }
 

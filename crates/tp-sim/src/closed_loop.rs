@@ -8,7 +8,7 @@
 //! with A(p), B(p), F(p), K(p) blended from the vertex matrices by the TP weights at p, p taken
 //! from the true state or from the estimate ([`Scheduling`]). Integrated by RK4 with a fixed step.
 
-use crate::control::{Scheduling, TpScheduler, VertexWeights};
+use crate::control::{ModeBlend, Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
@@ -205,25 +205,12 @@ impl Horizon {
 }
 
 /// The loop's vertex matrices stacked per vertex — A, B, K, F and (when it varies) C, each
-/// column-major — and blended in one pass per RK4 stage.
-///
-/// With tensor-product weights ([`VertexWeights::mode_weights`]) the first mode is contracted
-/// on its own, Σ_{i₁} w₁,ᵢ₁(p₁) M[i₁, …], and that contraction is kept while p₁ does not change
-/// (a parameter that is a constant of the run, like the wing's airspeed): each stage then blends
-/// R/I₁ instead of R vertices (the wing: 8 instead of 24). A p₁ that moves at every stage is
-/// blended directly. Both are Σ_r w_r M_r up to rounding.
+/// column-major — blended in one pass per RK4 stage, mode by mode ([`ModeBlend`]).
 struct StackedVertices {
     /// R × `width` values.
     data: Vec<f64>,
     width: usize,
-    ranks: Option<Vec<usize>>,
-    /// (R/I₁) × `width`: the data contracted over the first mode at `lead_p`.
-    lead: Vec<f64>,
-    lead_p: Option<u64>,
-    /// The first parameter at the previous stage (bits), to tell a constant from a moving one.
-    last_p: Option<u64>,
-    modes: Vec<f64>,
-    weights: Vec<f64>,
+    cache: ModeBlend,
 }
 
 impl StackedVertices {
@@ -240,74 +227,13 @@ impl StackedVertices {
                 data.extend_from_slice(ctrl.c[r].as_slice());
             }
         }
-        let ranks = ctrl.scheduler.mode_ranks().map(<[usize]>::to_vec).filter(|r| r.iter().product::<usize>() == ctrl.a.len());
-        let modes = vec![0.0; ranks.as_ref().map_or(0, |r| r.iter().sum())];
-        let lead = vec![0.0; ranks.as_ref().map_or(0, |r| ctrl.a.len() / r[0] * width)];
-        StackedVertices { data, width, ranks, lead, lead_p: None, last_p: None, modes, weights: vec![0.0; ctrl.a.len()] }
+        let cache = ModeBlend::new(ctrl.scheduler.as_ref(), ctrl.a.len(), width);
+        StackedVertices { data, width, cache }
     }
 
     /// Σ_r w_r(p) M_r into `out` (`width` values); returns whether p was inside Ω.
     fn blend(&mut self, sched: &mut dyn VertexWeights, p: &[f64], out: &mut [f64]) -> bool {
-        let w = self.width;
-        let Some(ranks) = &self.ranks else {
-            let inside = sched.vertex_weights(p, &mut self.weights);
-            Self::combine(&self.weights, &self.data, w, out);
-            return inside;
-        };
-        let Some(inside) = sched.mode_weights(p, &mut self.modes) else {
-            let inside = sched.vertex_weights(p, &mut self.weights);
-            Self::combine(&self.weights, &self.data, w, out);
-            return inside;
-        };
-        let (i1, rest) = (ranks[0], self.data.len() / w / ranks[0]);
-        let p1 = p[0].to_bits();
-        let constant = self.last_p == Some(p1);
-        self.last_p = Some(p1);
-        if self.lead_p == Some(p1) || constant {
-            if self.lead_p != Some(p1) {
-                self.lead.iter_mut().for_each(|v| *v = 0.0);
-                for (i, &wi) in self.modes[..i1].iter().enumerate() {
-                    let block = &self.data[i * rest * w..(i + 1) * rest * w];
-                    self.lead.iter_mut().zip(block).for_each(|(l, d)| *l += wi * d);
-                }
-                self.lead_p = Some(p1);
-            }
-            // The product weights of the modes after the first: one per vertex of the contraction.
-            tensor_product_into(&self.modes[i1..], &ranks[1..], &mut self.weights[..rest]);
-            Self::combine(&self.weights[..rest], &self.lead, w, out);
-        } else {
-            // A moving first parameter: the full product weights, blended directly.
-            tensor_product_into(&self.modes, ranks, &mut self.weights);
-            Self::combine(&self.weights, &self.data, w, out);
-        }
-        inside
-    }
-
-    fn combine(weights: &[f64], data: &[f64], w: usize, out: &mut [f64]) {
-        out[..w].iter_mut().for_each(|v| *v = 0.0);
-        for (wr, m) in weights.iter().zip(data.chunks_exact(w)) {
-            if *wr != 0.0 {
-                out[..w].iter_mut().zip(m).for_each(|(o, d)| *o += wr * d);
-            }
-        }
-    }
-}
-
-/// The tensor product of per-mode weight vectors (stored one after the other, with `ranks`)
-/// into `out` (C order, last mode fastest).
-fn tensor_product_into(modes: &[f64], ranks: &[usize], out: &mut [f64]) {
-    out[0] = 1.0;
-    let (mut len, mut off) = (1, 0);
-    for &r in ranks {
-        let wm = &modes[off..off + r];
-        for v in (0..len).rev() {
-            let base = out[v];
-            for j in (0..r).rev() {
-                out[v * r + j] = base * wm[j];
-            }
-        }
-        len *= r;
-        off += r;
+        self.cache.blend(sched, p, &self.data, self.width, out)
     }
 }
 

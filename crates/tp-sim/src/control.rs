@@ -228,6 +228,97 @@ impl TpScheduler {
     }
 }
 
+/// Per-run state of a blend Σ_r w_r(p) M_r of stacked vertex data (R rows of `width` values).
+///
+/// With tensor-product weights ([`VertexWeights::mode_weights`]) the first mode is contracted on
+/// its own, Σ_{i₁} w₁,ᵢ₁(p₁) M[i₁, …], and the contraction is kept while p₁ does not change (a
+/// parameter that is a constant of the run, like the wing's airspeed): a stage then blends R/I₁
+/// rows instead of R (the wing: 8 instead of 24). A p₁ that moves at every stage is blended
+/// directly, as is a weight source without the structure. All are Σ_r w_r M_r up to rounding.
+pub(crate) struct ModeBlend {
+    ranks: Option<Vec<usize>>,
+    /// (R/I₁) × width: the data contracted over the first mode at `lead_p`.
+    lead: Vec<f64>,
+    lead_p: Option<u64>,
+    /// The first parameter at the previous stage (bits), to tell a constant from a moving one.
+    last_p: Option<u64>,
+    modes: Vec<f64>,
+    weights: Vec<f64>,
+}
+
+impl ModeBlend {
+    /// For `vertices` rows of `width` values and the weight source's structure.
+    pub(crate) fn new(sched: &dyn VertexWeights, vertices: usize, width: usize) -> Self {
+        let ranks = sched.mode_ranks().map(<[usize]>::to_vec).filter(|r| !r.is_empty() && r.iter().product::<usize>() == vertices);
+        let modes = vec![0.0; ranks.as_ref().map_or(0, |r| r.iter().sum())];
+        let lead = vec![0.0; ranks.as_ref().map_or(0, |r| vertices / r[0] * width)];
+        ModeBlend { ranks, lead, lead_p: None, last_p: None, modes, weights: vec![0.0; vertices] }
+    }
+
+    /// Σ_r w_r(p) M_r of `data` into `out` (`width` values); returns whether p was inside Ω.
+    pub(crate) fn blend(&mut self, sched: &mut dyn VertexWeights, p: &[f64], data: &[f64], width: usize, out: &mut [f64]) -> bool {
+        let w = width;
+        let structured = match &self.ranks {
+            Some(_) => sched.mode_weights(p, &mut self.modes),
+            None => None,
+        };
+        let (Some(ranks), Some(inside)) = (&self.ranks, structured) else {
+            let inside = sched.vertex_weights(p, &mut self.weights);
+            combine(&self.weights, data, w, out);
+            return inside;
+        };
+        let (i1, rest) = (ranks[0], data.len() / w / ranks[0]);
+        let p1 = p[0].to_bits();
+        let constant = self.last_p == Some(p1);
+        self.last_p = Some(p1);
+        if self.lead_p == Some(p1) || constant {
+            if self.lead_p != Some(p1) {
+                self.lead.iter_mut().for_each(|v| *v = 0.0);
+                for (i, &wi) in self.modes[..i1].iter().enumerate() {
+                    let block = &data[i * rest * w..(i + 1) * rest * w];
+                    self.lead.iter_mut().zip(block).for_each(|(l, d)| *l += wi * d);
+                }
+                self.lead_p = Some(p1);
+            }
+            // The product weights of the modes after the first: one per row of the contraction.
+            tensor_product_into(&self.modes[i1..], &ranks[1..], &mut self.weights[..rest]);
+            combine(&self.weights[..rest], &self.lead, w, out);
+        } else {
+            tensor_product_into(&self.modes, ranks, &mut self.weights);
+            combine(&self.weights, data, w, out);
+        }
+        inside
+    }
+}
+
+/// out = Σ_r w_r M_r over rows of `w` values (zero weights skipped).
+fn combine(weights: &[f64], data: &[f64], w: usize, out: &mut [f64]) {
+    out[..w].iter_mut().for_each(|v| *v = 0.0);
+    for (wr, m) in weights.iter().zip(data.chunks_exact(w)) {
+        if *wr != 0.0 {
+            out[..w].iter_mut().zip(m).for_each(|(o, d)| *o += wr * d);
+        }
+    }
+}
+
+/// The tensor product of per-mode weight vectors (stored one after the other, with `ranks`)
+/// into `out` (C order, last mode fastest).
+fn tensor_product_into(modes: &[f64], ranks: &[usize], out: &mut [f64]) {
+    out[0] = 1.0;
+    let (mut len, mut off) = (1, 0);
+    for &r in ranks {
+        let wm = &modes[off..off + r];
+        for v in (0..len).rev() {
+            let base = out[v];
+            for j in (0..r).rev() {
+                out[v * r + j] = base * wm[j];
+            }
+        }
+        len *= r;
+        off += r;
+    }
+}
+
 /// Σ_r w_r M_r for fixed-size matrices.
 #[inline]
 pub fn blend<const R: usize, const C: usize>(w: &[f64], ms: &[SMatrix<f64, R, C>]) -> SMatrix<f64, R, C> {

@@ -12,7 +12,7 @@
 //! no allocation per step.
 
 use crate::batch::{BatchDynamics, BatchRun, Pointwise};
-use crate::control::{TpScheduler, VertexWeights};
+use crate::control::{ModeBlend, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use faer::Mat;
@@ -217,7 +217,6 @@ const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
 /// Row-major vertex matrices for allocation-free blending.
 struct Stack {
-    rows: usize,
     cols: usize,
     data: Vec<f64>,
 }
@@ -233,19 +232,7 @@ impl Stack {
             data.extend((0..m).flat_map(|i| (0..n).map(move |j| f[(i, j)])));
             data.extend((0..n).flat_map(|i| (0..q).map(move |j| k[(i, j)])));
         }
-        Stack { rows: 1, cols: n * n + 2 * n * m + n * q, data }
-    }
-    /// out = Σ_r w_r M_r.
-    fn blend(&self, w: &[f64], out: &mut [f64]) {
-        let e = self.rows * self.cols;
-        out.iter_mut().for_each(|v| *v = 0.0);
-        for (r, &wr) in w.iter().enumerate() {
-            if wr != 0.0 {
-                for (o, m) in out.iter_mut().zip(&self.data[r * e..(r + 1) * e]) {
-                    *o += wr * m;
-                }
-            }
-        }
+        Stack { cols: n * n + 2 * n * m + n * q, data }
     }
 }
 
@@ -260,7 +247,10 @@ fn mul_add(m: &[f64], cols: usize, x: &[f64], y: &mut [f64], sign: f64) {
 /// Buffers of one evaluation of the loop's right-hand side (one per run).
 struct Work {
     p: Vec<f64>,
+    /// The vertex weights at a recorded point.
     w: Vec<f64>,
+    /// The run's blend state (the first mode's contraction while its parameter is constant).
+    blend: ModeBlend,
     /// The blended [A | B | F | K].
     blended: Vec<f64>,
     u: Vec<f64>,
@@ -285,8 +275,7 @@ impl Shared<'_, '_> {
     fn control(&self, wk: &mut Work, sched: &mut TpScheduler, t: f64, z: &[f64]) -> Result<bool, ModelError> {
         let (x, xh) = z.split_at(self.n);
         self.spec.schedule.eval(t, x, xh, &mut wk.p)?;
-        let inside = sched.vertex_weights(&wk.p, &mut wk.w);
-        self.fused.blend(&wk.w, &mut wk.blended);
+        let inside = wk.blend.blend(sched, &wk.p, &self.fused.data, self.fused.cols, &mut wk.blended);
         let (n, m) = (self.n, self.m);
         let f = &wk.blended[n * n + n * m..n * n + 2 * n * m];
         wk.u.iter_mut().for_each(|v| *v = 0.0);
@@ -476,6 +465,7 @@ fn record_point(
     if let Some(resp) = &mut r.response {
         resp.push(t, &r.z[..n], &r.z[n..], &r.work.u, &r.work.y);
         resp.params.push(r.work.p.clone());
+        r.sched.vertex_weights(&r.work.p, &mut r.work.w);
         resp.weights.push(r.work.w.clone());
     }
     Ok(())
@@ -537,6 +527,7 @@ pub(crate) fn run_lockstep(
             work: Work {
                 p: vec![0.0; np],
                 w: vec![0.0; rv],
+                blend: ModeBlend::new(&scheduler, rv, n * n + 2 * n * m + n * q),
                 blended: vec![0.0; n * n + 2 * n * m + n * q],
                 u: vec![0.0; m],
                 y: vec![0.0; q],

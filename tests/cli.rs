@@ -216,7 +216,11 @@ fn wing_design_paper_writes_the_frontier_and_the_binding_target() {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let _ = std::fs::remove_dir_all(&dir);
-    // The search's hull list without the search is a usage error, not silently ignored.
+    // The search's hull list without the search, or a lever the search sets itself given with it,
+    // is a usage error, not silently ignored.
     let out = tpkit().args(["wing", "--design-hulls", "box", "--grid", "6"]).output().unwrap();
     assert_eq!(out.status.code(), Some(64), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = tpkit().args(["wing", "--design", "paper", "--decay", "1.0", "--grid", "6"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.code() == Some(64) && err.contains("--decay"), "{err}");
 }

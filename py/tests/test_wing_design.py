@@ -66,11 +66,25 @@ def test_bad_design_settings_are_input_errors():
     with pytest.raises(tpkit.InvalidInputError):
         tpkit.wing_design(hulls=["nope"], grid_points=6)
     with pytest.raises(tpkit.InvalidInputError):
-        tpkit.wing_design(observer_start="bogus", grid_points=6)
+        tpkit.wing_design(observer_start="output", grid_points=6)
+    with pytest.raises(tpkit.InvalidInputError, match="observer_start"):
+        tpkit.wing_study(observer_start="bogus", grid_points=6)
     with pytest.raises(tpkit.InvalidInputError):
         tpkit.wing_design(pole_regions=[(0.1, 200)], grid_points=6)
     with pytest.raises(tpkit.TpkitError):
         tpkit.wing_design(rate_fractions=[1.5], grid_points=6)
+    with pytest.raises(tpkit.InvalidInputError, match="decay"):
+        tpkit.wing_design(decay=1.0, grid_points=6)
+
+
+def test_the_study_starts_the_observer_from_the_output_when_asked():
+    zero = tpkit.wing_study(grid_points=10, decay=1.0, t_final=1.0, guarantee=False)
+    out = tpkit.wing_study(grid_points=10, decay=1.0, t_final=1.0, guarantee=False, observer_start="output")
+    assert (zero["settings"]["observer_start"], out["settings"]["observer_start"]) == ("Zero", "FromOutput")
+    # The same design; the estimate starting at x(0) (the wing starts at rest) removes the
+    # observer's transient: a smaller pitch overshoot.
+    assert zero["lmi"]["controller"]["certified_decay_rate"] == out["lmi"]["controller"]["certified_decay_rate"]
+    assert out["metrics"][0]["pitch"]["overshoot_percent"] < zero["metrics"][0]["pitch"]["overshoot_percent"]
 
 
 def test_an_infeasible_controller_bound_to_a_model_is_an_outcome_not_an_error():

@@ -278,6 +278,23 @@ fn main() -> ExitCode {
                 eprintln!("error: --design-hulls needs --design paper");
                 return ExitCode::from(EXIT_USAGE);
             }
+            // The search sets these levers itself: a value given with it would be silently unused.
+            let levers = [
+                ("--hull", !matches!(&hull, HullArg::Kind(HullKind::Cno))),
+                ("--decay", decay != DecayChoice::Largest { tol: 1e-3, max: 20.0 }),
+                ("--feasibility-gains", feasibility_gains),
+                ("--relaxation", relaxation != tpkit::lmi::Relaxation::Plain),
+                ("--min-damping", min_damping.is_some()),
+                ("--max-speed", max_speed.is_some()),
+                ("--observer-start", observer_start != ObserverStartArg::Zero),
+            ];
+            if design == DesignArg::Paper {
+                let given: Vec<&str> = levers.iter().filter(|(_, g)| *g).map(|(n, _)| *n).collect();
+                if !given.is_empty() {
+                    eprintln!("error: --design paper searches {} itself; drop them (or use --design default)", given.join(", "));
+                    return ExitCode::from(EXIT_USAGE);
+                }
+            }
             let search = (design == DesignArg::Paper).then(|| match &design_hulls {
                 None => DesignSearchSettings::default(),
                 Some(h) => DesignSearchSettings {

@@ -887,7 +887,9 @@ fn search(
 
 /// The wing study with the design search (`tpkit wing --design paper`): the transform, the
 /// search, and then the study's report, simulations and guarantee for the design closest to the
-/// paper's targets, with the search in [`StudyReport::design_search`].
+/// paper's targets, with the search in [`StudyReport::design_search`]. The study's own lever
+/// settings (hull, decay, controller objective, relaxation, pole region, observer start) are the
+/// search's to set and are not read; its `observer_factor` is the base designs'.
 ///
 /// # Errors
 /// Invalid settings, transformation, hull or LMI set-up errors (infeasible designs are outcomes).

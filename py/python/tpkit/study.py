@@ -115,7 +115,9 @@ def wing_design(*, hulls=("snnn", "ino", "irno", "cno", "mvs", "box", "auto"), r
         Try the airspeed-dependent Lyapunov function in the refinement.
     **settings
         The study's settings, as :func:`wing_study` takes them (``grid_points``, ``speed``,
-        ``initial_state``, ``t_final``, ``dt``, ``observer_factor`` of the base designs, ...).
+        ``initial_state``, ``t_final``, ``dt``, ``observer_factor`` of the base designs, ...),
+        except the levers the search sets itself (``decay``, ``hull``, ``controller_objective``,
+        ``relaxation``, ``pole_region``, ``observer_start``: an error).
 
     Returns
     -------
@@ -157,6 +159,10 @@ def wing_design(*, hulls=("snnn", "ino", "irno", "cno", "mvs", "box", "auto"), r
     }
     if pole_regions is not None:
         search["pole_regions"] = [_region_dict(r) for r in pole_regions]
+    levers = sorted(set(settings) & {"decay", "decay_tol", "decay_max", "hull", "hull_auto", "controller_objective",
+                                     "relaxation", "pole_region", "observer_start"})
+    if levers:
+        raise InvalidInputError(f"wing_design searches {levers} itself: drop them (or use wing_study)")
     decay = settings.pop("decay", None)
     study = _study_settings(decay, settings.pop("decay_tol", 1e-3), settings.pop("decay_max", 20.0), settings)
     return _tpkit.wing_design(study, search)

@@ -33,7 +33,7 @@ use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use tp_core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull_checked};
-use tp_core::{Domain, Grid, OutOfDomain, TpModel};
+use tp_core::{OutOfDomain, TpModel};
 use tp_lmi::{
     ControllerObjective, ControllerSettings, DecaySearchSettings, DecayTarget, LmiStatus, LyapunovDependence, ObserverSettings,
     OutputFeedbackDesign, ParameterDependentSettings, PoleRegion, PolytopicSystem, Relaxation, Scaling, decay_observer, max_decay_rate,
@@ -899,16 +899,8 @@ pub fn run_wing_design(
     progress: super::wing::Progress<'_>,
 ) -> Result<(StudyReport, StudyArtifacts)> {
     let t_all = Instant::now();
-    let wing = AeroelasticWing { params: s.params, plant_sign: s.plant_sign };
-    let qlpv = wing.qlpv();
-    let grid = Grid::equidistant(&Domain::new(&s.domain)?, &[s.grid_points; 4])?;
-    if !(s.domain[0].0..=s.domain[0].1).contains(&s.speed) {
-        return Err(Error::Settings(format!("speed {} m/s is outside Ω's U interval {:?}", s.speed, s.domain[0])));
-    }
-    progress("transform", &format!("sampling the qLPV model on a {}^4 grid and HOSVD", s.grid_points));
-    let t = Instant::now();
-    let (tp, transform) = transform_stage(s, &qlpv, &grid)?;
-    let t_transform = t.elapsed().as_secs_f64();
+    ds.validate()?;
+    let (wing, qlpv, tp, transform, t_transform) = transform_stage(s, progress)?;
     let t = Instant::now();
     let (report, mut stages) = search(s, ds, &tp, &qlpv, progress)?;
     let t_search = t.elapsed().as_secs_f64();

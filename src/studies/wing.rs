@@ -454,21 +454,7 @@ pub(crate) fn output_matrix() -> Mat<f64> {
 /// Invalid settings, transformation/hull errors, LMI set-up errors and simulation set-up errors.
 pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(StudyReport, StudyArtifacts)> {
     let t_all = Instant::now();
-    if !(s.observer_factor.is_finite() && s.observer_factor > 0.0) {
-        return Err(Error::Settings(format!("observer_factor must be positive, got {}", s.observer_factor)));
-    }
-    let wing = AeroelasticWing { params: s.params, plant_sign: s.plant_sign };
-    let qlpv = wing.qlpv();
-    let omega = Domain::new(&s.domain)?;
-    let grid = Grid::equidistant(&omega, &[s.grid_points; 4])?;
-    if !omega.interval(0).contains(s.speed) {
-        return Err(Error::Settings(format!("speed {} m/s is outside Ω's U interval {:?}", s.speed, s.domain[0])));
-    }
-
-    progress("transform", &format!("sampling the qLPV model on a {}^4 grid and HOSVD", s.grid_points));
-    let t = Instant::now();
-    let (tp, transform) = transform_stage(s, &qlpv, &grid)?;
-    let t_transform = t.elapsed().as_secs_f64();
+    let (wing, qlpv, tp, transform, t_transform) = transform_stage(s, progress)?;
 
     let t = Instant::now();
     let (cvx, hull, hull_choice) = if s.hull_auto {
@@ -523,14 +509,31 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     Ok((report, StudyArtifacts { model: cvx, responses, design }))
 }
 
-/// The TP model transformation of the study's grid (with the model's dependency mask unless
-/// `no_mask`).
-pub(crate) fn transform_stage(s: &WingStudySettings, qlpv: &tp_sim::WingQlpv, grid: &Grid) -> Result<(TpModel, TransformReport)> {
+/// The study's settings checked, its wing and qLPV model, and the TP model transformation of its
+/// grid (with the model's dependency mask unless `no_mask`), with the transformation's time, s.
+#[allow(clippy::type_complexity)]
+pub(crate) fn transform_stage(
+    s: &WingStudySettings,
+    progress: Progress<'_>,
+) -> Result<(AeroelasticWing, tp_sim::WingQlpv, TpModel, TransformReport, f64)> {
+    if !(s.observer_factor.is_finite() && s.observer_factor > 0.0) {
+        return Err(Error::Settings(format!("observer_factor must be positive, got {}", s.observer_factor)));
+    }
+    let wing = AeroelasticWing { params: s.params, plant_sign: s.plant_sign };
+    let qlpv = wing.qlpv();
+    let omega = Domain::new(&s.domain)?;
+    let grid = Grid::equidistant(&omega, &[s.grid_points; 4])?;
+    if !omega.interval(0).contains(s.speed) {
+        return Err(Error::Settings(format!("speed {} m/s is outside Ω's U interval {:?}", s.speed, s.domain[0])));
+    }
+    progress("transform", &format!("sampling the qLPV model on a {}^4 grid and HOSVD", s.grid_points));
+    let t = Instant::now();
     let ts = TransformSettings {
         hosvd: HosvdSettings { mask: if s.no_mask { MaskSource::None } else { MaskSource::Model }, ..Default::default() },
         ..Default::default()
     };
-    Ok(tp_transform(qlpv, grid, &ts)?)
+    let (tp, transform) = tp_transform(&qlpv, &grid, &ts)?;
+    Ok((wing, qlpv, tp, transform, t.elapsed().as_secs_f64()))
 }
 
 /// What to try when Theorem 1 failed.

@@ -42,8 +42,8 @@ use tp_lmi::{
 use tp_sim::{AeroelasticWing, MetricSettings, Scheduling, signal_metrics};
 
 use super::wing::{
-    DecayChoice, ObserverStart, RunMetrics, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage, guarantee_stage,
-    lmi_report, output_matrix, simulate_stage, transform_stage,
+    DecayChoice, ObserverStart, RunMetrics, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage, certified_multiple,
+    guarantee_stage, lmi_report, output_matrix, simulate_stage, transform_stage,
 };
 
 /// An overshoot below this (percent of the initial error) counts as "no overshoot": it is inside
@@ -555,8 +555,8 @@ fn equilibrium_abscissa(s: &WingStudySettings, h: &HullStage, design: &OutputFee
     Ok(Some(spectral_abscissa(acl.as_ref())))
 }
 
-/// Designs, verifies and simulates one set of levers.
-fn evaluate(s: &WingStudySettings, h: &HullStage, l: DesignLevers, qlpv: &tp_sim::WingQlpv) -> Result<DesignPoint> {
+/// Designs, verifies and simulates one set of levers; returns the point and its design.
+fn evaluate(s: &WingStudySettings, h: &HullStage, l: DesignLevers, qlpv: &tp_sim::WingQlpv) -> Result<(DesignPoint, OutputFeedbackDesign)> {
     let t = Instant::now();
     let wing = AeroelasticWing { params: s.params, plant_sign: s.plant_sign };
     let design = design_for(s, h, &l)?;
@@ -589,7 +589,10 @@ fn evaluate(s: &WingStudySettings, h: &HullStage, l: DesignLevers, qlpv: &tp_sim
             } else {
                 None
             };
-            point.certified_scale.push(certified_scale(&ws, &wing, &h.model, &design)?);
+            let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
+            let spec = tp_sim::WingPlant { wing: wing.clone(), speed: s.speed }.loop_spec(&h.model, &gains);
+            let (status, scale) = certified_multiple(&ws, &spec)?;
+            point.certified_scale.push(if status.is_feasible() { scale } else { 0.0 });
             point.runs.push(DesignRun {
                 observer_start: start,
                 true_state: metrics[ts].clone(),
@@ -599,7 +602,7 @@ fn evaluate(s: &WingStudySettings, h: &HullStage, l: DesignLevers, qlpv: &tp_sim
         }
     }
     point.seconds = t.elapsed().as_secs_f64();
-    Ok(point)
+    Ok((point, design))
 }
 
 /// The refinement's variants of a design: one lever changed each.
@@ -630,21 +633,11 @@ fn evaluate_all(
     stages: &[HullStage],
     jobs: &[(usize, DesignLevers)],
     qlpv: &tp_sim::WingQlpv,
-) -> Result<Vec<DesignPoint>> {
+) -> Result<(Vec<DesignPoint>, Vec<OutputFeedbackDesign>)> {
     use rayon::prelude::*;
-    jobs.par_iter().map(|(k, l)| evaluate(s, &stages[*k], l.clone(), qlpv)).collect()
-}
-
-/// The certified multiple of x(0) of a design (0 without an invariant ellipsoid).
-fn certified_scale(s: &WingStudySettings, wing: &AeroelasticWing, model: &TpModel, design: &OutputFeedbackDesign) -> Result<f64> {
-    let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
-    let plant = tp_sim::WingPlant { wing: wing.clone(), speed: s.speed };
-    let spec = plant.loop_spec(model, &gains);
-    let c_rows: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
-    let estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
-    let (status, scale) =
-        super::region::certified_scale(&spec, &s.initial_state, estimate.as_deref(), &tp_lmi::InvariantSettings::default())?;
-    Ok(if status.is_feasible() { scale } else { 0.0 })
+    let done: Vec<(DesignPoint, OutputFeedbackDesign)> =
+        jobs.par_iter().map(|(k, l)| evaluate(s, &stages[*k], l.clone(), qlpv)).collect::<Result<_>>()?;
+    Ok(done.into_iter().unzip())
 }
 
 /// The frontier points of design `k`.
@@ -791,7 +784,7 @@ fn search(
     tp: &TpModel,
     qlpv: &tp_sim::WingQlpv,
     progress: &mut dyn FnMut(&str, &str),
-) -> Result<(DesignSearchReport, Vec<HullStage>)> {
+) -> Result<(DesignSearchReport, Vec<HullStage>, Vec<OutputFeedbackDesign>)> {
     ds.validate()?;
     let t_all = Instant::now();
     let mut levers: Vec<HullLever> = ds.hulls.iter().cloned().map(HullLever::Kind).collect();
@@ -829,7 +822,7 @@ fn search(
         "design",
         &format!("{} designs: {} rates × {} normalisations per hull", jobs.len(), ds.rate_fractions.len(), ds.objectives.len()),
     );
-    let mut designs = evaluate_all(s, &stages, &jobs, qlpv)?;
+    let (mut designs, mut solved) = evaluate_all(s, &stages, &jobs, qlpv)?;
     let mut owner: Vec<usize> = jobs.iter().map(|j| j.0).collect();
     // Refine the designs closest to the targets, one lever at a time, pass by pass.
     let mut refined = vec![false; designs.len()];
@@ -858,7 +851,9 @@ fn search(
             "design",
             &format!("pass {}: refining the {} closest designs lever by lever: {} designs", pass + 1, chosen.len(), jobs.len()),
         );
-        designs.extend(evaluate_all(s, &stages, &jobs, qlpv)?);
+        let (more, more_solved) = evaluate_all(s, &stages, &jobs, qlpv)?;
+        designs.extend(more);
+        solved.extend(more_solved);
         owner.extend(jobs.iter().map(|j| j.0));
         refined.resize(designs.len(), false);
     }
@@ -882,7 +877,7 @@ fn search(
         conclusion,
         seconds: t_all.elapsed().as_secs_f64(),
     };
-    Ok((report, stages))
+    Ok((report, stages, solved))
 }
 
 /// The wing study with the design search (`tpkit wing --design paper`): the transform, the
@@ -902,7 +897,7 @@ pub fn run_wing_design(
     ds.validate()?;
     let (wing, qlpv, tp, transform, t_transform) = transform_stage(s, progress)?;
     let t = Instant::now();
-    let (report, mut stages) = search(s, ds, &tp, &qlpv, progress)?;
+    let (report, mut stages, mut solved) = search(s, ds, &tp, &qlpv, progress)?;
     let t_search = t.elapsed().as_secs_f64();
     let Some(best) = report.best.map(|b| &report.frontier[b]) else {
         progress("design", "no design reached the frontier: the study's default design instead");
@@ -915,10 +910,9 @@ pub fn run_wing_design(
     let h = stages.swap_remove(k);
     let ws = WingStudySettings { observer_start: best.observer_start, guarantee: s.guarantee, ..study_for(s, &point.levers) };
     progress("lmi", &format!("the design closest to the paper's targets: {}", point.levers.label()));
-    let t = Instant::now();
-    let design = design_for(&ws, &h, &point.levers)?;
+    // The search's own solve of that design (not solved again).
+    let design = solved.swap_remove(best.design);
     let lmi = lmi_report(&ws, &design, None);
-    let t_lmi = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let (metrics, responses) = simulate_stage(&ws, &wing, &qlpv, &h.model, &design)?;
     let t_sim = t.elapsed().as_secs_f64();
@@ -936,7 +930,7 @@ pub fn run_wing_design(
         timings: Timings {
             transform: t_transform,
             hull: 0.0,
-            lmi: t_lmi,
+            lmi: 0.0,
             simulate: t_sim,
             design_search: Some(t_search),
             total: t_all.elapsed().as_secs_f64(),

@@ -340,7 +340,7 @@ pub struct Timings {
     pub transform: f64,
     /// Hulls of all modes (0 with the design search, whose hulls are in `design_search`).
     pub hull: f64,
-    /// LMIs (bisection included).
+    /// LMIs (bisection included; 0 with the design search, whose solves are in `design_search`).
     pub lmi: f64,
     /// Both simulations.
     pub simulate: f64,
@@ -614,10 +614,7 @@ pub(crate) fn guarantee_stage(
     let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let spec = plant.loop_spec(cvx, &gains);
-    let c_rows: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
-    let estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
-    let (certificate, certified_scale) =
-        super::region::certified_scale(&spec, &s.initial_state, estimate.as_deref(), &tp_lmi::InvariantSettings::default())?;
+    let (certificate, certified_scale) = certified_multiple(s, &spec)?;
     // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
     let (slice, slice_gains) = super::region::constant_slice(&spec)?;
     let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
@@ -631,6 +628,14 @@ pub(crate) fn guarantee_stage(
         l2_gain_status: l2.status,
         seconds: t.elapsed().as_secs_f64(),
     })
+}
+
+/// The largest β for which β·x(0), with the observer from the study's start scaled with it, is
+/// inside an invariant ellipsoid of the loop inside Ω ([`super::region::certified_scale`]).
+pub(crate) fn certified_multiple(s: &WingStudySettings, spec: &tp_sim::LoopSpec<'_>) -> Result<(LmiStatus, f64)> {
+    let c_rows: Vec<Vec<f64>> = AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+    let estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
+    super::region::certified_scale(spec, &s.initial_state, estimate.as_deref(), &tp_lmi::InvariantSettings::default())
 }
 
 /// Both closed-loop runs (true-state and estimated scheduling) with their metrics.

@@ -1,7 +1,6 @@
 //! Polytopic (TP) gain scheduling: the TP weights of a [`TpModel`] evaluated fast and without
 //! allocation, and the vertex matrices of plant, controller and observer blended with them.
 
-use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 use tp_core::{ExactWeights, OutOfDomain, QlpvModel, TpModel};
 
@@ -179,8 +178,7 @@ impl VertexWeights for TpScheduler {
     /// The vertex weights ∏ₙ wₙ,ᵢₙ(pₙ) by linear interpolation; false when p was clamped.
     fn vertex_weights(&mut self, p: &[f64], out: &mut [f64]) -> bool {
         let inside = self.interpolate(p);
-        let (scratch, offsets, ranks) = (&self.scratch, &self.offsets, &self.ranks);
-        tensor_product((0..ranks.len()).map(|k| &scratch[offsets[k]..offsets[k] + ranks[k]]), out);
+        tensor_product_into(&self.scratch, &self.ranks, out);
         inside
     }
     fn mode_ranks(&self) -> Option<&[usize]> {
@@ -301,34 +299,13 @@ fn combine(weights: &[f64], data: &[f64], w: usize, out: &mut [f64]) {
     }
 }
 
-/// The tensor product of per-mode weight vectors (stored one after the other, with `ranks`)
-/// into `out` (C order, last mode fastest).
+/// The tensor product of per-mode weight vectors stored one after the other (with `ranks`).
 fn tensor_product_into(modes: &[f64], ranks: &[usize], out: &mut [f64]) {
-    out[0] = 1.0;
-    let (mut len, mut off) = (1, 0);
-    for &r in ranks {
-        let wm = &modes[off..off + r];
-        for v in (0..len).rev() {
-            let base = out[v];
-            for j in (0..r).rev() {
-                out[v * r + j] = base * wm[j];
-            }
-        }
-        len *= r;
-        off += r;
-    }
-}
-
-/// Σ_r w_r M_r for fixed-size matrices.
-#[inline]
-pub fn blend<const R: usize, const C: usize>(w: &[f64], ms: &[SMatrix<f64, R, C>]) -> SMatrix<f64, R, C> {
-    let mut acc = SMatrix::<f64, R, C>::zeros();
-    for (wi, m) in w.iter().zip(ms) {
-        if *wi != 0.0 {
-            acc += m * *wi;
-        }
-    }
-    acc
+    let starts = ranks.iter().scan(0, |off, &r| {
+        *off += r;
+        Some(*off - r)
+    });
+    tensor_product(starts.zip(ranks).map(|(o, &r)| &modes[o..o + r]), out);
 }
 
 #[cfg(test)]

@@ -38,9 +38,13 @@ fn check_auto(tp: &TpModel, d: DecayObjective, settings: &HullChoiceSettings, fi
     // The chosen model's rate, recomputed.
     let again = d.rate(&auto.choice.model).unwrap().unwrap();
     assert!((again - chosen).abs() <= 1e-9, "chosen {chosen} vs recomputed {again}");
+    // A uniform fixed kind is a candidate only up to the choice's deduplication (weights that
+    // agree to 10⁻⁶ are one option: on the wing's two-vertex modes box and CNO are the same
+    // segment), so its model may differ from the candidate scored by that much, and each rate is
+    // a search's result to its tolerance: the fixed kind may not beat the choice by more.
     for kind in fixed {
         let r = fixed_rate(tp, kind.clone(), &d);
-        assert!(r.is_none_or(|r| r <= chosen + 1e-9), "{kind}: {r:?} beats the choice {chosen}");
+        assert!(r.is_none_or(|r| r <= chosen + d.search.tol), "{kind}: {r:?} beats the choice {chosen}");
     }
     assert!(auto.choice.candidates.iter().all(|c| c.value.is_none_or(|v| v <= chosen)));
     for b in &auto.bounds {

@@ -28,10 +28,11 @@ fn every_hull_kind_completes_with_a_verified_design() {
 
 #[test]
 fn the_paper_grid_cno_rate_is_bracketed_to_1e3_with_few_solves() {
-    // The paper's 102⁴ grid, CNO: the controller's largest rate to 10⁻³ in at most ten solves in
-    // all (search probes plus the final design); plain bisection from [0, 8] needs 14. How many
-    // depends on where the estimates from infeasible probes land within the last 10⁻³: 6 with the
-    // Nelder–Mead CNO vertices, 10 with the BFGS ones (boundary 2.4856 vs 2.4859 s⁻¹; issue 19).
+    // The paper's 102⁴ grid, CNO: the controller's largest rate to 10⁻³ in at most six solves in
+    // all (search probes plus the final design); plain bisection from [0, 8] needs 14. (Issue 19's
+    // BFGS vertices took 7–10 while an estimate probe was kept 5 % of the bracket off its lower
+    // end, farther than the tolerance: now at most 2/3 of it, and the probe beside the estimate
+    // closes the bracket.)
     let s = WingStudySettings { t_final: 0.5, decay: DecayChoice::Largest { tol: 1e-3, max: 20.0 }, ..Default::default() };
     let (rep, _) = run_wing_study(&s, &mut |_, _| {}).unwrap();
     let search = rep.lmi.search.as_ref().unwrap();
@@ -39,7 +40,7 @@ fn the_paper_grid_cno_rate_is_bracketed_to_1e3_with_few_solves() {
     assert!(hi - lo <= 1e-3 && lo > 2.0, "bracket [{lo}, {hi}]");
     let controller_solves: usize = search.steps.iter().filter(|s| s.part == DesignPart::Controller).map(|s| s.solves).sum();
     let probes = search.steps.iter().filter(|s| s.part == DesignPart::Controller && s.kind == StepKind::Margin).count();
-    assert!(controller_solves <= 10, "{controller_solves} controller solves ({probes} probes): {:#?}", search.steps);
+    assert!(controller_solves <= 6, "{controller_solves} controller solves ({probes} probes): {:#?}", search.steps);
     // The design used is solved below the bracket, never on its boundary.
     assert!(rep.lmi.controller_decay_rate < lo && rep.lmi.controller_decay_rate > lo - 1e-3);
     assert!(rep.lmi.status.is_feasible());

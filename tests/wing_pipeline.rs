@@ -10,8 +10,11 @@ fn coarse_grid_pipeline_converges_in_both_scheduling_modes() {
     assert_eq!(rep.vertices, 24);
     assert!(rep.lmi.status.is_feasible());
     assert!(art.design.controller.solution.verification.passed && art.design.observer.solution.verification.passed);
-    // 24 vertex + 276 pair blocks per problem, plus normalisation and bound blocks.
-    assert!(rep.lmi.controller.blocks >= 301 && rep.lmi.observer.blocks >= 301);
+    // 24 vertex blocks, the normalisation and 24 bound blocks per problem, and the pairs that are
+    // not implied by their vertices: B(p) depends on the airspeed alone, so the 3 × 8 vertices
+    // form 3 classes of one B and 3 · C(8, 2) = 84 of the 276 pairs are implied (192 left); the
+    // observer's C is constant, so all of its pairs are.
+    assert_eq!((rep.lmi.controller.blocks, rep.lmi.observer.blocks), (24 + 192 + 1 + 24, 24 + 1 + 24));
     // The vertex closed loops decay at least at the designed rate.
     assert!(rep.lmi.controller.vertex_abscissa.unwrap() <= -rep.lmi.controller_decay_rate + 1e-6);
     assert!(rep.lmi.observer.vertex_abscissa.unwrap() <= -rep.lmi.observer_decay_rate + 1e-6);

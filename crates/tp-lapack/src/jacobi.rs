@@ -1,195 +1,276 @@
-//! Jacobi kernels: the fallback when faer's iterative SVD or symmetric eigensolver reports no
-//! convergence (faer 0.24 does so on some small, benign matrices, e.g. a 5 × 5 with a
-//! fourfold singular value that Clarabel's PSD cones meet). Both methods converge for every
-//! finite matrix and are accurate to a few ulps relative to ‖A‖ (Demmel & Veselić, *Jacobi's
-//! method is more accurate than QR*, SIAM J. Matrix Anal. Appl. 13(4), 1992), at O(n³) per sweep:
-//! fine for the cone sizes (n ≤ a few dozen) where they are used.
+//! Jacobi kernels on column-major slices: the symmetric eigensolver and the SVD of every matrix
+//! with at most [`SMALL`] rows and columns (the cone sizes Clarabel's PSD cones meet: 4 × 4 and
+//! 5 × 5 on the wing), and the fallback when faer's iterative SVD or symmetric eigensolver
+//! reports no convergence on a larger one (faer 0.24 does so on some small, benign matrices, e.g.
+//! a 5 × 5 with a fourfold singular value). Both methods converge for every finite matrix and are
+//! accurate to a few ulps relative to ‖A‖ (Demmel & Veselić, *Jacobi's method is more accurate
+//! than QR*, SIAM J. Matrix Anal. Appl. 13(4), 1992), at O(n³) per sweep. On small matrices they
+//! beat the general path by avoiding what it costs around the arithmetic: no allocation (the
+//! buffers live on the stack, [`Scratch`]), no dispatch, no tridiagonal or bidiagonal reduction.
 
-use faer::{Mat, MatRef};
+/// Largest dimension handled on stack buffers (and by Jacobi first, before faer).
+pub(crate) const SMALL: usize = 16;
+const SMALL_LEN: usize = SMALL * SMALL;
 
 /// Sweeps before giving up (each halves the off-diagonal mass many times over; 60 is far more
 /// than any finite matrix needs, typically 6–10).
 const MAX_SWEEPS: usize = 60;
 
-/// A thin SVD A = U diag(s) Vᵀ: U (m × k), s descending (k = min(m, n)), V (n × k).
-pub(crate) struct Svd {
-    pub(crate) u: Mat<f64>,
-    pub(crate) s: Vec<f64>,
-    pub(crate) v: Mat<f64>,
+/// A zeroed scratch buffer of `len` entries: on the stack up to [`SMALL`]², else on the heap.
+#[allow(clippy::large_enum_variant, reason = "the inline array is the point: no allocation for the small matrices")]
+pub(crate) enum Scratch {
+    Stack([f64; SMALL_LEN], usize),
+    Heap(Vec<f64>),
 }
 
-/// One-sided (Hestenes) Jacobi SVD: rotate column pairs of W = A V until they are orthogonal;
-/// then σ_j = ‖W e_j‖ and U e_j = W e_j / σ_j. Columns of U for σ_j = 0 are completed to an
-/// orthonormal set. `None` only for non-finite input.
-pub(crate) fn svd(a: MatRef<'_, f64>) -> Option<Svd> {
-    let (m, n) = (a.nrows(), a.ncols());
-    if m < n {
-        // A = U S Vᵀ ⇔ Aᵀ = V S Uᵀ.
-        let t = svd(a.transpose())?;
-        return Some(Svd { u: t.v, s: t.s, v: t.u });
+impl Scratch {
+    pub(crate) fn zeros(len: usize) -> Self {
+        if len <= SMALL_LEN { Scratch::Stack([0.0; SMALL_LEN], len) } else { Scratch::Heap(vec![0.0; len]) }
     }
-    if (0..n).any(|j| (0..m).any(|i| !a[(i, j)].is_finite())) {
-        return None;
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        match self {
+            Scratch::Stack(a, len) => &a[..*len],
+            Scratch::Heap(v) => v,
+        }
     }
-    let mut w = a.to_owned();
-    let mut v = Mat::<f64>::identity(n, n);
+}
+
+impl std::ops::DerefMut for Scratch {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        match self {
+            Scratch::Stack(a, len) => &mut a[..*len],
+            Scratch::Heap(v) => v,
+        }
+    }
+}
+
+fn set_identity(z: &mut [f64], n: usize) {
+    z[..n * n].fill(0.0);
+    for i in 0..n {
+        z[i * n + i] = 1.0;
+    }
+}
+
+/// Columns p, q of the column-major `x` (leading dimension `rows`) ← (c x_p − s x_q, s x_p + c x_q).
+fn rotate(x: &mut [f64], rows: usize, p: usize, q: usize, c: f64, s: f64) {
+    for i in 0..rows {
+        let (a, b) = (x[p * rows + i], x[q * rows + i]);
+        x[p * rows + i] = c * a - s * b;
+        x[q * rows + i] = s * a + c * b;
+    }
+}
+
+/// Swaps columns p and q of the column-major `x` (leading dimension `rows`).
+fn swap_columns(x: &mut [f64], rows: usize, p: usize, q: usize) {
+    if p != q {
+        for i in 0..rows {
+            x.swap(p * rows + i, q * rows + i);
+        }
+    }
+}
+
+/// Eigenvalues, ascending, into `w[..n]` and, with `z` (n × n), the eigenvectors as its columns,
+/// of the symmetric n × n matrix in `b` (both triangles, column-major; overwritten) by the cyclic
+/// Jacobi method: A = Z diag(w) Zᵀ. `false` only for non-finite input.
+pub(crate) fn symmetric_eigen(b: &mut [f64], n: usize, mut z: Option<&mut [f64]>, w: &mut [f64]) -> bool {
+    if b[..n * n].iter().any(|x| !x.is_finite()) {
+        return false;
+    }
+    for j in 0..n {
+        for i in j + 1..n {
+            let v = 0.5 * (b[j * n + i] + b[i * n + j]);
+            b[j * n + i] = v;
+            b[i * n + j] = v;
+        }
+    }
+    if let Some(z) = z.as_deref_mut() {
+        set_identity(z, n);
+    }
     for _ in 0..MAX_SWEEPS {
-        let mut rotated = false;
-        for p in 0..n {
-            for q in p + 1..n {
-                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for i in 0..m {
-                    alpha += w[(i, p)] * w[(i, p)];
-                    beta += w[(i, q)] * w[(i, q)];
-                    gamma += w[(i, p)] * w[(i, q)];
-                }
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
-                    continue;
-                }
-                rotated = true;
-                let (c, s) = rotation(alpha, beta, gamma);
-                rotate(&mut w, p, q, c, s);
-                rotate(&mut v, p, q, c, s);
+        let (mut off, mut diag) = (0.0, 0.0);
+        for j in 0..n {
+            diag += b[j * n + j] * b[j * n + j];
+            for i in j + 1..n {
+                off += 2.0 * b[j * n + i] * b[j * n + i];
             }
         }
-        if !rotated {
-            break;
-        }
-    }
-    let mut s: Vec<f64> = (0..n).map(|j| (0..m).map(|i| w[(i, j)] * w[(i, j)]).sum::<f64>().sqrt()).collect();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&x, &y| s[y].total_cmp(&s[x]));
-    let tiny = s[order[0]] * f64::EPSILON * n as f64;
-    let mut u = Mat::<f64>::zeros(m, n);
-    let mut vs = Mat::<f64>::zeros(n, n);
-    let mut zero = Vec::new();
-    for (k, &j) in order.iter().enumerate() {
-        for i in 0..n {
-            vs[(i, k)] = v[(i, j)];
-        }
-        if s[j] > tiny && s[j] > 0.0 {
-            for i in 0..m {
-                u[(i, k)] = w[(i, j)] / s[j];
-            }
-        } else {
-            zero.push(k);
-        }
-    }
-    s = order.iter().map(|&j| if s[j] > tiny { s[j] } else { 0.0 }).collect();
-    complete_columns(&mut u, &zero);
-    Some(Svd { u, s, v: vs })
-}
-
-/// The orthonormal basis of ℝᵐ that extends the thin U (m × k, orthonormal columns): m × m.
-pub(crate) fn full_basis(u: &Mat<f64>) -> Mat<f64> {
-    let (m, k) = (u.nrows(), u.ncols());
-    let mut f = Mat::<f64>::zeros(m, m);
-    for j in 0..k {
-        for i in 0..m {
-            f[(i, j)] = u[(i, j)];
-        }
-    }
-    complete_columns(&mut f, &(k..m).collect::<Vec<_>>());
-    f
-}
-
-/// Symmetric eigendecomposition A = Z diag(w) Zᵀ by the cyclic Jacobi method, w ascending (as
-/// LAPACK's dsyevr). `None` only for non-finite input.
-pub(crate) fn symmetric_eigen(a: MatRef<'_, f64>) -> Option<(Vec<f64>, Mat<f64>)> {
-    let n = a.nrows();
-    if (0..n).any(|j| (0..n).any(|i| !a[(i, j)].is_finite())) {
-        return None;
-    }
-    let mut b = Mat::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
-    let mut z = Mat::<f64>::identity(n, n);
-    for _ in 0..MAX_SWEEPS {
-        let off: f64 = (0..n).flat_map(|j| (0..n).filter(move |&i| i != j).map(move |i| (i, j))).map(|(i, j)| b[(i, j)] * b[(i, j)]).sum();
-        let diag: f64 = (0..n).map(|i| b[(i, i)] * b[(i, i)]).sum();
         if off <= f64::EPSILON * f64::EPSILON * diag || off == 0.0 {
             break;
         }
         for p in 0..n {
             for q in p + 1..n {
-                let apq = b[(p, q)];
+                let apq = b[q * n + p];
                 if apq == 0.0 {
                     continue;
                 }
-                // The rotation that zeroes b_pq: tan 2θ = 2 b_pq / (b_qq − b_pp).
-                let theta = (b[(q, q)] - b[(p, p)]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
+                // The rotation J (columns p, q: (c, −s), (s, c)) with (JᵀBJ)_pq = 0:
+                // t = tan θ, the smaller root of t² + 2ϑt − 1 = 0, ϑ = (b_qq − b_pp) / (2 b_pq).
+                let theta = (b[q * n + q] - b[p * n + p]) / (2.0 * apq);
+                let t = if theta == 0.0 {
+                    1.0
+                } else if theta.abs() > 1e150 {
+                    0.5 / theta
+                } else {
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                // B ← Jᵀ B J with J the rotation in the (p, q) plane.
-                rotate(&mut b, p, q, c, s);
-                for j in 0..n {
-                    let (x, y) = (b[(p, j)], b[(q, j)]);
-                    b[(p, j)] = c * x - s * y;
-                    b[(q, j)] = s * x + c * y;
+                let tau = s / (1.0 + c);
+                b[p * n + p] -= t * apq;
+                b[q * n + q] += t * apq;
+                b[q * n + p] = 0.0;
+                b[p * n + q] = 0.0;
+                for k in (0..n).filter(|&k| k != p && k != q) {
+                    let (g, h) = (b[p * n + k], b[q * n + k]);
+                    let (gp, hq) = (g - s * (h + g * tau), h + s * (g - h * tau));
+                    b[p * n + k] = gp;
+                    b[k * n + p] = gp;
+                    b[q * n + k] = hq;
+                    b[k * n + q] = hq;
                 }
-                rotate(&mut z, p, q, c, s);
+                if let Some(z) = z.as_deref_mut() {
+                    rotate(z, n, p, q, c, s);
+                }
             }
         }
     }
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&x, &y| b[(x, x)].total_cmp(&b[(y, y)]));
-    let w = order.iter().map(|&j| b[(j, j)]).collect();
-    let zs = Mat::from_fn(n, n, |i, k| z[(i, order[k])]);
-    Some((w, zs))
+    for i in 0..n {
+        w[i] = b[i * n + i];
+    }
+    // Ascending, the vectors moved with their values (selection sort: n ≤ a few dozen).
+    for i in 0..n {
+        let k = (i..n).min_by(|&x, &y| w[x].total_cmp(&w[y])).unwrap_or(i);
+        if k != i {
+            w.swap(i, k);
+            if let Some(z) = z.as_deref_mut() {
+                swap_columns(z, n, i, k);
+            }
+        }
+    }
+    true
 }
 
 /// (c, s) of the rotation that makes columns p, q of W orthogonal, from α = ‖w_p‖², β = ‖w_q‖²,
 /// γ = w_pᵀw_q (Golub & Van Loan §8.6.3).
 fn rotation(alpha: f64, beta: f64, gamma: f64) -> (f64, f64) {
     let zeta = (beta - alpha) / (2.0 * gamma);
-    let t = if zeta == 0.0 { 1.0 } else { zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt()) };
+    let t = if zeta == 0.0 {
+        1.0
+    } else if zeta.abs() > 1e150 {
+        0.5 / zeta
+    } else {
+        zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt())
+    };
     let c = 1.0 / (1.0 + t * t).sqrt();
     (c, c * t)
 }
 
-/// Columns p, q of `x` ← (c x_p − s x_q, s x_p + c x_q).
-fn rotate(x: &mut Mat<f64>, p: usize, q: usize, c: f64, s: f64) {
-    for i in 0..x.nrows() {
-        let (a, b) = (x[(i, p)], x[(i, q)]);
-        x[(i, p)] = c * a - s * b;
-        x[(i, q)] = s * a + c * b;
+/// One-sided (Hestenes) Jacobi SVD of the m × n matrix in `wm` (column-major, m ≥ n): columns of
+/// W = A V are rotated until orthogonal; then σ_j = ‖W e_j‖ (into `s[..n]`, descending) and
+/// U e_j = W e_j / σ_j overwrites `wm` (columns for σ_j = 0 completed to an orthonormal set), V
+/// (n × n) into `v`. `false` only for non-finite input.
+pub(crate) fn svd(wm: &mut [f64], m: usize, n: usize, v: &mut [f64], s: &mut [f64]) -> bool {
+    debug_assert!(m >= n);
+    if wm[..m * n].iter().any(|x| !x.is_finite()) {
+        return false;
+    }
+    set_identity(v, n);
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..n {
+            for q in p + 1..n {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for i in 0..m {
+                    let (x, y) = (wm[p * m + i], wm[q * m + i]);
+                    alpha += x * x;
+                    beta += y * y;
+                    gamma += x * y;
+                }
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let (c, sn) = rotation(alpha, beta, gamma);
+                rotate(wm, m, p, q, c, sn);
+                rotate(v, n, p, q, c, sn);
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    for j in 0..n {
+        s[j] = (0..m).map(|i| wm[j * m + i] * wm[j * m + i]).sum::<f64>().sqrt();
+    }
+    for i in 0..n {
+        let k = (i..n).max_by(|&x, &y| s[x].total_cmp(&s[y]).then(y.cmp(&x))).unwrap_or(i);
+        if k != i {
+            s.swap(i, k);
+            swap_columns(wm, m, i, k);
+            swap_columns(v, n, i, k);
+        }
+    }
+    let tiny = s.first().copied().unwrap_or(0.0) * f64::EPSILON * n as f64;
+    let mut good = n;
+    for j in 0..n {
+        if s[j] > tiny && s[j] > 0.0 {
+            let inv = 1.0 / s[j];
+            for x in &mut wm[j * m..(j + 1) * m] {
+                *x *= inv;
+            }
+        } else {
+            s[j] = 0.0;
+            good = good.min(j);
+        }
+    }
+    complete_columns(wm, m, n, good);
+    true
+}
+
+/// Fills columns `first..cols` of the column-major m × `cols` matrix `u`, whose columns
+/// `0..first` are orthonormal, so that all are: each the unit vector with the largest remainder
+/// after projecting out the columns already set (twice, for orthogonality to working precision).
+pub(crate) fn complete_columns(u: &mut [f64], m: usize, cols: usize, first: usize) {
+    let mut x = Scratch::zeros(m);
+    for k in first..cols {
+        let mut best = (f64::NEG_INFINITY, 0);
+        for e in 0..m {
+            let norm = remainder(u, m, k, e, &mut x);
+            if norm > best.0 {
+                best = (norm, e);
+            }
+        }
+        let norm = remainder(u, m, k, best.1, &mut x);
+        for i in 0..m {
+            u[k * m + i] = x[i] / norm;
+        }
     }
 }
 
-/// Fills the columns `missing` of `u` so that all its columns are orthonormal: the unit vectors
-/// with the largest remainder after projecting out the columns already set (twice, for
-/// orthogonality to working precision).
-fn complete_columns(u: &mut Mat<f64>, missing: &[usize]) {
-    let m = u.nrows();
-    let mut set: Vec<usize> = (0..u.ncols()).filter(|j| !missing.contains(j)).collect();
-    for &k in missing {
-        let mut best: Option<(f64, Vec<f64>)> = None;
-        for e in 0..m {
-            let mut x: Vec<f64> = (0..m).map(|i| if i == e { 1.0 } else { 0.0 }).collect();
-            for _ in 0..2 {
-                for &j in &set {
-                    let d: f64 = (0..m).map(|i| u[(i, j)] * x[i]).sum();
-                    for (i, xi) in x.iter_mut().enumerate() {
-                        *xi -= d * u[(i, j)];
-                    }
-                }
-            }
-            let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if best.as_ref().is_none_or(|(b, _)| norm > *b) {
-                best = Some((norm, x));
+/// x = e_e minus its projection on columns 0..k of `u` (twice); returns ‖x‖.
+fn remainder(u: &[f64], m: usize, k: usize, e: usize, x: &mut [f64]) -> f64 {
+    x.fill(0.0);
+    x[e] = 1.0;
+    for _ in 0..2 {
+        for j in 0..k {
+            let col = &u[j * m..(j + 1) * m];
+            let d: f64 = col.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
+            for (xi, ci) in x.iter_mut().zip(col) {
+                *xi -= d * ci;
             }
         }
-        let (norm, x) = best.expect("m ≥ 1");
-        for (i, xi) in x.iter().enumerate() {
-            u[(i, k)] = xi / norm;
-        }
-        set.push(k);
     }
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use faer::{Mat, MatRef};
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -205,22 +286,37 @@ mod tests {
         }
     }
 
+    /// The thin SVD of any A through the slice kernel (on Aᵀ when it is wide): (U, s, V).
+    fn svd_of(a: MatRef<'_, f64>) -> Option<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+        let (m, n) = (a.nrows(), a.ncols());
+        if m < n {
+            return svd_of(a.transpose()).map(|(u, s, v)| (v, s, u));
+        }
+        let mut w: Vec<f64> = (0..n).flat_map(|j| (0..m).map(move |i| a[(i, j)])).collect();
+        let (mut v, mut s) = (vec![0.0; n * n], vec![0.0; n]);
+        svd(&mut w, m, n, &mut v, &mut s).then(|| (Mat::from_fn(m, n, |i, j| w[j * m + i]), s, Mat::from_fn(n, n, |i, j| v[j * n + i])))
+    }
+
     #[test]
     fn svd_reconstructs_and_matches_faers_values_on_random_and_rank_deficient_matrices() {
         let mut seed = 3;
-        for (m, n, rank) in [(5, 5, 5), (7, 4, 4), (4, 7, 4), (6, 6, 2), (5, 3, 0), (1, 1, 1), (9, 9, 9)] {
+        for (m, n, rank) in [(5, 5, 5), (7, 4, 4), (4, 7, 4), (6, 6, 2), (5, 3, 0), (1, 1, 1), (9, 9, 9), (20, 17, 17), (17, 17, 3)] {
             // A = L Rᵀ with L (m × rank), R (n × rank).
             let l = Mat::from_fn(m, rank, |_, _| lcg(&mut seed));
             let r = Mat::from_fn(n, rank, |_, _| lcg(&mut seed));
             let a = &l * r.transpose();
-            let j = svd(a.as_ref()).unwrap();
+            let (u, s, v) = svd_of(a.as_ref()).unwrap();
             let k = m.min(n);
-            assert_eq!((j.u.nrows(), j.u.ncols(), j.s.len(), j.v.nrows(), j.v.ncols()), (m, k, k, n, k));
-            orthonormal_columns(&j.u);
-            orthonormal_columns(&j.v);
-            orthonormal_columns(&full_basis(&j.u));
-            let rec = &j.u * Mat::from_fn(k, k, |i, c| if i == c { j.s[i] } else { 0.0 }) * j.v.transpose();
-            let scale = j.s.first().copied().unwrap_or(0.0).max(1.0);
+            assert_eq!((u.nrows(), u.ncols(), s.len(), v.nrows(), v.ncols()), (m, k, k, n, k));
+            orthonormal_columns(&u);
+            orthonormal_columns(&v);
+            let mut full = Mat::<f64>::zeros(m, m);
+            full.as_mut().subcols_mut(0, k).copy_from(&u);
+            let mut buf: Vec<f64> = (0..m).flat_map(|j| (0..m).map(move |i| (i, j))).map(|(i, j)| full[(i, j)]).collect();
+            complete_columns(&mut buf, m, m, k);
+            orthonormal_columns(&Mat::from_fn(m, m, |i, j| buf[j * m + i]));
+            let rec = &u * Mat::from_fn(k, k, |i, c| if i == c { s[i] } else { 0.0 }) * v.transpose();
+            let scale = s.first().copied().unwrap_or(0.0).max(1.0);
             for c in 0..n {
                 for i in 0..m {
                     assert!((rec[(i, c)] - a[(i, c)]).abs() < 1e-13 * scale, "{m}×{n} rank {rank}");
@@ -228,28 +324,33 @@ mod tests {
             }
             let f = a.thin_svd().unwrap();
             for i in 0..k {
-                assert!((j.s[i] - f.S().column_vector()[i]).abs() < 1e-13 * scale, "σ{i}");
-                assert!(i == 0 || j.s[i] <= j.s[i - 1]);
+                assert!((s[i] - f.S().column_vector()[i]).abs() < 1e-13 * scale, "σ{i}");
+                assert!(i == 0 || s[i] <= s[i - 1]);
             }
-            assert_eq!(j.s.iter().filter(|s| **s > 1e-12 * scale).count(), rank);
+            assert_eq!(s.iter().filter(|x| **x > 1e-12 * scale).count(), rank);
         }
-        assert!(svd(Mat::from_fn(2, 2, |i, _| if i == 0 { f64::NAN } else { 1.0 }).as_ref()).is_none());
+        assert!(svd_of(Mat::from_fn(2, 2, |i, _| if i == 0 { f64::NAN } else { 1.0 }).as_ref()).is_none());
     }
 
     #[test]
     fn symmetric_eigen_matches_faer_with_repeated_eigenvalues() {
         let mut seed = 11;
-        for n in [1usize, 2, 5, 8, 13] {
+        for n in [1usize, 2, 4, 5, 8, 13, 16, 21] {
             let q = Mat::from_fn(n, n, |_, _| lcg(&mut seed)).qr().compute_Q();
             // Eigenvalues with a threefold one.
             let lam: Vec<f64> = (0..n).map(|i| if i < 3 { 2.0 } else { i as f64 - 4.5 }).collect();
             let a = &q * Mat::from_fn(n, n, |i, j| if i == j { lam[i] } else { 0.0 }) * q.transpose();
-            let (w, z) = symmetric_eigen(a.as_ref()).unwrap();
+            let mut b: Vec<f64> = (0..n).flat_map(|j| (0..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect();
+            let (mut zb, mut w) = (vec![0.0; n * n], vec![0.0; n]);
+            assert!(symmetric_eigen(&mut b, n, Some(&mut zb), &mut w));
+            let z = Mat::from_fn(n, n, |i, j| zb[j * n + i]);
             orthonormal_columns(&z);
             let mut sorted = lam.clone();
             sorted.sort_by(f64::total_cmp);
+            let faer = a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
             for i in 0..n {
                 assert!((w[i] - sorted[i]).abs() < 1e-12, "n {n} λ{i}: {} vs {}", w[i], sorted[i]);
+                assert!((w[i] - faer[i]).abs() < 1e-13 * lam.iter().fold(1.0f64, |m, l| m.max(l.abs())), "n {n} λ{i} against faer");
             }
             let rec = &z * Mat::from_fn(n, n, |i, j| if i == j { w[i] } else { 0.0 }) * z.transpose();
             for j in 0..n {
@@ -257,6 +358,13 @@ mod tests {
                     assert!((rec[(i, j)] - a[(i, j)]).abs() < 1e-12);
                 }
             }
+            // Values only: the same values.
+            let mut b2: Vec<f64> = (0..n).flat_map(|j| (0..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect();
+            let mut w2 = vec![0.0; n];
+            assert!(symmetric_eigen(&mut b2, n, None, &mut w2));
+            assert_eq!(w, w2);
         }
+        let mut bad = vec![f64::NAN; 4];
+        assert!(!symmetric_eigen(&mut bad, 2, None, &mut [0.0; 2]));
     }
 }

@@ -13,6 +13,8 @@
 
 mod jacobi;
 
+use jacobi::Scratch;
+
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use std::os::raw::{c_char, c_int};
@@ -76,6 +78,18 @@ pub unsafe extern "C" fn dgemm_(
         let (m, n, k) = (*m as usize, *n as usize, *k as usize);
         let ta = up(*transa) != b'N';
         let tb = up(*transb) != b'N';
+        if m * n * k <= SMALL_PRODUCT {
+            let (lda, ldb, ldc) = (*lda as usize, *ldb as usize, *ldc as usize);
+            let opa = |i: usize, l: usize| if ta { *a.add(i * lda + l) } else { *a.add(l * lda + i) };
+            let opb = |l: usize, j: usize| if tb { *b.add(l * ldb + j) } else { *b.add(j * ldb + l) };
+            for j in 0..n {
+                for i in 0..m {
+                    let acc: f64 = (0..k).map(|l| opa(i, l) * opb(l, j)).sum();
+                    update(c.add(j * ldc + i), *beta, *alpha, acc);
+                }
+            }
+            return;
+        }
         let av = if ta { view(a, k, m, *lda as usize).transpose() } else { view(a, m, k, *lda as usize) };
         let bv = if tb { view(b, n, k, *ldb as usize).transpose() } else { view(b, k, n, *ldb as usize) };
         let mut cv = view_mut(c, m, n, *ldc as usize);
@@ -87,6 +101,19 @@ pub unsafe extern "C" fn dgemm_(
 }
 
 use faer::prelude::ReborrowMut;
+
+/// Products with m·n·k up to this (16³) are computed by plain loops: below it faer's dispatch,
+/// packing and planning cost more than the arithmetic (Clarabel's PSD cones call 4 × 4 and 5 × 5).
+const SMALL_PRODUCT: usize = jacobi::SMALL * jacobi::SMALL * jacobi::SMALL;
+
+/// c ← beta·c + alpha·acc, with beta = 0 overwriting (NaN in C must not survive, as in BLAS).
+#[inline]
+unsafe fn update(c: *mut f64, beta: f64, alpha: f64, acc: f64) {
+    unsafe {
+        let old = if beta == 0.0 { 0.0 } else { beta * *c };
+        *c = old + if alpha == 0.0 { 0.0 } else { alpha * acc };
+    }
+}
 
 fn update_triangle(mut c: MatMut<'_, f64>, t: &Mat<f64>, lower: bool) {
     for j in 0..c.ncols() {
@@ -115,7 +142,19 @@ pub unsafe extern "C" fn dsyrk_(
     unsafe {
         let (n, k) = (*n as usize, *k as usize);
         let lower = up(*uplo) == b'L';
-        let av = if up(*trans) == b'N' { view(a, n, k, *lda as usize) } else { view(a, k, n, *lda as usize).transpose() };
+        let notrans = up(*trans) == b'N';
+        if n * n * k <= SMALL_PRODUCT {
+            let (lda, ldc) = (*lda as usize, *ldc as usize);
+            let op = |i: usize, l: usize| if notrans { *a.add(l * lda + i) } else { *a.add(i * lda + l) };
+            for j in 0..n {
+                for i in if lower { j..n } else { 0..j + 1 } {
+                    let acc: f64 = (0..k).map(|l| op(i, l) * op(j, l)).sum();
+                    update(c.add(j * ldc + i), *beta, *alpha, acc);
+                }
+            }
+            return;
+        }
+        let av = if notrans { view(a, n, k, *lda as usize) } else { view(a, k, n, *lda as usize).transpose() };
         let mut cv = view_mut(c, n, n, *ldc as usize);
         scale(cv.rb_mut(), *beta, Some(lower));
         if k > 0 && *alpha != 0.0 {
@@ -146,6 +185,18 @@ pub unsafe extern "C" fn dsyr2k_(
         let (n, k) = (*n as usize, *k as usize);
         let lower = up(*uplo) == b'L';
         let notrans = up(*trans) == b'N';
+        if n * n * k <= SMALL_PRODUCT {
+            let (lda, ldb, ldc) = (*lda as usize, *ldb as usize, *ldc as usize);
+            let opa = |i: usize, l: usize| if notrans { *a.add(l * lda + i) } else { *a.add(i * lda + l) };
+            let opb = |i: usize, l: usize| if notrans { *b.add(l * ldb + i) } else { *b.add(i * ldb + l) };
+            for j in 0..n {
+                for i in if lower { j..n } else { 0..j + 1 } {
+                    let acc: f64 = (0..k).map(|l| opa(i, l) * opb(j, l) + opb(i, l) * opa(j, l)).sum();
+                    update(c.add(j * ldc + i), *beta, *alpha, acc);
+                }
+            }
+            return;
+        }
         let av = if notrans { view(a, n, k, *lda as usize) } else { view(a, k, n, *lda as usize).transpose() };
         let bv = if notrans { view(b, n, k, *ldb as usize) } else { view(b, k, n, *ldb as usize).transpose() };
         let mut cv = view_mut(c, n, n, *ldc as usize);
@@ -271,40 +322,63 @@ pub unsafe extern "C" fn dsyevr_(
         let n = *n as usize;
         let vectors = up(*jobz) == b'V';
         let lower = up(*uplo) == b'L';
-        let av = view(a, n, n, *lda as usize);
-        let full = Mat::from_fn(n, n, |i, j| if (lower && i >= j) || (!lower && i <= j) { av[(i, j)] } else { av[(j, i)] });
+        let (a, lda) = (a as *const f64, *lda as usize);
+        let at = |i: usize, j: usize| if (lower && i >= j) || (!lower && i <= j) { *a.add(j * lda + i) } else { *a.add(i * lda + j) };
         *m = n as c_int;
         if n == 0 {
             return;
         }
         let ws = std::slice::from_raw_parts_mut(w, n);
-        if vectors {
-            let mut zv = view_mut(z, n, n, *ldz as usize);
-            if let Ok(evd) = full.self_adjoint_eigen(Side::Lower) {
-                let s = evd.S().column_vector();
-                for i in 0..n {
-                    ws[i] = s[i];
-                }
-                zv.copy_from(evd.U());
-            } else if let Some((values, vectors)) = jacobi::symmetric_eigen(full.as_ref()) {
-                ws.copy_from_slice(&values);
-                zv.copy_from(&vectors);
-            } else {
-                *info = 1;
-                return;
+        let mut full = Scratch::zeros(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                full[j * n + i] = at(i, j);
+            }
+        }
+        let mut zb = vectors.then(|| Scratch::zeros(n * n));
+        // Small matrices: Jacobi on the stack. Larger: faer, with Jacobi if it does not converge.
+        let done = n > jacobi::SMALL && faer_eigen(&full, n, ws, zb.as_deref_mut());
+        if !done && !jacobi::symmetric_eigen(&mut full, n, zb.as_deref_mut(), ws) {
+            *info = 1;
+            return;
+        }
+        if let Some(zb) = zb {
+            let ldz = *ldz as usize;
+            for j in 0..n {
+                std::ptr::copy_nonoverlapping(zb.as_ptr().add(j * n), z.add(j * ldz), n);
             }
             let sup = std::slice::from_raw_parts_mut(isuppz, 2 * n);
             for i in 0..n {
                 sup[2 * i] = 1;
                 sup[2 * i + 1] = n as c_int;
             }
-        } else if let Ok(s) = full.self_adjoint_eigenvalues(Side::Lower) {
-            ws.copy_from_slice(&s);
-        } else if let Some((values, _)) = jacobi::symmetric_eigen(full.as_ref()) {
-            ws.copy_from_slice(&values);
-        } else {
-            *info = 1;
         }
+    }
+}
+
+/// faer's symmetric eigensolver on the full n × n `a` (column-major): values ascending into `w`,
+/// vectors into `z`; `false` when it does not converge.
+fn faer_eigen(a: &[f64], n: usize, w: &mut [f64], z: Option<&mut [f64]>) -> bool {
+    let full = MatRef::from_column_major_slice(a, n, n);
+    match z {
+        Some(z) => match full.self_adjoint_eigen(Side::Lower) {
+            Ok(evd) => {
+                let s = evd.S().column_vector();
+                for i in 0..n {
+                    w[i] = s[i];
+                }
+                MatMut::from_column_major_slice_mut(z, n, n).copy_from(evd.U());
+                true
+            }
+            Err(_) => false,
+        },
+        None => match full.self_adjoint_eigenvalues(Side::Lower) {
+            Ok(s) => {
+                w.copy_from_slice(&s);
+                true
+            }
+            Err(_) => false,
+        },
     }
 }
 
@@ -332,35 +406,57 @@ unsafe fn svd_driver(
                 return -1;
             }
         }
-        let av = view(a, m, n, lda).to_owned();
-        let full = jobu == b'A' || jobvt == b'A';
-        let res = if full { av.svd() } else { av.thin_svd() };
         let ss = std::slice::from_raw_parts_mut(s, k);
         let ucols = if jobu == b'A' { m } else { k };
         let vrows = if jobvt == b'A' { n } else { k };
-        if let Ok(svd) = res {
-            let sv = svd.S().column_vector();
-            for i in 0..k {
-                ss[i] = sv[i];
+        if m.max(n) > jacobi::SMALL {
+            let av = view(a, m, n, lda);
+            let res = if jobu == b'A' || jobvt == b'A' { av.svd() } else { av.thin_svd() };
+            if let Ok(svd) = res {
+                let sv = svd.S().column_vector();
+                for i in 0..k {
+                    ss[i] = sv[i];
+                }
+                if jobu != b'N' {
+                    view_mut(u, m, ucols, ldu).copy_from(svd.U().subcols(0, ucols));
+                }
+                if jobvt != b'N' {
+                    view_mut(vt, vrows, n, ldvt).copy_from(svd.V().subcols(0, vrows).transpose());
+                }
+                return 0;
             }
-            if jobu != b'N' {
-                view_mut(u, m, ucols, ldu).copy_from(svd.U().subcols(0, ucols));
-            }
-            if jobvt != b'N' {
-                view_mut(vt, vrows, n, ldvt).copy_from(svd.V().subcols(0, vrows).transpose());
-            }
-            return 0;
         }
-        // faer found no convergence: the Jacobi SVD always converges on finite input.
-        let Some(j) = jacobi::svd(av.as_ref()) else { return 1 };
-        ss.copy_from_slice(&j.s);
+        // Small matrices, or faer found no convergence: the Jacobi SVD (always converges on
+        // finite input) of A (m ≥ n) or of Aᵀ = V S Uᵀ, its W widened to a full basis if asked.
+        let tall = m >= n;
+        let (r, c) = if tall { (m, n) } else { (n, m) };
+        let full_w = if tall { jobu == b'A' } else { jobvt == b'A' };
+        let mut wb = Scratch::zeros(r * if full_w { r } else { c });
+        for j in 0..c {
+            for i in 0..r {
+                wb[j * r + i] = if tall { *a.add(j * lda + i) } else { *a.add(i * lda + j) };
+            }
+        }
+        let mut vb = Scratch::zeros(c * c);
+        if !jacobi::svd(&mut wb[..r * c], r, c, &mut vb, ss) {
+            return 1;
+        }
+        if full_w {
+            jacobi::complete_columns(&mut wb, r, r, c);
+        }
+        // A = U S Vᵀ with (U, V) = (W, V) when tall, (V, W) otherwise.
+        let (ub, ur, vb2, vr) = if tall { (&wb, r, &vb, c) } else { (&vb, c, &wb, r) };
         if jobu != b'N' {
-            let uf = if jobu == b'A' { jacobi::full_basis(&j.u) } else { j.u };
-            view_mut(u, m, ucols, ldu).copy_from(&uf);
+            for j in 0..ucols {
+                std::ptr::copy_nonoverlapping(ub.as_ptr().add(j * ur), u.add(j * ldu), m);
+            }
         }
         if jobvt != b'N' {
-            let vf = if jobvt == b'A' { jacobi::full_basis(&j.v) } else { j.v };
-            view_mut(vt, vrows, n, ldvt).copy_from(vf.transpose());
+            for j in 0..n {
+                for i in 0..vrows {
+                    *vt.add(j * ldvt + i) = vb2[i * vr + j];
+                }
+            }
         }
         0
     }

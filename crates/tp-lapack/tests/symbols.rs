@@ -39,30 +39,32 @@ fn padding_intact(v: &[f64], rows: usize, cols: usize, ld: usize) {
 #[test]
 fn dgemm_all_transposes_and_leading_dims() {
     let mut r = Lcg(1);
-    let (m, n, k) = (5usize, 4usize, 3usize);
-    for ta in [b'N', b'T', b'C'] {
-        for tb in [b'N', b't'] {
-            let (ar, ac) = if ta == b'N' { (m, k) } else { (k, m) };
-            let (br, bc) = if tb == b'N' { (k, n) } else { (n, k) };
-            let (lda, ldb, ldc) = (ar + 2, br + 1, m + 3);
-            let a0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
-            let b0: Vec<f64> = (0..br * bc).map(|_| r.next()).collect();
-            let c0: Vec<f64> = (0..m * n).map(|_| r.next()).collect();
-            let a = store(ar, ac, lda, |i, j| a0[i * ac + j]);
-            let b = store(br, bc, ldb, |i, j| b0[i * bc + j]);
-            let mut c = store(m, n, ldc, |i, j| c0[i * n + j]);
-            let (alpha, beta) = (1.5, -0.5);
-            let opa = |i: usize, l: usize| if ta == b'N' { at(&a, lda, i, l) } else { at(&a, lda, l, i) };
-            let opb = |l: usize, j: usize| if tb == b'N' { at(&b, ldb, l, j) } else { at(&b, ldb, j, l) };
-            let expect = store(m, n, ldc, |i, j| alpha * (0..k).map(|l| opa(i, l) * opb(l, j)).sum::<f64>() + beta * c0[i * n + j]);
-            let (mi, ni, ki, la, lb, lc) = (m as c_int, n as c_int, k as c_int, lda as c_int, ldb as c_int, ldc as c_int);
-            unsafe { dgemm_(&ch(ta), &ch(tb), &mi, &ni, &ki, &alpha, a.as_ptr(), &la, b.as_ptr(), &lb, &beta, c.as_mut_ptr(), &lc) };
-            for j in 0..n {
-                for i in 0..m {
-                    assert!((at(&c, ldc, i, j) - at(&expect, ldc, i, j)).abs() < 1e-13);
+    // The loop kernel (m·n·k ≤ 16³) and faer's (above).
+    for (m, n, k) in [(5usize, 4usize, 3usize), (20, 17, 18)] {
+        for ta in [b'N', b'T', b'C'] {
+            for tb in [b'N', b't'] {
+                let (ar, ac) = if ta == b'N' { (m, k) } else { (k, m) };
+                let (br, bc) = if tb == b'N' { (k, n) } else { (n, k) };
+                let (lda, ldb, ldc) = (ar + 2, br + 1, m + 3);
+                let a0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
+                let b0: Vec<f64> = (0..br * bc).map(|_| r.next()).collect();
+                let c0: Vec<f64> = (0..m * n).map(|_| r.next()).collect();
+                let a = store(ar, ac, lda, |i, j| a0[i * ac + j]);
+                let b = store(br, bc, ldb, |i, j| b0[i * bc + j]);
+                let mut c = store(m, n, ldc, |i, j| c0[i * n + j]);
+                let (alpha, beta) = (1.5, -0.5);
+                let opa = |i: usize, l: usize| if ta == b'N' { at(&a, lda, i, l) } else { at(&a, lda, l, i) };
+                let opb = |l: usize, j: usize| if tb == b'N' { at(&b, ldb, l, j) } else { at(&b, ldb, j, l) };
+                let expect = store(m, n, ldc, |i, j| alpha * (0..k).map(|l| opa(i, l) * opb(l, j)).sum::<f64>() + beta * c0[i * n + j]);
+                let (mi, ni, ki, la, lb, lc) = (m as c_int, n as c_int, k as c_int, lda as c_int, ldb as c_int, ldc as c_int);
+                unsafe { dgemm_(&ch(ta), &ch(tb), &mi, &ni, &ki, &alpha, a.as_ptr(), &la, b.as_ptr(), &lb, &beta, c.as_mut_ptr(), &lc) };
+                for j in 0..n {
+                    for i in 0..m {
+                        assert!((at(&c, ldc, i, j) - at(&expect, ldc, i, j)).abs() < 1e-13);
+                    }
                 }
+                padding_intact(&c, m, n, ldc);
             }
-            padding_intact(&c, m, n, ldc);
         }
     }
     // beta = 0 must overwrite NaN in C.
@@ -77,36 +79,37 @@ fn dgemm_all_transposes_and_leading_dims() {
 #[test]
 fn dsyrk_and_dsyr2k_touch_only_their_triangle() {
     let mut r = Lcg(2);
-    let (n, k) = (4usize, 3usize);
-    for uplo in [b'U', b'L'] {
-        for trans in [b'N', b'T'] {
-            let (ar, ac) = if trans == b'N' { (n, k) } else { (k, n) };
-            let lda = ar + 1;
-            let ldc = n + 2;
-            let a0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
-            let b0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
-            let a = store(ar, ac, lda, |i, j| a0[i * ac + j]);
-            let b = store(ar, ac, lda, |i, j| b0[i * ac + j]);
-            let c0 = store(n, n, ldc, |i, j| (i * 10 + j) as f64);
-            let op = |m: &Vec<f64>, i: usize, l: usize| if trans == b'N' { at(m, lda, i, l) } else { at(m, lda, l, i) };
-            let (alpha, beta) = (0.7, 2.0);
-            let (ni, ki, la, lc) = (n as c_int, k as c_int, lda as c_int, ldc as c_int);
-            let mut c = c0.clone();
-            unsafe { dsyrk_(&ch(uplo), &ch(trans), &ni, &ki, &alpha, a.as_ptr(), &la, &beta, c.as_mut_ptr(), &lc) };
-            let mut c2 = c0.clone();
-            unsafe { dsyr2k_(&ch(uplo), &ch(trans), &ni, &ki, &alpha, a.as_ptr(), &la, b.as_ptr(), &la, &beta, c2.as_mut_ptr(), &lc) };
-            for j in 0..n {
-                for i in 0..n {
-                    let inside = if uplo == b'L' { i >= j } else { i <= j };
-                    let s1: f64 = (0..k).map(|l| op(&a, i, l) * op(&a, j, l)).sum();
-                    let s2: f64 = (0..k).map(|l| op(&a, i, l) * op(&b, j, l) + op(&b, i, l) * op(&a, j, l)).sum();
-                    let old = at(&c0, ldc, i, j);
-                    let (e1, e2) = if inside { (alpha * s1 + beta * old, alpha * s2 + beta * old) } else { (old, old) };
-                    assert!((at(&c, ldc, i, j) - e1).abs() < 1e-12, "syrk {uplo} {trans} ({i},{j})");
-                    assert!((at(&c2, ldc, i, j) - e2).abs() < 1e-12, "syr2k {uplo} {trans} ({i},{j})");
+    for (n, k) in [(4usize, 3usize), (20, 18)] {
+        for uplo in [b'U', b'L'] {
+            for trans in [b'N', b'T'] {
+                let (ar, ac) = if trans == b'N' { (n, k) } else { (k, n) };
+                let lda = ar + 1;
+                let ldc = n + 2;
+                let a0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
+                let b0: Vec<f64> = (0..ar * ac).map(|_| r.next()).collect();
+                let a = store(ar, ac, lda, |i, j| a0[i * ac + j]);
+                let b = store(ar, ac, lda, |i, j| b0[i * ac + j]);
+                let c0 = store(n, n, ldc, |i, j| (i * 10 + j) as f64);
+                let op = |m: &Vec<f64>, i: usize, l: usize| if trans == b'N' { at(m, lda, i, l) } else { at(m, lda, l, i) };
+                let (alpha, beta) = (0.7, 2.0);
+                let (ni, ki, la, lc) = (n as c_int, k as c_int, lda as c_int, ldc as c_int);
+                let mut c = c0.clone();
+                unsafe { dsyrk_(&ch(uplo), &ch(trans), &ni, &ki, &alpha, a.as_ptr(), &la, &beta, c.as_mut_ptr(), &lc) };
+                let mut c2 = c0.clone();
+                unsafe { dsyr2k_(&ch(uplo), &ch(trans), &ni, &ki, &alpha, a.as_ptr(), &la, b.as_ptr(), &la, &beta, c2.as_mut_ptr(), &lc) };
+                for j in 0..n {
+                    for i in 0..n {
+                        let inside = if uplo == b'L' { i >= j } else { i <= j };
+                        let s1: f64 = (0..k).map(|l| op(&a, i, l) * op(&a, j, l)).sum();
+                        let s2: f64 = (0..k).map(|l| op(&a, i, l) * op(&b, j, l) + op(&b, i, l) * op(&a, j, l)).sum();
+                        let old = at(&c0, ldc, i, j);
+                        let (e1, e2) = if inside { (alpha * s1 + beta * old, alpha * s2 + beta * old) } else { (old, old) };
+                        assert!((at(&c, ldc, i, j) - e1).abs() < 1e-12, "syrk {uplo} {trans} ({i},{j})");
+                        assert!((at(&c2, ldc, i, j) - e2).abs() < 1e-12, "syr2k {uplo} {trans} ({i},{j})");
+                    }
                 }
+                padding_intact(&c, n, n, ldc);
             }
-            padding_intact(&c, n, n, ldc);
         }
     }
 }
@@ -173,127 +176,129 @@ fn dpotrf_dpotrs_solve_and_report_indefinite_minors() {
 #[test]
 fn dsyevr_eigenpairs_from_either_triangle_with_workspace_query() {
     let mut r = Lcg(4);
-    let n = 6usize;
-    let sym = spd(n, &mut r);
-    let sym: Vec<f64> = sym.iter().enumerate().map(|(i, v)| v - if i % (n + 1) == 0 { 6.0 } else { 0.0 }).collect();
-    for uplo in [b'U', b'L'] {
-        let lda = n + 1;
-        // Only the chosen triangle is meaningful; poison the other one.
-        let mut a = store(n, n, lda, |i, j| if (uplo == b'L' && i >= j) || (uplo == b'U' && i <= j) { sym[i * n + j] } else { 1e9 });
-        let (ni, la, ldz) = (n as c_int, lda as c_int, (n + 2) as c_int);
-        let mut w = vec![0.0; n];
-        let mut z = vec![0.0; (n + 2) * n];
-        let mut isuppz = vec![0 as c_int; 2 * n];
-        let mut work = vec![0.0; 1];
-        let mut iwork = vec![0 as c_int; 1];
-        let (mut m, mut info) = (0 as c_int, 0 as c_int);
-        let (vl, vu, il, iu, tol) = (0.0, 0.0, 0 as c_int, 0 as c_int, -1.0);
-        let q = -1 as c_int;
-        unsafe {
-            dsyevr_(
-                &ch(b'V'),
-                &ch(b'A'),
-                &ch(uplo),
-                &ni,
-                a.as_mut_ptr(),
-                &la,
-                &vl,
-                &vu,
-                &il,
-                &iu,
-                &tol,
-                &mut m,
-                w.as_mut_ptr(),
-                z.as_mut_ptr(),
-                &ldz,
-                isuppz.as_mut_ptr(),
-                work.as_mut_ptr(),
-                &q,
-                iwork.as_mut_ptr(),
-                &q,
-                &mut info,
-            )
-        };
-        assert_eq!(info, 0);
-        assert!(work[0] >= 1.0 && iwork[0] >= 1);
-        let (lw, liw) = (work[0] as c_int, iwork[0]);
-        unsafe {
-            dsyevr_(
-                &ch(b'V'),
-                &ch(b'A'),
-                &ch(uplo),
-                &ni,
-                a.as_mut_ptr(),
-                &la,
-                &vl,
-                &vu,
-                &il,
-                &iu,
-                &tol,
-                &mut m,
-                w.as_mut_ptr(),
-                z.as_mut_ptr(),
-                &ldz,
-                isuppz.as_mut_ptr(),
-                work.as_mut_ptr(),
-                &lw,
-                iwork.as_mut_ptr(),
-                &liw,
-                &mut info,
-            )
-        };
-        assert_eq!((info, m), (0, n as c_int));
-        for i in 1..n {
-            assert!(w[i] >= w[i - 1]);
-        }
-        let ldz = n + 2;
-        for c in 0..n {
-            for i in 0..n {
-                let av: f64 = (0..n).map(|k| sym[i * n + k] * at(&z, ldz, k, c)).sum();
-                assert!((av - w[c] * at(&z, ldz, i, c)).abs() < 1e-10, "A v = λ v");
+    // Jacobi on the stack (n ≤ 16) and faer's solver (above).
+    for n in [6usize, 20] {
+        let sym = spd(n, &mut r);
+        let sym: Vec<f64> = sym.iter().enumerate().map(|(i, v)| v - if i % (n + 1) == 0 { 6.0 } else { 0.0 }).collect();
+        for uplo in [b'U', b'L'] {
+            let lda = n + 1;
+            // Only the chosen triangle is meaningful; poison the other one.
+            let mut a = store(n, n, lda, |i, j| if (uplo == b'L' && i >= j) || (uplo == b'U' && i <= j) { sym[i * n + j] } else { 1e9 });
+            let (ni, la, ldz) = (n as c_int, lda as c_int, (n + 2) as c_int);
+            let mut w = vec![0.0; n];
+            let mut z = vec![0.0; (n + 2) * n];
+            let mut isuppz = vec![0 as c_int; 2 * n];
+            let mut work = vec![0.0; 1];
+            let mut iwork = vec![0 as c_int; 1];
+            let (mut m, mut info) = (0 as c_int, 0 as c_int);
+            let (vl, vu, il, iu, tol) = (0.0, 0.0, 0 as c_int, 0 as c_int, -1.0);
+            let q = -1 as c_int;
+            unsafe {
+                dsyevr_(
+                    &ch(b'V'),
+                    &ch(b'A'),
+                    &ch(uplo),
+                    &ni,
+                    a.as_mut_ptr(),
+                    &la,
+                    &vl,
+                    &vu,
+                    &il,
+                    &iu,
+                    &tol,
+                    &mut m,
+                    w.as_mut_ptr(),
+                    z.as_mut_ptr(),
+                    &ldz,
+                    isuppz.as_mut_ptr(),
+                    work.as_mut_ptr(),
+                    &q,
+                    iwork.as_mut_ptr(),
+                    &q,
+                    &mut info,
+                )
+            };
+            assert_eq!(info, 0);
+            assert!(work[0] >= 1.0 && iwork[0] >= 1);
+            let (lw, liw) = (work[0] as c_int, iwork[0]);
+            unsafe {
+                dsyevr_(
+                    &ch(b'V'),
+                    &ch(b'A'),
+                    &ch(uplo),
+                    &ni,
+                    a.as_mut_ptr(),
+                    &la,
+                    &vl,
+                    &vu,
+                    &il,
+                    &iu,
+                    &tol,
+                    &mut m,
+                    w.as_mut_ptr(),
+                    z.as_mut_ptr(),
+                    &ldz,
+                    isuppz.as_mut_ptr(),
+                    work.as_mut_ptr(),
+                    &lw,
+                    iwork.as_mut_ptr(),
+                    &liw,
+                    &mut info,
+                )
+            };
+            assert_eq!((info, m), (0, n as c_int));
+            for i in 1..n {
+                assert!(w[i] >= w[i - 1]);
             }
+            let ldz = n + 2;
+            for c in 0..n {
+                for i in 0..n {
+                    let av: f64 = (0..n).map(|k| sym[i * n + k] * at(&z, ldz, k, c)).sum();
+                    assert!((av - w[c] * at(&z, ldz, i, c)).abs() < 1e-10, "A v = λ v");
+                }
+            }
+            // Values only.
+            let mut w2 = vec![0.0; n];
+            let mut a = store(n, n, lda, |i, j| sym[i * n + j]);
+            unsafe {
+                dsyevr_(
+                    &ch(b'N'),
+                    &ch(b'A'),
+                    &ch(uplo),
+                    &ni,
+                    a.as_mut_ptr(),
+                    &la,
+                    &vl,
+                    &vu,
+                    &il,
+                    &iu,
+                    &tol,
+                    &mut m,
+                    w2.as_mut_ptr(),
+                    z.as_mut_ptr(),
+                    &(ldz as c_int),
+                    isuppz.as_mut_ptr(),
+                    work.as_mut_ptr(),
+                    &lw,
+                    iwork.as_mut_ptr(),
+                    &liw,
+                    &mut info,
+                )
+            };
+            for i in 0..n {
+                assert!((w[i] - w2[i]).abs() < 1e-10);
+            }
+            // Trace = sum of eigenvalues (an independent check).
+            let tr: f64 = (0..n).map(|i| sym[i * n + i]).sum();
+            assert!((tr - w.iter().sum::<f64>()).abs() < 1e-10);
         }
-        // Values only.
-        let mut w2 = vec![0.0; n];
-        let mut a = store(n, n, lda, |i, j| sym[i * n + j]);
-        unsafe {
-            dsyevr_(
-                &ch(b'N'),
-                &ch(b'A'),
-                &ch(uplo),
-                &ni,
-                a.as_mut_ptr(),
-                &la,
-                &vl,
-                &vu,
-                &il,
-                &iu,
-                &tol,
-                &mut m,
-                w2.as_mut_ptr(),
-                z.as_mut_ptr(),
-                &(ldz as c_int),
-                isuppz.as_mut_ptr(),
-                work.as_mut_ptr(),
-                &lw,
-                iwork.as_mut_ptr(),
-                &liw,
-                &mut info,
-            )
-        };
-        for i in 0..n {
-            assert!((w[i] - w2[i]).abs() < 1e-10);
-        }
-        // Trace = sum of eigenvalues (an independent check).
-        let tr: f64 = (0..n).map(|i| sym[i * n + i]).sum();
-        assert!((tr - w.iter().sum::<f64>()).abs() < 1e-10);
     }
 }
 
 #[test]
 fn dgesdd_and_dgesvd_thin_and_full() {
     let mut r = Lcg(5);
-    for (m, n) in [(5usize, 3usize), (3, 5)] {
+    for (m, n) in [(5usize, 3usize), (3, 5), (20, 18), (18, 20)] {
         let a0: Vec<f64> = (0..m * n).map(|_| r.next()).collect();
         let k = m.min(n);
         for (which, job) in [(0, b'S'), (1, b'S'), (1, b'A'), (0, b'A')] {

@@ -72,7 +72,7 @@ pub use search::{
     StepRule, max_decay_rate,
 };
 pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
-pub use system::PolytopicSystem;
+pub use system::{PolytopicSystem, SAME_INPUT_TOL};
 pub use theorems::{
     ControllerDesign, ControllerObjective, ControllerSettings, DesignPart, ObserverDesign, ObserverObjective, ObserverSettings,
     OutputFeedbackDesign, decay_observer, decay_state_feedback, default_rate_margin, from_rows, output_feedback, spectral_abscissa,

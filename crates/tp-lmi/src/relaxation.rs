@@ -29,6 +29,18 @@
 //! 4656 for the wing's 24 vertices of 4 states) and one Rn × Rn block (96 × 96). Its
 //! certificate needs the slack matrices ([`crate::certificate::certified_decay_rate_slack`]).
 //!
+//! **Implied pairs.** When two vertices share their input matrix (B_r = B_s: the wing's B(p)
+//! depends on the airspeed alone, so 84 of its 276 pairs do), the pair's block is the sum of the
+//! two vertex blocks: Γ_rs + Γ_sr − Γ_rr − Γ_ss = −(B_r − B_s)(M_s − M_r) − (…)ᵀ = 0, so
+//! Γ_rs + Γ_sr = Γ_rr + Γ_ss ⪯ 0 — and Tuan's block is (1 + 2/(R−1)) Γ_rr + Γ_ss ⪯ 0 likewise,
+//! each with the α-coefficient of the sum. The decay designs therefore do not hand such blocks to
+//! the solver ([`PairConditions::decay_conditions`] with the classes of
+//! [`crate::PolytopicSystem::input_classes`]); the optimum is the same, and the certificates still
+//! check every pair of the relaxation, so a pair whose input matrices agree only to
+//! [`crate::SAME_INPUT_TOL`] is proved, not assumed. (Not for the slack relaxation: there the
+//! pair block bounds Γ_rs + Γ_sr by Z_rs + Z_rsᵀ, which the vertex blocks do not imply.) For an
+//! observer, the dual system's input matrices are C_rᵀ: with a constant C every pair is implied.
+//!
 //! Every block of either family is linear in α with the coefficient c·X (c = 2 for a vertex, 4 for
 //! a plain pair, 4 + 4/(R−1) for a Tuan pair), which is what the certificates
 //! ([`crate::certified_decay_rate_for`]) and the decay-rate search use.
@@ -156,13 +168,17 @@ pub(crate) struct DecayConditions {
 
 impl PairConditions {
     /// The conditions for Γ_rs = `g[r]` − `bm(r, s)` (g_r = A_r X + X A_rᵀ + 2αX, bm(r, s) =
-    /// B_r M_s + M_sᵀ B_rᵀ), with the slack variables created in `prob` when needed.
+    /// B_r M_s + M_sᵀ B_rᵀ), with the slack variables created in `prob` when needed. Pairs of one
+    /// input class (`input_classes[r] == input_classes[s]`, see
+    /// [`crate::PolytopicSystem::input_classes`]) are implied by their vertex blocks (module
+    /// documentation) and left out, except under the slack relaxation.
     pub(crate) fn decay_conditions(
         &self,
         prob: &mut LmiProblem,
         n: usize,
         g: &[Expr],
         bm: &dyn Fn(usize, usize) -> Expr,
+        input_classes: &[usize],
     ) -> DecayConditions {
         let rn = g.len();
         let slack = (self.pairs && self.relaxation == Relaxation::Slack && rn > 1).then(|| Slack::new(prob, rn, n));
@@ -172,9 +188,11 @@ impl PairConditions {
                 if let Some(z) = &slack { blk.sub(&z.vertex(r)) } else { blk }
             })
             .collect();
+        let implied = |pb: &PairBlock| slack.is_none() && input_classes.get(pb.r).is_some_and(|c| Some(c) == input_classes.get(pb.s));
         let pairs = self
             .blocks(rn)
             .into_iter()
+            .filter(|pb| !implied(pb))
             .map(|pb| {
                 let (r, q) = (pb.r, pb.s);
                 let mut blk = g[r].add(&g[q]).sub(&bm(r, q)).sub(&bm(q, r));

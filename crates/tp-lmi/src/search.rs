@@ -345,7 +345,7 @@ fn decay_blocks(sys: &PolytopicSystem, pc: PairConditions, rate: f64, slack: &dy
     let ms: Vec<Expr> = mv.iter().map(|v| Expr::mat(*v)).collect();
     let g: Vec<Expr> = (0..rn).map(|r| x.lmul(sys.a(r).as_ref()).plus_t().add(&x.scale(2.0 * rate))).collect();
     let bm = |r: usize, q: usize| ms[q].lmul(sys.b(r).as_ref()).plus_t();
-    let cond = pc.decay_conditions(&mut prob, n, &g, &bm);
+    let cond = pc.decay_conditions(&mut prob, n, &g, &bm, &sys.input_classes());
     for (r, blk) in cond.vertices.into_iter().enumerate() {
         prob.nsd(blk.add(&slack(2.0, tv)), 0.0, format!("vertex {r} + slack"))?;
     }
@@ -596,8 +596,12 @@ fn search_part(
                     (false, true) => {
                         // Beside the estimate, on the side of the end that is farther from it:
                         // one probe there brings that end within the tolerance.
+                        // Kept off the ends by 5 % of the bracket for progress, but never by more
+                        // than 2/3 of the tolerance: a probe that close to an end closes the
+                        // bracket if it falls on the other side.
                         let side = if estimate - l > h - estimate { -1.0 } else { 1.0 };
-                        ((estimate + side * tol / 3.0).clamp(l + 0.05 * w, h - 0.05 * w), StepRule::Estimate)
+                        let keep = (0.05 * w).min(2.0 * tol / 3.0);
+                        ((estimate + side * tol / 3.0).clamp(l + keep, h - keep), StepRule::Estimate)
                     }
                     _ => (0.5 * (l + h), StepRule::Bisection),
                 }

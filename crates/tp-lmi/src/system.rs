@@ -4,6 +4,11 @@ use crate::error::{LmiError, Result};
 use faer::Mat;
 use tp_core::TpModel;
 
+/// Relative tolerance below which two vertices' input matrices count as the same
+/// ([`PolytopicSystem::input_classes`]): a few hundred ulps of the largest entry, far below any
+/// modelled difference and above the rounding a TP transform leaves (3.6·10⁻¹⁵ on the wing).
+pub const SAME_INPUT_TOL: f64 = 1e-12;
+
 /// The vertex systems of a polytopic model ẋ = Σ w_r(p)(A_r x + B_r u), y = Σ w_r(p) C_r x.
 #[derive(Clone, Debug)]
 pub struct PolytopicSystem {
@@ -143,6 +148,27 @@ impl PolytopicSystem {
             }
         }
         h
+    }
+
+    /// Classes of vertices with the same input matrix: `classes[r] == classes[s]` when
+    /// max |B_r − B_s| ≤ [`SAME_INPUT_TOL`] · max(1, max_r |B_r|) (each vertex joins the class of
+    /// the first earlier vertex it matches). A TP model whose B(p) does not depend on some
+    /// parameters has one class per combination of the vertices of the modes it does depend on
+    /// (the wing's 24 vertices: 3 classes of 8, B depends on the airspeed only), up to the
+    /// rounding of the transform, which the tolerance absorbs. The decay designs skip the pair
+    /// blocks such a pair implies ([`crate::relaxation`]).
+    pub fn input_classes(&self) -> Vec<usize> {
+        let scale =
+            self.b.iter().flat_map(|m| (0..m.ncols()).flat_map(move |j| (0..m.nrows()).map(move |i| m[(i, j)].abs()))).fold(1.0, f64::max);
+        let close = |x: &Mat<f64>, y: &Mat<f64>| {
+            (0..x.ncols()).all(|j| (0..x.nrows()).all(|i| (x[(i, j)] - y[(i, j)]).abs() <= SAME_INPUT_TOL * scale))
+        };
+        let mut classes: Vec<usize> = Vec::with_capacity(self.len());
+        for r in 0..self.len() {
+            let class = (0..r).find(|&s| classes[s] == s && close(&self.b[r], &self.b[s])).unwrap_or(r);
+            classes.push(class);
+        }
+        classes
     }
 
     /// The dual system (A_rᵀ, C_rᵀ, B_rᵀ): observer design is state feedback on it.

@@ -448,7 +448,7 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
     let (norm_label, bound_label) = labels(part);
     prob.psd(x.sub(&Expr::constant(floor.as_ref())), 0.0, norm_label)?;
     let first_decay = prob.blocks().len();
-    let cond = s.pair_conditions().decay_conditions(&mut prob, n, &g, &bm);
+    let cond = s.pair_conditions().decay_conditions(&mut prob, n, &g, &bm, &scaled.input_classes());
     for (r, blk) in cond.vertices.into_iter().enumerate() {
         prob.nsd(blk, s.strict_margin, format!("{part} vertex {r}"))?;
     }

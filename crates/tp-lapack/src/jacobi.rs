@@ -154,6 +154,132 @@ pub(crate) fn symmetric_eigen(b: &mut [f64], n: usize, mut z: Option<&mut [f64]>
     true
 }
 
+/// The eigenvalues alone, ascending, into `w[..n]`, of the symmetric n × n matrix in `b` (both
+/// triangles, column-major; overwritten), 3 ≤ n ≤ [`SMALL`]: Householder reduction to a
+/// tridiagonal T, then implicit QR steps with Wilkinson's shift on T (Golub & Van Loan, *Matrix
+/// Computations*, 4th ed., Algs. 8.3.1 and 8.3.3), O(1) work per rotation where Jacobi's costs
+/// O(n). `false` for non-finite input or if the steps do not converge in 30 n (then use
+/// [`symmetric_eigen`] on the original matrix).
+pub(crate) fn symmetric_eigenvalues(b: &mut [f64], n: usize, w: &mut [f64]) -> bool {
+    debug_assert!((3..=SMALL).contains(&n));
+    if b[..n * n].iter().any(|x| !x.is_finite()) {
+        return false;
+    }
+    let mut e = [0.0; SMALL];
+    tridiagonalise(b, n, &mut w[..n], &mut e[..n - 1]);
+    if !tridiagonal_qr(&mut w[..n], &mut e[..n - 1]) {
+        return false;
+    }
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && w[j - 1] > w[j] {
+            w.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    true
+}
+
+/// √(x² + z²): directly when the squares neither overflow nor underflow (glibc's `hypot`, careful
+/// about both, costs several times more), else by `hypot`.
+#[inline]
+fn pythag(x: f64, z: f64) -> f64 {
+    let s = x * x + z * z;
+    if s.is_finite() && s > 1e-290 { s.sqrt() } else { x.hypot(z) }
+}
+
+/// Householder reduction of the symmetric n × n `a` (column-major, lower triangle used and
+/// overwritten) to the tridiagonal with diagonal `d` and off-diagonal `e`.
+fn tridiagonalise(a: &mut [f64], n: usize, d: &mut [f64], e: &mut [f64]) {
+    let at = |i: usize, j: usize| j * n + i;
+    let (mut v, mut p) = ([0.0; SMALL], [0.0; SMALL]);
+    for k in 0..n - 2 {
+        let m = n - k - 1;
+        let x0 = a[at(k + 1, k)];
+        let norm = (0..m).map(|i| a[at(k + 1 + i, k)].powi(2)).sum::<f64>().sqrt();
+        d[k] = a[at(k, k)];
+        if norm == 0.0 {
+            e[k] = 0.0;
+            continue;
+        }
+        // v = x − α e₁ with α = −sign(x₀)‖x‖ (no cancellation); H = I − β v vᵀ maps x to α e₁.
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        for i in 0..m {
+            v[i] = a[at(k + 1 + i, k)];
+        }
+        v[0] -= alpha;
+        let beta = 2.0 / v[..m].iter().map(|x| x * x).sum::<f64>();
+        // A₂₂ ← H A₂₂ H = A₂₂ − v wᵀ − w vᵀ with p = β A₂₂ v, w = p − (β pᵀv / 2) v.
+        for i in 0..m {
+            p[i] = beta * (0..m).map(|j| a[at(k + 1 + i.max(j), k + 1 + i.min(j))] * v[j]).sum::<f64>();
+        }
+        let half = 0.5 * beta * (0..m).map(|i| p[i] * v[i]).sum::<f64>();
+        for i in 0..m {
+            p[i] -= half * v[i];
+        }
+        for j in 0..m {
+            for i in j..m {
+                a[at(k + 1 + i, k + 1 + j)] -= v[i] * p[j] + p[i] * v[j];
+            }
+        }
+        e[k] = alpha;
+    }
+    d[n - 2] = a[at(n - 2, n - 2)];
+    e[n - 2] = a[at(n - 1, n - 2)];
+    d[n - 1] = a[at(n - 1, n - 1)];
+}
+
+/// Implicit symmetric QR steps with Wilkinson's shift on the tridiagonal (`d`, `e`) until every
+/// off-diagonal entry is negligible (|e_k| ≤ ε(|d_k| + |d_k+1|)); `d` then holds the eigenvalues.
+/// `false` if that takes more than 30 n steps.
+fn tridiagonal_qr(d: &mut [f64], e: &mut [f64]) -> bool {
+    let n = d.len();
+    let small = |e: f64, a: f64, b: f64| e.abs() <= f64::EPSILON * (a.abs() + b.abs()) || e == 0.0;
+    let mut hi = n - 1;
+    let mut steps = 0;
+    while hi > 0 {
+        if small(e[hi - 1], d[hi - 1], d[hi]) {
+            e[hi - 1] = 0.0;
+            hi -= 1;
+            continue;
+        }
+        steps += 1;
+        if steps > 30 * n {
+            return false;
+        }
+        let mut lo = hi - 1;
+        while lo > 0 && !small(e[lo - 1], d[lo - 1], d[lo]) {
+            lo -= 1;
+        }
+        if lo > 0 {
+            e[lo - 1] = 0.0;
+        }
+        // Wilkinson's shift: the eigenvalue of the trailing 2 × 2 closer to d_hi.
+        let (delta, f) = (0.5 * (d[hi - 1] - d[hi]), e[hi - 1]);
+        let mu = d[hi] - f * f / (delta + if delta >= 0.0 { 1.0 } else { -1.0 } * pythag(delta, f));
+        let (mut x, mut z) = (d[lo] - mu, e[lo]);
+        for k in lo..hi {
+            // Qᵀ (x, z) = (r, 0) with Qᵀ = [c s; −s c], applied as T ← Qᵀ T Q on rows/columns k, k + 1.
+            let r = pythag(x, z);
+            let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (x / r, z / r) };
+            if k > lo {
+                e[k - 1] = r;
+            }
+            let (a, b, cc) = (d[k], e[k], d[k + 1]);
+            d[k] = c * c * a + 2.0 * c * s * b + s * s * cc;
+            d[k + 1] = s * s * a - 2.0 * c * s * b + c * c * cc;
+            e[k] = c * s * (cc - a) + (c * c - s * s) * b;
+            if k + 1 < hi {
+                // The bulge at (k, k + 2) and the rotated e_k+1.
+                z = s * e[k + 1];
+                e[k + 1] *= c;
+                x = e[k];
+            }
+        }
+    }
+    true
+}
+
 /// (c, s) of the rotation that makes columns p, q of W orthogonal, from α = ‖w_p‖², β = ‖w_q‖²,
 /// γ = w_pᵀw_q (Golub & Van Loan §8.6.3).
 fn rotation(alpha: f64, beta: f64, gamma: f64) -> (f64, f64) {
@@ -363,6 +489,39 @@ mod tests {
             let mut w2 = vec![0.0; n];
             assert!(symmetric_eigen(&mut b2, n, None, &mut w2));
             assert_eq!(w, w2);
+        }
+        for n in [3usize, 4, 5, 9, 16] {
+            // Values only through the tridiagonal QR steps: random, with a threefold eigenvalue,
+            // diagonal, and graded (entries over 10 orders of magnitude).
+            for case in 0..4 {
+                let q = Mat::from_fn(n, n, |_, _| lcg(&mut seed)).qr().compute_Q();
+                let lam: Vec<f64> = (0..n)
+                    .map(|i| match case {
+                        0 => lcg(&mut seed) * 3.0,
+                        1 => {
+                            if i < 3 {
+                                -1.5
+                            } else {
+                                i as f64
+                            }
+                        }
+                        _ => 10f64.powi(i as i32 * 10 / n as i32) * if i % 2 == 0 { 1.0 } else { -1.0 },
+                    })
+                    .collect();
+                let a = if case == 2 {
+                    Mat::from_fn(n, n, |i, j| if i == j { lam[i] } else { 0.0 })
+                } else {
+                    &q * Mat::from_fn(n, n, |i, j| if i == j { lam[i] } else { 0.0 }) * q.transpose()
+                };
+                let mut b: Vec<f64> = (0..n).flat_map(|j| (0..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect();
+                let mut w = vec![0.0; n];
+                assert!(symmetric_eigenvalues(&mut b, n, &mut w), "n {n} case {case} did not converge");
+                let faer = a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+                let scale = lam.iter().fold(1.0f64, |m, l| m.max(l.abs()));
+                for i in 0..n {
+                    assert!((w[i] - faer[i]).abs() < 1e-13 * scale, "n {n} case {case} λ{i}: {} vs faer {}", w[i], faer[i]);
+                }
+            }
         }
         let mut bad = vec![f64::NAN; 4];
         assert!(!symmetric_eigen(&mut bad, 2, None, &mut [0.0; 2]));

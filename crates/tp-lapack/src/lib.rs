@@ -330,15 +330,26 @@ pub unsafe extern "C" fn dsyevr_(
         }
         let ws = std::slice::from_raw_parts_mut(w, n);
         let mut full = Scratch::zeros(n * n);
-        for j in 0..n {
-            for i in 0..n {
-                full[j * n + i] = at(i, j);
+        let fill = |full: &mut [f64]| {
+            for j in 0..n {
+                for i in 0..n {
+                    full[j * n + i] = at(i, j);
+                }
             }
-        }
+        };
+        fill(&mut full);
         let mut zb = vectors.then(|| Scratch::zeros(n * n));
-        // Small matrices: Jacobi on the stack. Larger: faer, with Jacobi if it does not converge.
-        let done = n > jacobi::SMALL && faer_eigen(&full, n, ws, zb.as_deref_mut());
-        if !done && !jacobi::symmetric_eigen(&mut full, n, zb.as_deref_mut(), ws) {
+        // Small matrices on the stack: eigenvalues alone by tridiagonal QR steps, with vectors by
+        // Jacobi. Larger: faer. Jacobi (on the matrix as given) whenever the first choice fails.
+        let first = if n > jacobi::SMALL {
+            faer_eigen(&full, n, ws, zb.as_deref_mut())
+        } else {
+            !vectors && n >= 3 && jacobi::symmetric_eigenvalues(&mut full, n, ws)
+        };
+        if !first {
+            fill(&mut full);
+        }
+        if !first && !jacobi::symmetric_eigen(&mut full, n, zb.as_deref_mut(), ws) {
             *info = 1;
             return;
         }

@@ -472,21 +472,27 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     let (lmi, design) = lmi_stage(s, &cvx)?;
     let t_lmi = t.elapsed().as_secs_f64();
 
-    let t = Instant::now();
-    let (metrics, responses) = if design.status.is_feasible() {
+    // The closed loop and the guarantee depend on the design only: side by side.
+    let feasible = design.status.is_feasible();
+    if feasible {
         progress("simulate", &format!("closed loop at U = {} m/s, both scheduling modes", s.speed));
-        simulate_stage(s, &wing, &qlpv, &cvx, &design)?
     } else {
         progress("simulate", &format!("skipped: {}", design.message));
-        (Vec::new(), Vec::new())
-    };
-    let t_sim = t.elapsed().as_secs_f64();
-    let guarantee = if s.guarantee && design.status.is_feasible() {
-        progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain");
-        Some(guarantee_stage(s, &wing, &cvx, &design)?)
-    } else {
-        None
-    };
+    }
+    let with_guarantee = s.guarantee && feasible;
+    if with_guarantee {
+        progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain (beside the closed loop)");
+    }
+    let (simulated, guarantee) = rayon::join(
+        || -> Result<_> {
+            let t = Instant::now();
+            let runs = if feasible { simulate_stage(s, &wing, &qlpv, &cvx, &design)? } else { (Vec::new(), Vec::new()) };
+            Ok((runs, t.elapsed().as_secs_f64()))
+        },
+        || with_guarantee.then(|| guarantee_stage(s, &wing, &cvx, &design)).transpose(),
+    );
+    let ((metrics, responses), t_sim) = simulated?;
+    let guarantee = guarantee?;
     let report = StudyReport {
         guarantee,
         settings: s.clone(),
@@ -614,12 +620,18 @@ pub(crate) fn guarantee_stage(
     let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let spec = plant.loop_spec(cvx, &gains);
-    let (certificate, certified_scale) = certified_multiple(s, &spec)?;
-    // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
-    let (slice, slice_gains) = super::region::constant_slice(&spec)?;
-    let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
-    let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
-    let l2 = tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?;
+    // The two certificates are independent problems: solved side by side.
+    let (multiple, l2) = rayon::join(
+        || certified_multiple(s, &spec),
+        || -> Result<_> {
+            // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
+            let (slice, slice_gains) = super::region::constant_slice(&spec)?;
+            let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
+            let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
+            Ok(tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?)
+        },
+    );
+    let ((certificate, certified_scale), l2) = (multiple?, l2?);
     Ok(GuaranteeReport {
         certificate,
         certified_scale,

@@ -7,6 +7,11 @@
 //! (symmetric eigensolver, `RANGE = 'A'` only), `dgesdd_` and `dgesvd_` (SVD, jobs `N`, `S`, `A`).
 //! Workspace queries (`LWORK = -1`) are honoured; no workspace is needed otherwise.
 //!
+//! Matrices up to 16 × 16 — the 4 × 4 and 5 × 5 blocks of the wing's LMIs, called hundreds of
+//! thousands of times per solve — take a path of their own on stack buffers: products by plain
+//! loops, eigenvalues by tridiagonal QR steps, eigenvectors and SVDs by Jacobi ([`jacobi`]); faer
+//! serves the larger ones. Both agree to 10⁻¹³ relative (the tests run every routine at both sizes).
+//!
 //! Link it by depending on it and naming it once (`use tp_lapack as _;`). It must not be combined
 //! with another BLAS provider (duplicate symbols).
 #![allow(clippy::missing_safety_doc, clippy::too_many_arguments, non_snake_case)]

@@ -2,6 +2,8 @@
 //! handed to the solver: the optimum is the one of the full set of blocks, the certificate still
 //! checks every pair, and the left-out blocks hold at the returned point.
 
+mod common;
+
 use faer::Mat;
 use tp_core::rng::SplitMix64;
 use tp_lmi::*;
@@ -11,11 +13,7 @@ use tp_lmi::*;
 fn polytope(spread: f64) -> PolytopicSystem {
     let mut g = SplitMix64::new(1);
     let n = 3;
-    let mut a0 = Mat::from_fn(n, n, |_, _| g.normal());
-    let top = a0.eigenvalues().unwrap().iter().map(|z: &faer::c64| z.re).fold(f64::NEG_INFINITY, f64::max);
-    for i in 0..n {
-        a0[(i, i)] -= top - 0.3;
-    }
+    let a0 = common::mildly_unstable(&mut g, n);
     let b0 = Mat::from_fn(n, 1, |_, _| g.normal());
     let bs: Vec<Mat<f64>> = (0..3).map(|_| &b0 + Mat::from_fn(n, 1, |_, _| 0.2 * g.normal())).collect();
     let a = (0..12).map(|_| &a0 + Mat::from_fn(n, n, |_, _| 0.1 * g.normal())).collect();

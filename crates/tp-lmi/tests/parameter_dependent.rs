@@ -2,6 +2,8 @@
 //! checked independently of the LMIs on sampled weights and weight rates, never below the common
 //! quadratic function's rate with constant weights, and bad input refused.
 
+mod common;
+
 use faer::{Mat, Side};
 use tp_core::rng::SplitMix64;
 use tp_lmi::*;
@@ -12,11 +14,7 @@ use tp_lmi::*;
 fn polytope(seed: u64, vertices: usize) -> PolytopicSystem {
     let mut g = SplitMix64::new(seed);
     let n = 2;
-    let mut a0 = Mat::from_fn(n, n, |_, _| g.normal());
-    let top = a0.eigenvalues().unwrap().iter().map(|z: &faer::c64| z.re).fold(f64::NEG_INFINITY, f64::max);
-    for i in 0..n {
-        a0[(i, i)] -= top - 0.3;
-    }
+    let a0 = common::mildly_unstable(&mut g, n);
     let b0 = Mat::from_fn(n, 1, |_, _| g.normal());
     let a = (0..vertices).map(|_| &a0 + Mat::from_fn(n, n, |_, _| 0.6 * g.normal())).collect();
     let b = (0..vertices).map(|_| &b0 + Mat::from_fn(n, 1, |_, _| 0.3 * g.normal())).collect();

@@ -1,6 +1,8 @@
 //! Relaxed vertex-pair conditions (Tuan et al. 2001): never more conservative than the plain
 //! pairs, and sufficient for the blended closed loop (checked on sampled convex weights).
 
+mod common;
+
 use faer::Mat;
 use tp_core::rng::SplitMix64;
 use tp_lmi::*;
@@ -10,12 +12,7 @@ use tp_lmi::*;
 fn polytope(seed: u64, vertices: usize) -> PolytopicSystem {
     let mut g = SplitMix64::new(seed);
     let n = 3;
-    let mut a0 = Mat::from_fn(n, n, |_, _| g.normal());
-    // Shifted so that the centre is mildly unstable: the largest rate is finite and non-zero.
-    let top = a0.eigenvalues().unwrap().iter().map(|z: &faer::c64| z.re).fold(f64::NEG_INFINITY, f64::max);
-    for i in 0..n {
-        a0[(i, i)] -= top - 0.3;
-    }
+    let a0 = common::mildly_unstable(&mut g, n);
     let b0 = Mat::from_fn(n, 1, |_, _| g.normal());
     let a = (0..vertices).map(|_| &a0 + Mat::from_fn(n, n, |_, _| 0.3 * g.normal())).collect();
     let b = (0..vertices).map(|_| &b0 + Mat::from_fn(n, 1, |_, _| 0.4 * g.normal())).collect();

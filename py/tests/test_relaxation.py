@@ -9,6 +9,11 @@ import tpkit
 cp = pytest.importorskip("cvxpy")
 
 
+# Clarabel's default `reduced_tol_gap_rel`: the relative gap an "almost solved" (our
+# SolvedInaccurate) solve is guaranteed to.
+CLARABEL_REDUCED_GAP_REL = 5e-5
+
+
 def spread_polytope(seed, R=4, n=3):
     """Vertices whose input matrices differ (so that the pair conditions bind)."""
     g = np.random.default_rng(seed)
@@ -48,8 +53,12 @@ def test_tuans_lmis_agree_with_cvxpy_and_are_never_tighter(seed):
     assert tuan.success and plain.success, (tuan.status, plain.status)
     ref = cvx_tuan_min_input(A, B, alpha + tuan.controller.rate_margin, phi)
     np.testing.assert_allclose(tuan.input_bound ** 2, ref, rtol=1e-5)
-    # A larger feasible set: the smallest input bound is no larger.
-    assert tuan.input_bound <= plain.input_bound * (1 + 1e-6)
+    # A larger feasible set: the smallest input bound is no larger — to the accuracy of the two
+    # solves: 1e-6 when both are solved to Clarabel's full tolerances, its reduced relative gap
+    # tolerance (5e-5, `reduced_tol_gap_rel`) when one stopped there (status SolvedInaccurate).
+    exact = tuan.status == "Solved" and plain.status == "Solved"
+    accuracy = 1e-6 if exact else CLARABEL_REDUCED_GAP_REL
+    assert tuan.input_bound <= plain.input_bound * (1 + accuracy), (tuan.status, plain.status)
     # The largest decay rate, likewise (to the search's tolerance).
     r_t = tpkit.max_decay_rate(A, B, relaxation="tuan", max_rate=20.0)
     r_p = tpkit.max_decay_rate(A, B, max_rate=20.0)

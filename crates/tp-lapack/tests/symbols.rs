@@ -173,6 +173,55 @@ fn dpotrf_dpotrs_solve_and_report_indefinite_minors() {
     assert_eq!(info, 2);
 }
 
+/// The output buffers of a `dsyevr_` call on an n × n matrix (Z with leading dimension n + 2).
+struct Eigen {
+    w: Vec<f64>,
+    z: Vec<f64>,
+    isuppz: Vec<c_int>,
+    work: Vec<f64>,
+    iwork: Vec<c_int>,
+}
+
+impl Eigen {
+    fn new(n: usize) -> Self {
+        Eigen { w: vec![0.0; n], z: vec![0.0; (n + 2) * n], isuppz: vec![0; 2 * n], work: vec![0.0; 1], iwork: vec![0; 1] }
+    }
+    /// One call with RANGE = 'A' and the default tolerance; workspace sizes −1 ask for them.
+    /// Returns (M, INFO).
+    fn call(&mut self, jobz: u8, uplo: u8, a: &mut [f64], lda: usize, lwork: c_int, liwork: c_int) -> (c_int, c_int) {
+        let n = self.w.len();
+        let (ni, la, ldz) = (n as c_int, lda as c_int, (n + 2) as c_int);
+        let (vl, vu, il, iu, tol) = (0.0, 0.0, 0 as c_int, 0 as c_int, -1.0);
+        let (mut m, mut info) = (0 as c_int, 0 as c_int);
+        unsafe {
+            dsyevr_(
+                &ch(jobz),
+                &ch(b'A'),
+                &ch(uplo),
+                &ni,
+                a.as_mut_ptr(),
+                &la,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &tol,
+                &mut m,
+                self.w.as_mut_ptr(),
+                self.z.as_mut_ptr(),
+                &ldz,
+                self.isuppz.as_mut_ptr(),
+                self.work.as_mut_ptr(),
+                &lwork,
+                self.iwork.as_mut_ptr(),
+                &liwork,
+                &mut info,
+            )
+        };
+        (m, info)
+    }
+}
+
 #[test]
 fn dsyevr_eigenpairs_from_either_triangle_with_workspace_query() {
     let mut r = Lcg(4);
@@ -184,109 +233,30 @@ fn dsyevr_eigenpairs_from_either_triangle_with_workspace_query() {
             let lda = n + 1;
             // Only the chosen triangle is meaningful; poison the other one.
             let mut a = store(n, n, lda, |i, j| if (uplo == b'L' && i >= j) || (uplo == b'U' && i <= j) { sym[i * n + j] } else { 1e9 });
-            let (ni, la, ldz) = (n as c_int, lda as c_int, (n + 2) as c_int);
-            let mut w = vec![0.0; n];
-            let mut z = vec![0.0; (n + 2) * n];
-            let mut isuppz = vec![0 as c_int; 2 * n];
-            let mut work = vec![0.0; 1];
-            let mut iwork = vec![0 as c_int; 1];
-            let (mut m, mut info) = (0 as c_int, 0 as c_int);
-            let (vl, vu, il, iu, tol) = (0.0, 0.0, 0 as c_int, 0 as c_int, -1.0);
-            let q = -1 as c_int;
-            unsafe {
-                dsyevr_(
-                    &ch(b'V'),
-                    &ch(b'A'),
-                    &ch(uplo),
-                    &ni,
-                    a.as_mut_ptr(),
-                    &la,
-                    &vl,
-                    &vu,
-                    &il,
-                    &iu,
-                    &tol,
-                    &mut m,
-                    w.as_mut_ptr(),
-                    z.as_mut_ptr(),
-                    &ldz,
-                    isuppz.as_mut_ptr(),
-                    work.as_mut_ptr(),
-                    &q,
-                    iwork.as_mut_ptr(),
-                    &q,
-                    &mut info,
-                )
-            };
+            let mut e = Eigen::new(n);
+            let (_, info) = e.call(b'V', uplo, &mut a, lda, -1, -1);
             assert_eq!(info, 0);
-            assert!(work[0] >= 1.0 && iwork[0] >= 1);
-            let (lw, liw) = (work[0] as c_int, iwork[0]);
-            unsafe {
-                dsyevr_(
-                    &ch(b'V'),
-                    &ch(b'A'),
-                    &ch(uplo),
-                    &ni,
-                    a.as_mut_ptr(),
-                    &la,
-                    &vl,
-                    &vu,
-                    &il,
-                    &iu,
-                    &tol,
-                    &mut m,
-                    w.as_mut_ptr(),
-                    z.as_mut_ptr(),
-                    &ldz,
-                    isuppz.as_mut_ptr(),
-                    work.as_mut_ptr(),
-                    &lw,
-                    iwork.as_mut_ptr(),
-                    &liw,
-                    &mut info,
-                )
-            };
+            assert!(e.work[0] >= 1.0 && e.iwork[0] >= 1);
+            let (lw, liw) = (e.work[0] as c_int, e.iwork[0]);
+            let (m, info) = e.call(b'V', uplo, &mut a, lda, lw, liw);
             assert_eq!((info, m), (0, n as c_int));
+            let w = &e.w;
             for i in 1..n {
                 assert!(w[i] >= w[i - 1]);
             }
             let ldz = n + 2;
             for c in 0..n {
                 for i in 0..n {
-                    let av: f64 = (0..n).map(|k| sym[i * n + k] * at(&z, ldz, k, c)).sum();
-                    assert!((av - w[c] * at(&z, ldz, i, c)).abs() < 1e-10, "A v = λ v");
+                    let av: f64 = (0..n).map(|k| sym[i * n + k] * at(&e.z, ldz, k, c)).sum();
+                    assert!((av - w[c] * at(&e.z, ldz, i, c)).abs() < 1e-10, "A v = λ v");
                 }
             }
             // Values only.
-            let mut w2 = vec![0.0; n];
             let mut a = store(n, n, lda, |i, j| sym[i * n + j]);
-            unsafe {
-                dsyevr_(
-                    &ch(b'N'),
-                    &ch(b'A'),
-                    &ch(uplo),
-                    &ni,
-                    a.as_mut_ptr(),
-                    &la,
-                    &vl,
-                    &vu,
-                    &il,
-                    &iu,
-                    &tol,
-                    &mut m,
-                    w2.as_mut_ptr(),
-                    z.as_mut_ptr(),
-                    &(ldz as c_int),
-                    isuppz.as_mut_ptr(),
-                    work.as_mut_ptr(),
-                    &lw,
-                    iwork.as_mut_ptr(),
-                    &liw,
-                    &mut info,
-                )
-            };
+            let mut values = Eigen::new(n);
+            values.call(b'N', uplo, &mut a, lda, lw, liw);
             for i in 0..n {
-                assert!((w[i] - w2[i]).abs() < 1e-10);
+                assert!((w[i] - values.w[i]).abs() < 1e-10);
             }
             // Trace = sum of eigenvalues (an independent check).
             let tr: f64 = (0..n).map(|i| sym[i * n + i]).sum();

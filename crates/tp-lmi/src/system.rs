@@ -6,7 +6,8 @@ use tp_core::TpModel;
 
 /// Relative tolerance below which two vertices' input matrices count as the same
 /// ([`PolytopicSystem::input_classes`]): a few hundred ulps of the largest entry, far below any
-/// modelled difference and above the rounding a TP transform leaves (3.6·10⁻¹⁵ on the wing).
+/// modelled difference and above the rounding a TP transform leaves (the wing's three classes of
+/// eight are found: tests/wing_pipeline.rs counts the blocks that are left).
 pub const SAME_INPUT_TOL: f64 = 1e-12;
 
 /// The vertex systems of a polytopic model ẋ = Σ w_r(p)(A_r x + B_r u), y = Σ w_r(p) C_r x.

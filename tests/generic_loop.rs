@@ -271,3 +271,76 @@ fn a_plants_own_output_is_measured_and_every_method_runs() {
         assert!(err < if m == Integrator::Euler { 1e-2 } else { 1e-5 }, "{m:?}: {err}");
     }
 }
+
+/// The loop of eqs. 25–26 written out plainly: at every RK4 stage the full weight vector from
+/// tp-core's own interpolation (`weights_at`, `vertex_weights`), A, B, F, K summed over all R
+/// vertices, and the wing's equations of motion. An independent statement of what the loop
+/// computes, whatever the loop's kernels do to be fast.
+fn plain_wing_loop(model: &tpkit::core::TpModel, gains: &tpkit::core::Gains, x0: [f64; 4], dt: f64, steps: usize) -> Vec<[f64; 8]> {
+    let wing = tpkit::sim::AeroelasticWing::default();
+    let verts = model.vertices();
+    let (f, k) = (gains.controller(), gains.observer());
+    let rhs = |z: &[f64; 8]| -> [f64; 8] {
+        let p = [20.0, z[1], z[2], z[3]];
+        let w = model.vertex_weights(&model.weights_at(&p, tpkit::core::OutOfDomain::Clamp).unwrap());
+        let mut s = [[0.0; 5]; 4];
+        let (mut fb, mut kb) = ([0.0; 4], [[0.0; 2]; 4]);
+        for (r, wr) in w.iter().enumerate() {
+            for i in 0..4 {
+                for j in 0..5 {
+                    s[i][j] += wr * verts[r][(i, j)];
+                }
+                fb[i] += wr * f[r][(0, i)];
+                for j in 0..2 {
+                    kb[i][j] += wr * k[r][(i, j)];
+                }
+            }
+        }
+        let (x, xh) = (&z[..4], &z[4..]);
+        let u = -(0..4).map(|i| fb[i] * xh[i]).sum::<f64>();
+        let dx = wing.rhs(20.0, &[x[0], x[1], x[2], x[3]], u);
+        let innov = [x[0] - xh[0], x[1] - xh[1]];
+        let mut out = [0.0; 8];
+        out[..4].copy_from_slice(&dx);
+        for i in 0..4 {
+            out[4 + i] = (0..4).map(|j| s[i][j] * xh[j]).sum::<f64>() + s[i][4] * u + kb[i][0] * innov[0] + kb[i][1] * innov[1];
+        }
+        out
+    };
+    let axpy = |z: &[f64; 8], a: f64, d: &[f64; 8]| std::array::from_fn::<f64, 8, _>(|i| z[i] + a * d[i]);
+    let mut z = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0, 0.0];
+    let mut path = vec![z];
+    for _ in 0..steps {
+        let k1 = rhs(&z);
+        let k2 = rhs(&axpy(&z, dt / 2.0, &k1));
+        let k3 = rhs(&axpy(&z, dt / 2.0, &k2));
+        let k4 = rhs(&axpy(&z, dt, &k3));
+        z = std::array::from_fn(|i| z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        path.push(z);
+    }
+    path
+}
+
+#[test]
+fn the_loop_equals_a_plain_rk4_of_the_full_vertex_blend() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().expect("a solved design");
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = wing_spec(&art.model, &gains, &plant);
+    let (x0, dt, steps) = ([0.01, 0.1, 0.0, 0.0], 1e-4, 10_000);
+    let plain = plain_wing_loop(&art.model, &gains, x0, dt, steps);
+    let settings = LoopSettings { t_final: steps as f64 * dt, dt, record_every: 1, ..Default::default() };
+    let fast = simulate_loop(&plant, &spec, &x0, &settings).unwrap();
+    assert_eq!(fast.status, SimStatus::Completed);
+    assert_eq!(fast.states.len(), plain.len());
+    // Relative to each signal's peak over the run (the signals pass through zero).
+    let peak: Vec<f64> = (0..8).map(|i| plain.iter().map(|z| z[i].abs()).fold(0.0, f64::max)).collect();
+    let mut worst = 0.0f64;
+    for (k, z) in plain.iter().enumerate() {
+        let got: Vec<f64> = fast.states[k].iter().chain(&fast.estimates[k]).copied().collect();
+        for i in 0..8 {
+            worst = worst.max((got[i] - z[i]).abs() / peak[i]);
+        }
+    }
+    assert!(worst <= 1e-9, "largest deviation from the plain loop: {worst:.2e} of the signal's peak");
+}

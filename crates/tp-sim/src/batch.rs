@@ -95,7 +95,7 @@ pub fn simulate_batch(
     use rayon::prelude::*;
     let runs: Vec<Vec<BatchRun>> = x0s
         .par_iter()
-        .map(|x0| run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(x0), settings, keep_trajectories))
+        .map(|x0| run_lockstep(LoopPlant::PointWise(plant), spec, std::slice::from_ref(x0), settings, keep_trajectories))
         .collect::<Result<_, _>>()?;
     Ok(runs.into_iter().flatten().collect())
 }
@@ -113,7 +113,7 @@ pub fn simulate_vectorized(
     settings: &LoopSettings,
     keep_trajectories: bool,
 ) -> Result<Vec<BatchRun>, SimError> {
-    run_lockstep(plant, spec, x0s, settings, keep_trajectories)
+    run_lockstep(LoopPlant::Vectorized(plant), spec, x0s, settings, keep_trajectories)
 }
 
 /// A plant of the loop, evaluated run by run or for a whole batch at once.
@@ -133,10 +133,12 @@ impl LoopPlant<'_> {
     pub fn simulate(&self, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
         match self {
             LoopPlant::PointWise(p) => crate::simulate_loop(*p, spec, x0, settings),
-            LoopPlant::Vectorized(p) => match run_lockstep(*p, spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
-                Some(BatchRun { response: Some(r), .. }) => Ok(r),
-                _ => Err(SimError::Settings("the loop returned no response for its one run".into())),
-            },
+            LoopPlant::Vectorized(p) => {
+                match run_lockstep(LoopPlant::Vectorized(*p), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
+                    Some(BatchRun { response: Some(r), .. }) => Ok(r),
+                    _ => Err(SimError::Settings("the loop returned no response for its one run".into())),
+                }
+            }
         }
     }
     /// Runs from every initial state of `x0s` ([`simulate_batch`] or [`simulate_vectorized`]).

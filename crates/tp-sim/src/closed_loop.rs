@@ -8,6 +8,7 @@
 //! with A(p), B(p), F(p), K(p) blended from the vertex matrices by the TP weights at p, p taken
 //! from the true state or from the estimate ([`Scheduling`]). Integrated by RK4 with a fixed step.
 
+use crate::cell_blend::CellBlend;
 use crate::control::{ModeBlend, Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
@@ -33,7 +34,7 @@ pub trait Plant<const N: usize, const M: usize, const Q: usize> {
 /// Vertex matrices of the polytopic plant model, controller and observer, with the TP weights
 /// (interpolated by default, or any [`VertexWeights`], e.g. the exact weights of eq. 10).
 pub struct ObserverController<'a, const N: usize, const M: usize, const Q: usize> {
-    scheduler: Box<dyn VertexWeights + 'a>,
+    scheduler: Weights<'a>,
     a: Vec<SMatrix<f64, N, N>>,
     b: Vec<SMatrix<f64, N, M>>,
     c: Vec<SMatrix<f64, Q, N>>,
@@ -41,6 +42,22 @@ pub struct ObserverController<'a, const N: usize, const M: usize, const Q: usize
     k: Vec<SMatrix<f64, N, Q>>,
     /// The common C when every vertex has the same one (no blending needed).
     c_common: Option<SMatrix<f64, Q, N>>,
+}
+
+/// The weights of an [`ObserverController`]: the TP model's interpolated ones (blended cell by
+/// cell, [`CellBlend`]) or another source (blended mode by mode, [`ModeBlend`]).
+enum Weights<'a> {
+    Interpolated(TpScheduler),
+    Other(Box<dyn VertexWeights + 'a>),
+}
+
+impl Weights<'_> {
+    fn source(&mut self) -> &mut dyn VertexWeights {
+        match self {
+            Weights::Interpolated(s) => s,
+            Weights::Other(s) => s.as_mut(),
+        }
+    }
 }
 
 fn mat_from_rows<const R: usize, const C: usize>(what: &str, rows: &[Vec<f64>]) -> Result<SMatrix<f64, R, C>, SimError> {
@@ -79,7 +96,7 @@ impl<'a, const N: usize, const M: usize, const Q: usize> ObserverController<'a, 
         let f = f.iter().enumerate().map(|(r, m)| mat_from_rows::<M, N>(&format!("F[{r}]"), m)).collect::<Result<_, _>>()?;
         let k = k.iter().enumerate().map(|(r, m)| mat_from_rows::<N, Q>(&format!("K[{r}]"), m)).collect::<Result<_, _>>()?;
         let c_common = cc.iter().all(|m| *m == cc[0]).then(|| cc[0]);
-        Ok(ObserverController { scheduler: Box::new(TpScheduler::new(tp)), a, b, c: cc, f, k, c_common })
+        Ok(ObserverController { scheduler: Weights::Interpolated(TpScheduler::new(tp)), a, b, c: cc, f, k, c_common })
     }
     /// Replaces the interpolated weights by another source (same vertex order and count).
     ///
@@ -89,7 +106,7 @@ impl<'a, const N: usize, const M: usize, const Q: usize> ObserverController<'a, 
         if w.vertex_count() != self.a.len() {
             return Err(shape("vertex weights", self.a.len(), w.vertex_count()));
         }
-        self.scheduler = w;
+        self.scheduler = Weights::Other(w);
         Ok(self)
     }
     /// Number of vertices.
@@ -205,12 +222,18 @@ impl Horizon {
 }
 
 /// The loop's vertex matrices stacked per vertex — A, B, K, F and (when it varies) C, each
-/// column-major — blended in one pass per RK4 stage, mode by mode ([`ModeBlend`]).
+/// column-major — blended in one pass per RK4 stage: cell by cell for the interpolated weights
+/// ([`CellBlend`]), mode by mode for another source ([`ModeBlend`]).
 struct StackedVertices {
     /// R × `width` values.
     data: Vec<f64>,
     width: usize,
-    cache: ModeBlend,
+    cache: Blend,
+}
+
+enum Blend {
+    Cell(CellBlend),
+    Mode(ModeBlend, Vec<f64>),
 }
 
 impl StackedVertices {
@@ -227,13 +250,26 @@ impl StackedVertices {
                 data.extend_from_slice(ctrl.c[r].as_slice());
             }
         }
-        let cache = ModeBlend::new(ctrl.scheduler.as_ref(), ctrl.a.len(), width);
+        let cache = match &ctrl.scheduler {
+            Weights::Interpolated(s) => Blend::Cell(CellBlend::new(s, width)),
+            Weights::Other(s) => Blend::Mode(ModeBlend::new(s.as_ref(), ctrl.a.len(), width), vec![0.0; width]),
+        };
         StackedVertices { data, width, cache }
     }
 
-    /// Σ_r w_r(p) M_r into `out` (`width` values); returns whether p was inside Ω.
-    fn blend(&mut self, sched: &mut dyn VertexWeights, p: &[f64], out: &mut [f64]) -> bool {
-        self.cache.blend(sched, p, &self.data, self.width, out)
+    /// Σ_r w_r(p) M_r (`width` values) and whether p was inside Ω.
+    fn blend(&mut self, weights: &mut Weights<'_>, p: &[f64]) -> (&[f64], bool) {
+        match (&mut self.cache, weights) {
+            (Blend::Cell(c), Weights::Interpolated(s)) => {
+                let inside = c.blend(s, p, &self.data);
+                (c.values(), inside)
+            }
+            (Blend::Mode(m, out), w) => {
+                let inside = m.blend(w.source(), p, &self.data, self.width, out);
+                (out, inside)
+            }
+            (Blend::Cell(_), Weights::Other(_)) => unreachable!("the blend is planned for the controller's weights"),
+        }
     }
 }
 
@@ -266,7 +302,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         Some(e) => SVector::<f64, N>::from_fn(|i, _| e[i]),
         None => SVector::<f64, N>::zeros(),
     };
-    let np = ctrl.scheduler.nparams();
+    let np = ctrl.scheduler.source().nparams();
     let mut p = vec![0.0; np];
     let every = s.record_every.max(1);
     let horizon = Horizon::new(s.t_final, s.dt, every, 3 * N + M + Q + 1)?;
@@ -276,20 +312,22 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
     let mut stack = StackedVertices::new(ctrl);
-    let mut blended = vec![0.0; stack.width];
     let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
     let o_c = o_f + M * N;
-    // Control law and blended matrices at a state; returns (u, inside Ω), `blended` holding A, B,
-    // K, F (and C) at p.
-    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], blended: &mut [f64], z: &Pair<N>| {
+    // Control law and blended matrices at a state: (u, inside Ω, A, B, K, C) at p.
+    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>| {
         match s.scheduling {
             Scheduling::TrueState => plant.scheduling(&z.0, p),
             Scheduling::Estimated => plant.scheduling(&z.1, p),
         }
-        let inside = stack.blend(ctrl.scheduler.as_mut(), p, blended);
+        let (blended, inside) = stack.blend(&mut ctrl.scheduler, p);
         let f = SMatrix::<f64, M, N>::from_column_slice(&blended[o_f..o_f + M * N]);
         let u = -(f * z.1);
-        (u, inside)
+        let a = SMatrix::<f64, N, N>::from_column_slice(&blended[..o_b]);
+        let b = SMatrix::<f64, N, M>::from_column_slice(&blended[o_b..o_k]);
+        let k = SMatrix::<f64, N, Q>::from_column_slice(&blended[o_k..o_f]);
+        let c = ctrl.c_common.unwrap_or_else(|| SMatrix::<f64, Q, N>::from_column_slice(&blended[o_c..o_c + Q * N]));
+        (u, inside, (a, b, k, c))
     };
     let mut status = SimStatus::Completed;
     for step in 0..=steps {
@@ -298,14 +336,14 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
             return Err(SimError::Interrupted { time: t });
         }
         if step % every == 0 || step == steps {
-            let (u, _) = law(ctrl, &mut stack, &mut p, &mut blended, &z);
+            let (u, _, _) = law(ctrl, &mut stack, &mut p, &z);
             resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
         }
         let bad = (0..N).find(|&i| {
             !(z.0[i].is_finite() && z.1[i].is_finite()) || z.0[i].abs() > s.divergence_bound || z.1[i].abs() > s.divergence_bound
         });
         if let Some(i) = bad {
-            if let Some(reason) = ctrl.scheduler.take_error() {
+            if let Some(reason) = ctrl.scheduler.source().take_error() {
                 return Err(SimError::Weights { time: t, reason });
             }
             status = SimStatus::Diverged {
@@ -316,7 +354,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
                 ),
             };
             if step % every != 0 {
-                let (u, _) = law(ctrl, &mut stack, &mut p, &mut blended, &z);
+                let (u, _, _) = law(ctrl, &mut stack, &mut p, &z);
                 resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), plant.output(&z.0).as_slice());
             }
             break;
@@ -327,13 +365,9 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         // The first RK4 stage is evaluated at the step's start: its domain check is the step's.
         let mut first_inside: Option<bool> = None;
         let mut rhs = |tt: f64, zz: &Pair<N>| -> Pair<N> {
-            let (u, inside) = law(ctrl, &mut stack, &mut p, &mut blended, zz);
+            let (u, inside, (a, b, k, c)) = law(ctrl, &mut stack, &mut p, zz);
             first_inside.get_or_insert(inside);
             let y = plant.output(&zz.0);
-            let a = SMatrix::<f64, N, N>::from_column_slice(&blended[..o_b]);
-            let b = SMatrix::<f64, N, M>::from_column_slice(&blended[o_b..o_k]);
-            let k = SMatrix::<f64, N, Q>::from_column_slice(&blended[o_k..o_f]);
-            let c = ctrl.c_common.unwrap_or_else(|| SMatrix::<f64, Q, N>::from_column_slice(&blended[o_c..o_c + Q * N]));
             let dx = plant.rhs(tt, &zz.0, &u);
             let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
             Pair(dx, dxh)

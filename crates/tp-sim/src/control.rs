@@ -110,61 +110,85 @@ pub enum Scheduling {
 
 tp_core::option_names!(Scheduling, "scheduling", { "true_state" => TrueState, "estimated" => Estimated });
 
+/// One axis of a [`TpScheduler`]: its grid points, the discretised weights on them and the
+/// interpolation's cached result.
+#[derive(Clone, Debug)]
+pub(crate) struct WeightAxis {
+    pub(crate) points: Vec<f64>,
+    /// Mₖ × Iₖ, row-major (the weights at grid point i are `weights[i * rank..][..rank]`).
+    pub(crate) weights: Vec<f64>,
+    pub(crate) rank: usize,
+    /// (Mₖ − 1)/(last − first): the cell guess of an equidistant grid.
+    inverse_step: f64,
+    /// 1/(x_{i+1} − x_i) per cell.
+    pub(crate) inverse_widths: Vec<f64>,
+    /// The parameter (bits) the cached weights belong to.
+    last: Option<u64>,
+    /// Whether that parameter was inside the axis.
+    last_inside: bool,
+}
+
+impl WeightAxis {
+    /// The cell i with x_i ≤ x ≤ x_{i+1} of a clamped x: O(1) on an equidistant grid (the guess
+    /// is checked), else binary search.
+    pub(crate) fn cell(&self, x: f64) -> usize {
+        let (ax, m) = (&self.points, self.points.len());
+        let i = (((x - ax[0]) * self.inverse_step) as usize).min(m - 2);
+        if ax[i] <= x && x <= ax[i + 1] { i } else { ax.partition_point(|g| *g <= x).saturating_sub(1).min(m - 2) }
+    }
+    /// The interpolated weights at x into `out` (`rank` values) unless x is the cached one;
+    /// returns whether x was inside the axis.
+    fn interpolate(&mut self, x: f64, out: &mut [f64]) -> bool {
+        if self.last == Some(x.to_bits()) {
+            return self.last_inside;
+        }
+        let (lo, hi) = (self.points[0], self.points[self.points.len() - 1]);
+        let xc = x.clamp(lo, hi);
+        let i = self.cell(xc);
+        let t = ((xc - self.points[i]) * self.inverse_widths[i]).clamp(0.0, 1.0);
+        let r = self.rank;
+        let (w0, w1) = self.weights[i * r..(i + 2) * r].split_at(r);
+        for ((o, a), b) in out[..r].iter_mut().zip(w0).zip(w1) {
+            *o = (1.0 - t) * a + t * b;
+        }
+        (self.last, self.last_inside) = (Some(x.to_bits()), xc == x);
+        self.last_inside
+    }
+}
+
 /// Linear interpolation of a TP model's discretised weights, allocation free. A parameter outside
-/// the grid's box is clamped (the weights saturate) and reported.
+/// the grid's box is clamped (the weights saturate) and reported. An axis whose parameter is the
+/// previous call's (a constant of the run, like the wing's airspeed) keeps its weights.
 #[derive(Clone, Debug)]
 pub struct TpScheduler {
-    axes: Vec<Vec<f64>>,
-    weights: Vec<Vec<f64>>,
+    axes: Vec<WeightAxis>,
     ranks: Vec<usize>,
     vertices: usize,
+    /// The per-mode weights of the last call, mode k's at Σ_{j<k} I_j.
     scratch: Vec<f64>,
-    offsets: Vec<usize>,
-    /// (Mₖ − 1)/(last − first) per axis: the cell guess of an equidistant grid.
-    inverse_steps: Vec<f64>,
-    /// 1/(x_{i+1} − x_i) per cell of each axis.
-    inverse_widths: Vec<Vec<f64>>,
-    /// The parameter (bits) each axis's weights in `scratch` belong to.
-    last: Vec<Option<u64>>,
-    /// Whether that parameter was inside the axis.
-    last_inside: Vec<bool>,
 }
 
 impl TpScheduler {
     /// From a TP model's grid and weights.
     pub fn new(tp: &TpModel) -> Self {
-        let n = tp.grid().dim();
         let ranks = tp.ranks();
-        let axes: Vec<Vec<f64>> = (0..n).map(|k| tp.grid().axis(k).points().to_vec()).collect();
-        let weights = (0..n)
+        let axes = (0..tp.grid().dim())
             .map(|k| {
+                let points = tp.grid().axis(k).points().to_vec();
                 let w = tp.weights(k);
-                (0..w.nrows()).flat_map(|i| (0..w.ncols()).map(move |j| w[(i, j)])).collect()
+                let m = points.len();
+                WeightAxis {
+                    weights: (0..w.nrows()).flat_map(|i| (0..w.ncols()).map(move |j| w[(i, j)])).collect(),
+                    rank: ranks[k],
+                    inverse_step: (m - 1) as f64 / (points[m - 1] - points[0]),
+                    inverse_widths: points.windows(2).map(|c| 1.0 / (c[1] - c[0])).collect(),
+                    points,
+                    last: None,
+                    last_inside: true,
+                }
             })
             .collect();
-        let mut offsets = vec![0; n + 1];
-        for k in 0..n {
-            offsets[k + 1] = offsets[k] + ranks[k];
-        }
-        let inverse_steps = (0..n)
-            .map(|k| {
-                let ax = &axes[k];
-                (ax.len() - 1) as f64 / (ax[ax.len() - 1] - ax[0])
-            })
-            .collect();
-        let inverse_widths = axes.iter().map(|ax| ax.windows(2).map(|c| 1.0 / (c[1] - c[0])).collect()).collect();
-        TpScheduler {
-            axes,
-            weights,
-            vertices: ranks.iter().product(),
-            scratch: vec![0.0; offsets[n]],
-            ranks,
-            offsets,
-            inverse_steps,
-            inverse_widths,
-            last: vec![None; n],
-            last_inside: vec![true; n],
-        }
+        TpScheduler { axes, vertices: ranks.iter().product(), scratch: vec![0.0; ranks.iter().sum()], ranks }
     }
 }
 
@@ -192,37 +216,101 @@ impl VertexWeights for TpScheduler {
 }
 
 impl TpScheduler {
-    /// The per-mode interpolated weights into `scratch` (mode k's at `offsets[k]`); false when p
-    /// was clamped. An axis whose parameter is the previous call's (a constant of the run, like
-    /// the wing's airspeed) keeps its weights.
+    /// The axes: grids and discretised weights.
+    pub(crate) fn axes(&self) -> &[WeightAxis] {
+        &self.axes
+    }
+    /// The per-mode interpolated weights into `scratch`; false when p was clamped.
     fn interpolate(&mut self, p: &[f64]) -> bool {
         let mut inside = true;
-        for k in 0..self.axes.len() {
-            let x = p[k];
-            if self.last[k] == Some(x.to_bits()) {
-                inside &= self.last_inside[k];
-                continue;
-            }
-            let ax = &self.axes[k];
-            let m = ax.len();
-            let xc = x.clamp(ax[0], ax[m - 1]);
-            let axis_inside = xc == x;
-            // Equidistant grids locate in O(1) (the guess is checked); otherwise binary search.
-            let mut i = (((xc - ax[0]) * self.inverse_steps[k]) as usize).min(m - 2);
-            if !(ax[i] <= xc && xc <= ax[i + 1]) {
-                i = ax.partition_point(|g| *g <= xc).saturating_sub(1).min(m - 2);
-            }
-            let t = ((xc - ax[i]) * self.inverse_widths[k][i]).clamp(0.0, 1.0);
-            let r = self.ranks[k];
-            let w = &self.weights[k];
-            let o = self.offsets[k];
-            for j in 0..r {
-                self.scratch[o + j] = (1.0 - t) * w[i * r + j] + t * w[(i + 1) * r + j];
-            }
-            (self.last[k], self.last_inside[k]) = (Some(x.to_bits()), axis_inside);
-            inside &= axis_inside;
+        let mut rest = &mut self.scratch[..];
+        for (axis, &x) in self.axes.iter_mut().zip(p) {
+            let (here, tail) = rest.split_at_mut(axis.rank);
+            inside &= axis.interpolate(x, here);
+            rest = tail;
         }
         inside
+    }
+}
+
+/// Entries of the stacked vertex data whose values agree over every row to this share of their
+/// largest magnitude are blended as that one value times Σ_r w_r (the constant 0 and 1 entries
+/// of A(p), a B(p) that depends only on a parameter already contracted): the blend then touches
+/// only the entries that vary. The error this adds to such an entry is at most this share of it
+/// times Σ_r |w_r| — rounding, for weights that are convex or nearly.
+const FLAT_ENTRY_TOL: f64 = 1e-14;
+
+/// Entries blended together: the accumulators of one pass over the rows stay in registers.
+const LANES: usize = 4;
+
+/// A blend out = Σ_r w_r M_r of R rows of `width` values, with the rows reduced to the entries
+/// that vary over them ([`FLAT_ENTRY_TOL`]); the others are one value each.
+#[derive(Clone, Debug, Default)]
+struct BlendPlan {
+    /// R rows of the varying entries, each padded with zeros to a multiple of [`LANES`].
+    rows: Vec<f64>,
+    /// The padded row length.
+    padded: usize,
+    /// Where each varying entry goes in `out`.
+    varying: Vec<usize>,
+    /// (where in `out`, the value) of the entries equal over the rows.
+    flat: Vec<(usize, f64)>,
+    /// Σ_r w_r M_r over the varying entries (padded).
+    acc: Vec<f64>,
+}
+
+impl BlendPlan {
+    /// The plan of `data` (rows of `width` values).
+    fn new(data: &[f64], width: usize) -> Self {
+        let mut plan = BlendPlan::default();
+        plan.rebuild(data, width);
+        plan
+    }
+    /// Re-plans for new `data` (rows of `width` values), reusing the buffers.
+    fn rebuild(&mut self, data: &[f64], width: usize) {
+        let rows = data.len() / width.max(1);
+        self.varying.clear();
+        self.flat.clear();
+        for c in 0..width {
+            let column = (0..rows).map(|r| data[r * width + c]);
+            let (first, scale) = (data[c], column.clone().fold(0.0f64, |m, v| m.max(v.abs())));
+            if column.clone().all(|v| (v - first).abs() <= FLAT_ENTRY_TOL * scale) {
+                self.flat.push((c, first));
+            } else {
+                self.varying.push(c);
+            }
+        }
+        self.padded = self.varying.len().div_ceil(LANES) * LANES;
+        self.rows.clear();
+        for row in data.chunks_exact(width.max(1)) {
+            self.rows.extend(self.varying.iter().map(|&c| row[c]));
+            self.rows.resize(self.rows.len() + self.padded - self.varying.len(), 0.0);
+        }
+        self.acc.clear();
+        self.acc.resize(self.padded, 0.0);
+    }
+    /// out = Σ_r w_r M_r.
+    fn apply(&mut self, weights: &[f64], out: &mut [f64]) {
+        let padded = self.padded;
+        for (ci, acc_out) in self.acc.chunks_exact_mut(LANES).enumerate() {
+            let mut acc = [0.0; LANES];
+            for (row, &wr) in self.rows.chunks_exact(padded).zip(weights) {
+                let d = &row[ci * LANES..(ci + 1) * LANES];
+                for i in 0..LANES {
+                    acc[i] += wr * d[i];
+                }
+            }
+            acc_out.copy_from_slice(&acc);
+        }
+        for (&c, v) in self.varying.iter().zip(&self.acc) {
+            out[c] = *v;
+        }
+        if !self.flat.is_empty() {
+            let total: f64 = weights.iter().sum();
+            for &(c, v) in &self.flat {
+                out[c] = v * total;
+            }
+        }
     }
 }
 
@@ -232,12 +320,17 @@ impl TpScheduler {
 /// its own, Σ_{i₁} w₁,ᵢ₁(p₁) M[i₁, …], and the contraction is kept while p₁ does not change (a
 /// parameter that is a constant of the run, like the wing's airspeed): a stage then blends R/I₁
 /// rows instead of R (the wing: 8 instead of 24). A p₁ that moves at every stage is blended
-/// directly, as is a weight source without the structure. All are Σ_r w_r M_r up to rounding.
+/// directly, as is a weight source without the structure. Either way only the entries that vary
+/// over the rows are blended ([`BlendPlan`]). All are Σ_r w_r M_r up to rounding.
 pub(crate) struct ModeBlend {
     ranks: Option<Vec<usize>>,
-    /// (R/I₁) × width: the data contracted over the first mode at `lead_p`.
-    lead: Vec<f64>,
+    /// The plan of the data contracted over the first mode at `lead_p`: (R/I₁) rows.
+    lead: BlendPlan,
+    /// (R/I₁) × width: that contraction in full, before planning.
+    lead_full: Vec<f64>,
     lead_p: Option<u64>,
+    /// The plan of the data itself (R rows), built on its first use.
+    direct: Option<BlendPlan>,
     /// The first parameter at the previous stage (bits), to tell a constant from a moving one.
     last_p: Option<u64>,
     modes: Vec<f64>,
@@ -246,15 +339,31 @@ pub(crate) struct ModeBlend {
 
 impl ModeBlend {
     /// For `vertices` rows of `width` values and the weight source's structure.
-    pub(crate) fn new(sched: &dyn VertexWeights, vertices: usize, width: usize) -> Self {
+    pub(crate) fn new(sched: &(impl VertexWeights + ?Sized), vertices: usize, width: usize) -> Self {
         let ranks = sched.mode_ranks().map(<[usize]>::to_vec).filter(|r| !r.is_empty() && r.iter().product::<usize>() == vertices);
         let modes = vec![0.0; ranks.as_ref().map_or(0, |r| r.iter().sum())];
-        let lead = vec![0.0; ranks.as_ref().map_or(0, |r| vertices / r[0] * width)];
-        ModeBlend { ranks, lead, lead_p: None, last_p: None, modes, weights: vec![0.0; vertices] }
+        let lead_full = vec![0.0; ranks.as_ref().map_or(0, |r| vertices / r[0] * width)];
+        ModeBlend {
+            ranks,
+            lead: BlendPlan::default(),
+            lead_full,
+            lead_p: None,
+            direct: None,
+            last_p: None,
+            modes,
+            weights: vec![0.0; vertices],
+        }
     }
 
     /// Σ_r w_r(p) M_r of `data` into `out` (`width` values); returns whether p was inside Ω.
-    pub(crate) fn blend(&mut self, sched: &mut dyn VertexWeights, p: &[f64], data: &[f64], width: usize, out: &mut [f64]) -> bool {
+    pub(crate) fn blend(
+        &mut self,
+        sched: &mut (impl VertexWeights + ?Sized),
+        p: &[f64],
+        data: &[f64],
+        width: usize,
+        out: &mut [f64],
+    ) -> bool {
         let w = width;
         let structured = match &self.ranks {
             Some(_) => sched.mode_weights(p, &mut self.modes),
@@ -262,7 +371,7 @@ impl ModeBlend {
         };
         let (Some(ranks), Some(inside)) = (&self.ranks, structured) else {
             let inside = sched.vertex_weights(p, &mut self.weights);
-            combine(&self.weights, data, w, out);
+            self.direct.get_or_insert_with(|| BlendPlan::new(data, w)).apply(&self.weights, out);
             return inside;
         };
         let (i1, rest) = (ranks[0], data.len() / w / ranks[0]);
@@ -271,41 +380,41 @@ impl ModeBlend {
         self.last_p = Some(p1);
         if self.lead_p == Some(p1) || constant {
             if self.lead_p != Some(p1) {
-                self.lead.iter_mut().for_each(|v| *v = 0.0);
+                self.lead_full.iter_mut().for_each(|v| *v = 0.0);
                 for (i, &wi) in self.modes[..i1].iter().enumerate() {
                     let block = &data[i * rest * w..(i + 1) * rest * w];
-                    self.lead.iter_mut().zip(block).for_each(|(l, d)| *l += wi * d);
+                    self.lead_full.iter_mut().zip(block).for_each(|(l, d)| *l += wi * d);
                 }
+                self.lead.rebuild(&self.lead_full, w);
                 self.lead_p = Some(p1);
             }
             // The product weights of the modes after the first: one per row of the contraction.
             tensor_product_into(&self.modes[i1..], &ranks[1..], &mut self.weights[..rest]);
-            combine(&self.weights[..rest], &self.lead, w, out);
+            self.lead.apply(&self.weights[..rest], out);
         } else {
             tensor_product_into(&self.modes, ranks, &mut self.weights);
-            combine(&self.weights, data, w, out);
+            self.direct.get_or_insert_with(|| BlendPlan::new(data, w)).apply(&self.weights, out);
         }
         inside
     }
 }
 
-/// out = Σ_r w_r M_r over rows of `w` values (zero weights skipped).
-fn combine(weights: &[f64], data: &[f64], w: usize, out: &mut [f64]) {
-    out[..w].iter_mut().for_each(|v| *v = 0.0);
-    for (wr, m) in weights.iter().zip(data.chunks_exact(w)) {
-        if *wr != 0.0 {
-            out[..w].iter_mut().zip(m).for_each(|(o, d)| *o += wr * d);
-        }
-    }
-}
-
-/// The tensor product of per-mode weight vectors stored one after the other (with `ranks`).
+/// The tensor product of per-mode weight vectors stored one after the other (with `ranks`) into
+/// `out` (C order, last mode fastest), expanded mode by mode in place.
 fn tensor_product_into(modes: &[f64], ranks: &[usize], out: &mut [f64]) {
-    let starts = ranks.iter().scan(0, |off, &r| {
-        *off += r;
-        Some(*off - r)
-    });
-    tensor_product(starts.zip(ranks).map(|(o, &r)| &modes[o..o + r]), out);
+    out[0] = 1.0;
+    let (mut len, mut offset) = (1, 0);
+    for &r in ranks {
+        let w = &modes[offset..offset + r];
+        for v in (0..len).rev() {
+            let base = out[v];
+            for (o, wj) in out[v * r..(v + 1) * r].iter_mut().zip(w) {
+                *o = base * wj;
+            }
+        }
+        len *= r;
+        offset += r;
+    }
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod batch;
+mod cell_blend;
 pub mod closed_loop;
 pub mod control;
 pub mod error;

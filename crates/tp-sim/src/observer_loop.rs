@@ -11,8 +11,9 @@
 //! user's rule), d a disturbance and v measurement noise. Integrated by RK4 with a fixed step;
 //! no allocation per step.
 
-use crate::batch::{BatchDynamics, BatchRun, Pointwise};
-use crate::control::{ModeBlend, TpScheduler, VertexWeights};
+use crate::batch::{BatchDynamics, BatchRun, LoopPlant, Pointwise};
+use crate::cell_blend::CellBlend;
+use crate::control::{TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use faer::Mat;
@@ -215,33 +216,32 @@ const MAX_STEPS: f64 = 1e10;
 /// Bytes of recorded trajectory above which a run is refused.
 const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
-/// Row-major vertex matrices for allocation-free blending.
+/// The vertex matrices of the loop, one row of `cols` values per vertex, for allocation-free
+/// blending: per vertex r the observer's rows [A_r B_r K_r] (n × (n + m + q), row-major), then
+/// −F_r (m × n, row-major). Blended, row i of the first block gives x̂'_i as one dot product with
+/// (x̂, u, y − C x̂), and the second gives u = (−F) x̂.
 struct Stack {
-    cols: usize,
     data: Vec<f64>,
 }
 
 impl Stack {
-    /// Per vertex r: A_r (n × n), B_r (n × m), F_r (m × n), K_r (n × q), each row-major.
     fn fused(verts: &[Mat<f64>], gains: &Gains, n: usize, m: usize, q: usize) -> Self {
         let mut data = Vec::new();
         for (r, v) in verts.iter().enumerate() {
             let (f, k) = (&gains.controller()[r], &gains.observer()[r]);
-            data.extend((0..n).flat_map(|i| (0..n).map(move |j| v[(i, j)])));
-            data.extend((0..n).flat_map(|i| (0..m).map(move |j| v[(i, n + j)])));
-            data.extend((0..m).flat_map(|i| (0..n).map(move |j| f[(i, j)])));
-            data.extend((0..n).flat_map(|i| (0..q).map(move |j| k[(i, j)])));
+            for i in 0..n {
+                data.extend((0..n + m).map(|j| v[(i, j)]));
+                data.extend((0..q).map(|j| k[(i, j)]));
+            }
+            data.extend((0..m).flat_map(|i| (0..n).map(move |j| -f[(i, j)])));
         }
-        Stack { cols: n * n + 2 * n * m + n * q, data }
+        Stack { data }
     }
 }
 
-/// y += M x for a row-major rows × cols M.
-fn mul_add(m: &[f64], cols: usize, x: &[f64], y: &mut [f64], sign: f64) {
-    for (i, yi) in y.iter_mut().enumerate() {
-        let row = &m[i * cols..(i + 1) * cols];
-        *yi += sign * row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
-    }
+/// Σᵢ aᵢ bᵢ.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |s, (x, y)| s + x * y)
 }
 
 /// Buffers of one evaluation of the loop's right-hand side (one per run).
@@ -249,10 +249,8 @@ struct Work {
     p: Vec<f64>,
     /// The vertex weights at a recorded point.
     w: Vec<f64>,
-    /// The run's blend state (the first mode's contraction while its parameter is constant).
-    blend: ModeBlend,
-    /// The blended [A | B | F | K].
-    blended: Vec<f64>,
+    /// The run's blend state (the coefficients of the blend in p's grid cell).
+    blend: CellBlend,
     u: Vec<f64>,
     y: Vec<f64>,
     innov: Vec<f64>,
@@ -261,8 +259,9 @@ struct Work {
 /// What every run of a loop shares: the spec, the fused vertex stack, C and the sizes.
 struct Shared<'s, 'a> {
     spec: &'s LoopSpec<'a>,
-    /// [A_r | B_r | F_r | K_r] of each vertex, row-major each, side by side: one blend pass.
+    /// The vertex matrices side by side ([`Stack`]): one blend pass.
     fused: Stack,
+    /// C, row-major.
     c: Vec<f64>,
     n: usize,
     m: usize,
@@ -275,11 +274,12 @@ impl Shared<'_, '_> {
     fn control(&self, wk: &mut Work, sched: &mut TpScheduler, t: f64, z: &[f64]) -> Result<bool, ModelError> {
         let (x, xh) = z.split_at(self.n);
         self.spec.schedule.eval(t, x, xh, &mut wk.p)?;
-        let inside = wk.blend.blend(sched, &wk.p, &self.fused.data, self.fused.cols, &mut wk.blended);
-        let (n, m) = (self.n, self.m);
-        let f = &wk.blended[n * n + n * m..n * n + 2 * n * m];
-        wk.u.iter_mut().for_each(|v| *v = 0.0);
-        mul_add(f, n, xh, &mut wk.u, -1.0);
+        let inside = wk.blend.blend(sched, &wk.p, &self.fused.data);
+        let n = self.n;
+        let neg_f = &wk.blend.values()[n * (n + self.m + self.q)..];
+        for (u, row) in wk.u.iter_mut().zip(neg_f.chunks_exact(n)) {
+            *u = dot(row, xh);
+        }
         if let Some(sat) = &self.spec.saturation {
             for (u, (lo, hi)) in wk.u.iter_mut().zip(sat) {
                 *u = u.clamp(*lo, *hi);
@@ -291,31 +291,36 @@ impl Shared<'_, '_> {
     /// the noise at this time, when there is noise.
     fn measure(&self, wk: &mut Work, x: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>) {
         match own {
-            Some(y) => wk.y.copy_from_slice(y),
-            None => {
-                wk.y.iter_mut().for_each(|v| *v = 0.0);
-                mul_add(&self.c, self.n, x, &mut wk.y, 1.0);
-            }
+            Some(y) => wk.y.iter_mut().zip(y).for_each(|(a, b)| *a = *b),
+            None => wk.y.iter_mut().zip(self.c.chunks_exact(self.n)).for_each(|(y, row)| *y = dot(row, x)),
         }
         if let Some(v) = noise {
             wk.y.iter_mut().zip(v).for_each(|(y, v)| *y += v);
         }
     }
-    /// x̂' = A x̂ + B u + K (y − C x̂) with the blend and u of the last [`Shared::control`].
+    /// x̂' = A x̂ + B u + K (y − C x̂) with the blend and u of the last [`Shared::control`]; y is
+    /// the plant's own output when it has one (`own`), else C x, plus the noise v when there is
+    /// noise (the same y, to the bit, whichever of the two carries an offset).
     fn observer(&self, wk: &mut Work, z: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>, dxh: &mut [f64]) {
-        let (n, m) = (self.n, self.m);
+        let (n, m, q) = (self.n, self.m, self.q);
         let (x, xh) = z.split_at(n);
-        self.measure(wk, x, own, noise);
-        let (a, rest) = wk.blended.split_at(n * n);
-        let (b, rest) = rest.split_at(n * m);
-        let k = &rest[m * n..];
-        // innovation y − C x̂
-        wk.innov.copy_from_slice(&wk.y);
-        mul_add(&self.c, n, xh, &mut wk.innov, -1.0);
-        dxh.iter_mut().for_each(|v| *v = 0.0);
-        mul_add(a, n, xh, dxh, 1.0);
-        mul_add(b, m, &wk.u, dxh, 1.0);
-        mul_add(k, self.q, &wk.innov, dxh, 1.0);
+        for (j, (e, row)) in wk.innov.iter_mut().zip(self.c.chunks_exact(n)).enumerate() {
+            let y = match own {
+                Some(y) => y[j],
+                None => dot(row, x),
+            };
+            let y = match noise {
+                Some(v) => y + v[j],
+                None => y,
+            };
+            *e = y - dot(row, xh);
+        }
+        let rows = &wk.blend.values()[..n * (n + m + q)];
+        for (d, row) in dxh.iter_mut().zip(rows.chunks_exact(n + m + q)) {
+            let (a, rest) = row.split_at(n);
+            let (b, k) = rest.split_at(m);
+            *d = dot(a, xh) + dot(b, &wk.u) + dot(k, &wk.innov);
+        }
     }
 }
 
@@ -352,6 +357,33 @@ struct Run {
     outside: f64,
     /// `Some` once the run has ended early.
     status: Option<SimStatus>,
+}
+
+impl Run {
+    /// The state of RK stage `stage` into `tmp`: z + a·h·k_{stage−1} (`step` = a·h); stage 0 is
+    /// z itself.
+    fn prepare_stage(&mut self, stage: usize, step: f64) {
+        if stage > 0 {
+            let prev = &self.stages[stage - 1];
+            self.tmp.iter_mut().zip(&self.z).zip(prev).for_each(|((t, z), k)| *t = z + step * k);
+        }
+    }
+    /// The control at the stage's state (see [`Shared::control`]).
+    fn control_at_stage(&mut self, shared: &Shared<'_, '_>, stage: usize, ts: f64) -> Result<bool, ModelError> {
+        let zs = if stage == 0 { &self.z } else { &self.tmp };
+        shared.control(&mut self.work, &mut self.sched, ts, zs)
+    }
+    /// At a step's first stage: a p outside Ω stops the run (when asked) or counts as time
+    /// outside.
+    fn note_domain(&mut self, inside: bool, stop: bool, t: f64, h: f64) {
+        if !inside {
+            if stop {
+                self.status = Some(SimStatus::LeftDomain { time: t, params: self.work.p.clone() });
+            } else {
+                self.outside += h;
+            }
+        }
+    }
 }
 
 fn model_error(t: f64, e: ModelError) -> SimError {
@@ -481,13 +513,21 @@ fn diverged(z: &[f64], i: usize, n: usize, t: f64, bound: f64) -> SimStatus {
 /// called once for all runs still going (one call of a vectorised model per stage). Runs that
 /// stop early (diverged, left Ω) leave the batch; the others go on.
 pub(crate) fn run_lockstep(
-    plant: &dyn BatchDynamics,
+    plant: LoopPlant<'_>,
     spec: &LoopSpec<'_>,
     x0s: &[Vec<f64>],
     s: &LoopSettings,
     keep: bool,
 ) -> Result<Vec<BatchRun>, SimError> {
-    let (n, m, q, np) = check_loop(plant.n_states(), plant.n_inputs(), spec, s)?;
+    let wrapped;
+    let batch: &dyn BatchDynamics = match plant {
+        LoopPlant::PointWise(p) => {
+            wrapped = Pointwise(p);
+            &wrapped
+        }
+        LoopPlant::Vectorized(p) => p,
+    };
+    let (n, m, q, np) = check_loop(batch.n_states(), batch.n_inputs(), spec, s)?;
     let zs = x0s.iter().map(|x0| initial(x0, n, s)).collect::<Result<Vec<_>, _>>()?;
     let every = s.record_every.max(1);
     let full = (s.t_final / s.dt + 1e-9).floor();
@@ -527,8 +567,7 @@ pub(crate) fn run_lockstep(
             work: Work {
                 p: vec![0.0; np],
                 w: vec![0.0; rv],
-                blend: ModeBlend::new(&scheduler, rv, n * n + 2 * n * m + n * q),
-                blended: vec![0.0; n * n + 2 * n * m + n * q],
+                blend: CellBlend::new(&scheduler, n * n + 2 * n * m + n * q),
                 u: vec![0.0; m],
                 y: vec![0.0; q],
                 innov: vec![0.0; q],
@@ -560,7 +599,7 @@ pub(crate) fn run_lockstep(
             let v = signal(spec.noise.as_deref(), t, &mut noise)?;
             for (&j, b) in active.iter().zip(&bad) {
                 if recording || b.is_some() {
-                    record_point(&shared, plant, &mut runs[j], t, v, &mut ys[..q])?;
+                    record_point(&shared, batch, &mut runs[j], t, v, &mut ys[..q])?;
                 }
             }
         }
@@ -579,40 +618,60 @@ pub(crate) fn run_lockstep(
         for (stage, &(c_t, c_z)) in s.integrator.stages().iter().enumerate() {
             let ts = t + c_t * h;
             let d = signal(spec.disturbance.as_deref(), ts, &mut dist)?;
-            for (slot, &j) in active.iter().enumerate() {
-                let r = &mut runs[j];
-                if stage > 0 {
-                    let prev = &r.stages[stage - 1];
-                    for i in 0..2 * n {
-                        r.tmp[i] = r.z[i] + c_z * h * prev[i];
+            match plant {
+                LoopPlant::PointWise(f) => {
+                    // Run by run, straight into the run's own buffers (no gathering).
+                    let v = signal(spec.noise.as_deref(), ts, &mut noise)?;
+                    for &j in &active {
+                        let r = &mut runs[j];
+                        r.prepare_stage(stage, c_z * h);
+                        let inside = r.control_at_stage(&shared, stage, ts).map_err(|e| model_error(t, e))?;
+                        if stage == 0 {
+                            r.note_domain(inside, s.stop_outside_domain, t, h);
+                        }
+                        // The plant's input: u, or u + d(t) with a disturbance.
+                        let up: &[f64] = match d {
+                            Some(d) => {
+                                us[..m].iter_mut().zip(&r.work.u).zip(d).for_each(|((o, u), v)| *o = u + v);
+                                &us[..m]
+                            }
+                            None => &r.work.u,
+                        };
+                        let zs = if stage == 0 { &r.z } else { &r.tmp };
+                        let (dx, dxh) = r.stages[stage].split_at_mut(n);
+                        f.rhs(ts, &zs[..n], up, dx).map_err(|e| model_error(t, e))?;
+                        let own = f.output(ts, &zs[..n], &mut ys[..q]).map_err(|e| model_error(t, e))?;
+                        shared.observer(&mut r.work, zs, own.then_some(&ys[..q]), v, dxh);
                     }
                 }
-                let zs = if stage == 0 { &r.z } else { &r.tmp };
-                let inside = shared.control(&mut r.work, &mut r.sched, ts, zs).map_err(|e| model_error(t, e))?;
-                if stage == 0 && !inside {
-                    if s.stop_outside_domain {
-                        r.status = Some(SimStatus::LeftDomain { time: t, params: r.work.p.clone() });
-                    } else {
-                        r.outside += h;
+                LoopPlant::Vectorized(f) => {
+                    for (slot, &j) in active.iter().enumerate() {
+                        let r = &mut runs[j];
+                        r.prepare_stage(stage, c_z * h);
+                        let inside = r.control_at_stage(&shared, stage, ts).map_err(|e| model_error(t, e))?;
+                        if stage == 0 {
+                            r.note_domain(inside, s.stop_outside_domain, t, h);
+                        }
+                        let zs = if stage == 0 { &r.z } else { &r.tmp };
+                        xs[slot * n..(slot + 1) * n].copy_from_slice(&zs[..n]);
+                        let up = &mut us[slot * m..(slot + 1) * m];
+                        up.copy_from_slice(&r.work.u);
+                        if let Some(d) = d {
+                            up.iter_mut().zip(d).for_each(|(u, v)| *u += v);
+                        }
+                    }
+                    let na = active.len();
+                    f.rhs_batch(ts, &xs[..na * n], &us[..na * m], &mut dxs[..na * n]).map_err(|e| model_error(t, e))?;
+                    let own = f.output_batch(ts, &xs[..na * n], &mut ys[..na * q]).map_err(|e| model_error(t, e))?;
+                    let v = signal(spec.noise.as_deref(), ts, &mut noise)?;
+                    for (slot, &j) in active.iter().enumerate() {
+                        let r = &mut runs[j];
+                        let (dx, dxh) = r.stages[stage].split_at_mut(n);
+                        dx.copy_from_slice(&dxs[slot * n..(slot + 1) * n]);
+                        let y = own.then(|| &ys[slot * q..(slot + 1) * q]);
+                        shared.observer(&mut r.work, if stage == 0 { &r.z } else { &r.tmp }, y, v, dxh);
                     }
                 }
-                xs[slot * n..(slot + 1) * n].copy_from_slice(&zs[..n]);
-                let up = &mut us[slot * m..(slot + 1) * m];
-                up.copy_from_slice(&r.work.u);
-                if let Some(d) = d {
-                    up.iter_mut().zip(d).for_each(|(u, v)| *u += v);
-                }
-            }
-            let na = active.len();
-            plant.rhs_batch(ts, &xs[..na * n], &us[..na * m], &mut dxs[..na * n]).map_err(|e| model_error(t, e))?;
-            let own = plant.output_batch(ts, &xs[..na * n], &mut ys[..na * q]).map_err(|e| model_error(t, e))?;
-            let v = signal(spec.noise.as_deref(), ts, &mut noise)?;
-            for (slot, &j) in active.iter().enumerate() {
-                let r = &mut runs[j];
-                let (dx, dxh) = r.stages[stage].split_at_mut(n);
-                dx.copy_from_slice(&dxs[slot * n..(slot + 1) * n]);
-                let y = own.then(|| &ys[slot * q..(slot + 1) * q]);
-                shared.observer(&mut r.work, if stage == 0 { &r.z } else { &r.tmp }, y, v, dxh);
             }
             if stage == 0 {
                 // Runs that left Ω stop here (their stage-1 derivative was computed, as a
@@ -653,7 +712,7 @@ pub(crate) fn run_lockstep(
 /// and errors the plant or a user's function reports. Divergence is **not** an error: the
 /// [`Response`] has `status = Diverged { .. }` and the trajectory up to that point.
 pub fn simulate_loop(plant: &dyn Dynamics, spec: &LoopSpec<'_>, x0: &[f64], settings: &LoopSettings) -> Result<Response, SimError> {
-    match run_lockstep(&Pointwise(plant), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
+    match run_lockstep(LoopPlant::PointWise(plant), spec, std::slice::from_ref(&x0.to_vec()), settings, true)?.pop() {
         Some(BatchRun { response: Some(r), .. }) => Ok(r),
         _ => Err(SimError::Settings("the loop returned no response for its one run".into())),
     }

@@ -195,7 +195,7 @@ impl AeroelasticWing {
         let p = &self.params;
         let [h, al, hd, ad] = *x;
         let (b, u2) = (p.b, speed * speed);
-        let eff = al + hd / speed + (0.5 - p.a) * b * ad / speed;
+        let eff = al + (hd + (0.5 - p.a) * b * ad) / speed;
         let lift = p.rho * u2 * b * p.c_l_alpha * eff + p.rho * u2 * b * p.c_l_beta * beta;
         let moment = p.rho * u2 * b * b * p.c_m_alpha * eff + p.rho * u2 * b * b * p.c_m_beta * beta;
         let sgn = |v: f64| match self.plant_sign {
@@ -215,9 +215,9 @@ impl AeroelasticWing {
         let r1 = -lift - f_h - p.c_h * hd - p.k_h * h;
         let r2 = moment - f_a - p.c_alpha * ad - p.k_alpha_at(al) * al;
         let mxb = p.m_w * p.x_alpha * b;
-        let d = p.m_t * p.i_alpha - mxb * mxb;
-        let hdd = (p.i_alpha * r1 - mxb * r2) / d;
-        let add = (-mxb * r1 + p.m_t * r2) / d;
+        let inv_d = 1.0 / (p.m_t * p.i_alpha - mxb * mxb);
+        let hdd = (p.i_alpha * r1 - mxb * r2) * inv_d;
+        let add = (-mxb * r1 + p.m_t * r2) * inv_d;
         [hd, ad, hdd, add]
     }
 
@@ -418,7 +418,8 @@ impl crate::Dynamics for WingPlant {
         1
     }
     fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tp_core::ModelError> {
-        dx.copy_from_slice(&self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]));
+        let d = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
+        dx.iter_mut().zip(d).for_each(|(o, v)| *o = v);
         Ok(())
     }
 }

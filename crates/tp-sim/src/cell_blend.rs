@@ -1,0 +1,472 @@
+//! The blend Σ_r w_r(p) M_r of vertex data under a TP model's interpolated weights, evaluated
+//! cell by cell.
+//!
+//! The weights of a discretised TP model are interpolated linearly between grid points
+//! ([`TpScheduler`]), so inside one grid cell each wₙ(pₙ) is affine in the cell coordinate
+//! tₙ = (pₙ − xₙ,ᵢ)/(xₙ,ᵢ₊₁ − xₙ,ᵢ) ∈ [0, 1], and the blend is a multilinear polynomial in the
+//! coordinates of the parameters that move:
+//!
+//! ```text
+//! M(p) = Σ_r w_r(p) M_r = Σ_{S ⊆ moving} C_S ∏_{n ∈ S} tₙ
+//! ```
+//!
+//! Its 2^k coefficients (k moving parameters) follow from the blends at the cell's 2^k corners by
+//! finite differences along each axis. They are computed when p enters a new cell — rarely:
+//! on the wing's 5 s run the scheduling state crosses a cell boundary a few hundred times in
+//! 5·10⁴ steps — and between, a stage costs 2^k − 1 multiply-adds per entry (Horner's scheme over
+//! the coordinates) instead of an interpolation of every weight and a sum over all R vertices.
+//! A parameter that has not changed for [`FIXED_AFTER`] calls in a row (a constant of the run,
+//! like the wing's airspeed) is contracted into the coefficients instead of counted as moving.
+//! Entries that do not vary inside the cell are one value. The result is Σ_r w_r(p) M_r up to
+//! rounding.
+
+use crate::control::{TpScheduler, WeightAxis};
+
+/// Calls with an unchanged parameter after which it is held fixed in the coefficients.
+pub(crate) const FIXED_AFTER: u32 = 8;
+
+/// Entries whose coefficients of the moving coordinates are all below this share of the entry's
+/// largest corner value are constant inside the cell (error: that share times 2^k).
+const CELL_FLAT_TOL: f64 = 1e-14;
+
+/// The role of one parameter in the current coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Role {
+    /// Contracted at this value (bits).
+    Fixed(u64),
+    /// Moving inside grid cell i (between points i and i + 1).
+    Cell(usize),
+}
+
+/// A moving parameter's grid cell [lo, hi] and its axis's interval [first, last].
+#[derive(Clone, Copy, Debug)]
+struct CellAxis {
+    param: usize,
+    lo: f64,
+    hi: f64,
+    inverse_width: f64,
+    first: f64,
+    last: f64,
+}
+
+/// Per-run state of a cell-wise blend of `width` values per vertex.
+#[derive(Clone, Debug)]
+pub(crate) struct CellBlend {
+    width: usize,
+    /// The previous call's parameters (bits) and how many calls in a row each has not changed.
+    last: Vec<Option<u64>>,
+    unchanged: Vec<u32>,
+    roles: Vec<Role>,
+    valid: bool,
+    /// The moving parameters: bit j of a coefficient's index is parameter `moving[j]`.
+    moving: Vec<usize>,
+    /// The cell coordinates of the moving parameters at this call.
+    coords: Vec<f64>,
+    /// The moving parameters' cells, in the order of `moving`.
+    cells: Vec<CellAxis>,
+    /// (parameter, bits) of the fixed ones, and whether all of them are inside their axes.
+    fixed: Vec<(usize, u64)>,
+    fixed_inside: bool,
+    /// Whether p was inside the grid's box at the last call.
+    inside: bool,
+    /// 2^k rows of `padded` values: the coefficients of the varying entries.
+    coeffs: Vec<f64>,
+    padded: usize,
+    varying: Vec<usize>,
+    /// (entry, value) of the entries constant inside the cell.
+    flat: Vec<(usize, f64)>,
+    /// Horner's partial sums (2^(k−1) rows).
+    partial: Vec<f64>,
+    /// The corner blends (2^k × width) while rebuilding, and the contraction levels.
+    corners: Vec<f64>,
+    levels: Vec<Vec<f64>>,
+    point_weights: Vec<f64>,
+    /// The blend at the last call (the constant entries written when the cell is entered).
+    values: Vec<f64>,
+}
+
+impl CellBlend {
+    /// For vertex data of `width` values per vertex on `sched`'s weights.
+    pub(crate) fn new(sched: &TpScheduler, width: usize) -> Self {
+        let n = sched.axes().len();
+        CellBlend {
+            width,
+            last: vec![None; n],
+            unchanged: vec![0; n],
+            roles: vec![Role::Cell(0); n],
+            valid: false,
+            moving: Vec::with_capacity(n),
+            coords: Vec::with_capacity(n),
+            cells: Vec::with_capacity(n),
+            fixed: Vec::with_capacity(n),
+            fixed_inside: true,
+            inside: true,
+            coeffs: Vec::new(),
+            padded: 0,
+            varying: Vec::new(),
+            flat: Vec::new(),
+            partial: Vec::new(),
+            corners: Vec::new(),
+            levels: vec![Vec::new(); n + 1],
+            point_weights: Vec::new(),
+            values: vec![0.0; width],
+        }
+    }
+
+    /// The blend of the last [`CellBlend::blend`].
+    pub(crate) fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Σ_r w_r(p) M_r of `data` (R rows of `width` values, the TP multi-index in C order), kept
+    /// as [`CellBlend::values`]; returns whether p was inside the grid's box (else it is clamped).
+    pub(crate) fn blend(&mut self, sched: &TpScheduler, p: &[f64], data: &[f64]) -> bool {
+        // With a plan, locating p counts every parameter's unchanged calls; without one, count here.
+        let holds = self.valid && self.locate(p, true);
+        if !holds {
+            if !self.valid {
+                self.count_all(p);
+            }
+            self.rebuild(sched.axes(), p, data);
+            self.locate(p, false);
+        }
+        self.evaluate();
+        self.inside
+    }
+
+    /// Counts parameter k's run of unchanged calls with value `bits`; returns the run's length.
+    fn count(&mut self, k: usize, bits: u64) -> u32 {
+        if self.last[k] == Some(bits) {
+            self.unchanged[k] = self.unchanged[k].saturating_add(1);
+        } else {
+            (self.unchanged[k], self.last[k]) = (0, Some(bits));
+        }
+        self.unchanged[k]
+    }
+
+    /// [`CellBlend::count`] for every parameter.
+    fn count_all(&mut self, p: &[f64]) {
+        for (k, &x) in p.iter().enumerate() {
+            self.count(k, x.to_bits());
+        }
+    }
+
+    /// The cell coordinates of p and whether the current coefficients hold there: the fixed
+    /// parameters unchanged, the moving ones inside their cells and still moving. With `counting`
+    /// every parameter's unchanged calls are counted with p.
+    fn locate(&mut self, p: &[f64], counting: bool) -> bool {
+        let mut valid = true;
+        for j in 0..self.fixed.len() {
+            let (k, bits) = self.fixed[j];
+            let now = p[k].to_bits();
+            valid &= now == bits;
+            if counting {
+                self.count(k, now);
+            }
+        }
+        let mut inside = self.fixed_inside;
+        for j in 0..self.cells.len() {
+            let c = self.cells[j];
+            let x = p[c.param];
+            let xc = x.clamp(c.first, c.last);
+            inside &= xc == x;
+            valid &= c.lo <= xc && xc <= c.hi;
+            self.coords[j] = ((xc - c.lo) * c.inverse_width).clamp(0.0, 1.0);
+            // A parameter that has stopped moving is re-planned as fixed.
+            if counting {
+                valid &= self.count(c.param, x.to_bits()) < FIXED_AFTER;
+            }
+        }
+        self.inside = inside;
+        valid
+    }
+
+    /// The value at the current coordinates by Horner's scheme over them, highest bit first.
+    fn evaluate(&mut self) {
+        let (pw, k) = (self.padded, self.moving.len());
+        let t = &self.coords[..k];
+        let result = &mut self.partial[..pw];
+        match k {
+            0 => result.copy_from_slice(&self.coeffs[..pw]),
+            1 => horner_fixed::<1, 2>(&self.coeffs, pw, t, result),
+            2 => horner_fixed::<2, 4>(&self.coeffs, pw, t, result),
+            3 => horner_fixed::<3, 8>(&self.coeffs, pw, t, result),
+            4 => horner_fixed::<4, 16>(&self.coeffs, pw, t, result),
+            _ => horner_levels(&self.coeffs, pw, t, &mut self.partial),
+        }
+        for (&c, v) in self.varying.iter().zip(&self.partial[..self.varying.len()]) {
+            self.values[c] = *v;
+        }
+    }
+
+    /// New roles and coefficients for p: the blends at the cell's corners, contracted axis by
+    /// axis, then differenced into monomial coefficients.
+    fn rebuild(&mut self, axes: &[WeightAxis], p: &[f64], data: &[f64]) {
+        self.moving.clear();
+        self.cells.clear();
+        self.fixed.clear();
+        self.fixed_inside = true;
+        for (k, axis) in axes.iter().enumerate() {
+            let xc = clamp(axis, p[k]);
+            self.roles[k] = if self.unchanged[k] >= FIXED_AFTER {
+                self.fixed.push((k, p[k].to_bits()));
+                self.fixed_inside &= xc == p[k];
+                Role::Fixed(p[k].to_bits())
+            } else {
+                let i = axis.cell(xc);
+                self.moving.push(k);
+                let (first, last) = (axis.points[0], axis.points[axis.points.len() - 1]);
+                let (lo, hi, inverse_width) = (axis.points[i], axis.points[i + 1], axis.inverse_widths[i]);
+                self.cells.push(CellAxis { param: k, lo, hi, inverse_width, first, last });
+                Role::Cell(i)
+            };
+        }
+        self.coords.clear();
+        self.coords.resize(self.cells.len(), 0.0);
+        let (w, k) = (self.width, self.moving.len());
+        self.corners.clear();
+        self.corners.resize((1 << k) * w, 0.0);
+        self.levels[0].clear();
+        self.levels[0].extend_from_slice(data);
+        self.contract(axes, p, 0, 0);
+        // Finite differences along each moving axis: corner values → monomial coefficients.
+        for j in 0..k {
+            for c in (0..1usize << k).filter(|c| c & (1 << j) != 0) {
+                let base = c ^ (1 << j);
+                for e in 0..w {
+                    self.corners[c * w + e] -= self.corners[base * w + e];
+                }
+            }
+        }
+        self.varying.clear();
+        self.flat.clear();
+        for e in 0..w {
+            let scale = (0..1usize << k).map(|c| self.corners[c * w + e].abs()).fold(0.0, f64::max);
+            if (1..1usize << k).all(|c| self.corners[c * w + e].abs() <= CELL_FLAT_TOL * scale) {
+                self.flat.push((e, self.corners[e]));
+            } else {
+                self.varying.push(e);
+            }
+        }
+        for &(e, v) in &self.flat {
+            self.values[e] = v;
+        }
+        self.padded = self.varying.len().div_ceil(LANES) * LANES;
+        self.coeffs.clear();
+        for c in 0..1usize << k {
+            self.coeffs.extend(self.varying.iter().map(|&e| self.corners[c * w + e]));
+            self.coeffs.resize((c + 1) * self.padded, 0.0);
+        }
+        self.partial.clear();
+        self.partial.resize((1usize << k.saturating_sub(1)).max(1) * self.padded, 0.0);
+        self.valid = true;
+    }
+
+    /// Contracts `levels[level]` (the data over axes level.. in C order) along axis `level`:
+    /// with the weights at the fixed value, or with the grid weights at both ends of the cell
+    /// (two branches, corner bit set for the upper one); at the last axis the corner's blend.
+    fn contract(&mut self, axes: &[WeightAxis], p: &[f64], level: usize, corner: usize) {
+        let w = self.width;
+        if level == axes.len() {
+            self.corners[corner * w..(corner + 1) * w].copy_from_slice(&self.levels[level][..w]);
+            return;
+        }
+        let axis = &axes[level];
+        let r = axis.rank;
+        let branches: &[usize] = match self.roles[level] {
+            Role::Fixed(_) => &[0],
+            Role::Cell(_) => &[0, 1],
+        };
+        for &b in branches {
+            self.point_weights.clear();
+            match self.roles[level] {
+                Role::Fixed(_) => {
+                    let x = clamp(axis, p[level]);
+                    let i = axis.cell(x);
+                    let t = ((x - axis.points[i]) * axis.inverse_widths[i]).clamp(0.0, 1.0);
+                    let (w0, w1) = axis.weights[i * r..(i + 2) * r].split_at(r);
+                    self.point_weights.extend(w0.iter().zip(w1).map(|(a, b)| (1.0 - t) * a + t * b));
+                }
+                Role::Cell(i) => self.point_weights.extend_from_slice(&axis.weights[(i + b) * r..(i + b + 1) * r]),
+            }
+            let (done, rest) = self.levels.split_at_mut(level + 1);
+            let (src, dst) = (&done[level], &mut rest[0]);
+            let block = src.len() / r;
+            dst.clear();
+            dst.resize(block, 0.0);
+            for (wi, chunk) in self.point_weights.iter().zip(src.chunks_exact(block)) {
+                if *wi != 0.0 {
+                    dst.iter_mut().zip(chunk).for_each(|(d, s)| *d += wi * s);
+                }
+            }
+            let bit = self.moving.iter().position(|&m| m == level).map_or(0, |j| b << j);
+            self.contract(axes, p, level + 1, corner | bit);
+        }
+    }
+}
+
+/// Entries evaluated together (the accumulators of one chunk stay in registers).
+const LANES: usize = 4;
+
+/// Horner's scheme for K moving coordinates (C = 2^K coefficients per entry), chunk by chunk of
+/// [`LANES`] entries with every partial sum in registers.
+fn horner_fixed<const K: usize, const C: usize>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features the function is compiled for (checked just above).
+        return unsafe { horner_fixed_fma::<K, C>(coeffs, pw, t, out) };
+    }
+    horner_body::<K, C, false>(coeffs, pw, t, out);
+}
+
+/// [`horner_fixed`] compiled with fused multiply-adds (one rounding per step instead of two).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn horner_fixed_fma<const K: usize, const C: usize>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
+    horner_body::<K, C, true>(coeffs, pw, t, out);
+}
+
+#[inline(always)]
+fn horner_body<const K: usize, const C: usize, const FMA: bool>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
+    let t: [f64; K] = std::array::from_fn(|j| t[j]);
+    for (chunk, o) in out[..pw].chunks_exact_mut(LANES).enumerate() {
+        let mut v = [[0.0; LANES]; C];
+        for (c, vc) in v.iter_mut().enumerate() {
+            vc.copy_from_slice(&coeffs[c * pw + chunk * LANES..c * pw + (chunk + 1) * LANES]);
+        }
+        for j in (0..K).rev() {
+            let half = 1 << j;
+            for c in 0..half {
+                for l in 0..LANES {
+                    v[c][l] = if FMA { t[j].mul_add(v[c + half][l], v[c][l]) } else { v[c][l] + t[j] * v[c + half][l] };
+                }
+            }
+        }
+        o.copy_from_slice(&v[0]);
+    }
+}
+
+/// Horner's scheme for any number of coordinates, level by level through `partial` (2^(k−1)
+/// rows of `pw`); the result in its first row.
+fn horner_levels(coeffs: &[f64], pw: usize, t: &[f64], partial: &mut [f64]) {
+    let k = t.len();
+    let half = 1 << (k - 1);
+    let (lo, hi) = coeffs.split_at(half * pw);
+    for ((s, a), b) in partial[..half * pw].iter_mut().zip(lo).zip(&hi[..half * pw]) {
+        *s = a + t[k - 1] * b;
+    }
+    for j in (0..k - 1).rev() {
+        let half = 1 << j;
+        let (lo, hi) = partial[..2 * half * pw].split_at_mut(half * pw);
+        for (s, b) in lo.iter_mut().zip(hi.iter()) {
+            *s += t[j] * b;
+        }
+    }
+}
+
+/// x clamped to the axis's interval.
+fn clamp(axis: &WeightAxis, x: f64) -> f64 {
+    x.clamp(axis.points[0], axis.points[axis.points.len() - 1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::VertexWeights;
+    use tp_core::rng::SplitMix64;
+    use tp_core::{Domain, FnModel, Grid, TransformSettings, tp_transform};
+
+    /// A TP model of `np` parameters on a coarse grid (ranks 2–3 per mode) and random vertex data
+    /// of `width` values per vertex.
+    fn fixture(np: usize, width: usize) -> (tp_core::TpModel, Vec<f64>) {
+        let f = FnModel::new(np, 1, 2, |p, s| {
+            s[0] = 1.0 + p.iter().map(|x| x.sin()).sum::<f64>();
+            s[1] = p.iter().enumerate().map(|(k, x)| (k as f64 + 1.0) * x * x).product::<f64>() + p[0];
+        });
+        let bounds: Vec<(f64, f64)> = (0..np).map(|k| (-1.0 - 0.1 * k as f64, 1.0 + 0.2 * k as f64)).collect();
+        let grid = Grid::equidistant(&Domain::new(&bounds).unwrap(), &vec![9; np]).unwrap();
+        let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
+        let mut rng = SplitMix64::new(7);
+        let data = (0..tp.vertex_count() * width).map(|_| rng.range(-2.0, 2.0)).collect();
+        (tp, data)
+    }
+
+    /// Σ_r w_r(p) M_r with the full weight vector.
+    fn direct(sched: &mut TpScheduler, p: &[f64], data: &[f64], width: usize) -> (Vec<f64>, bool) {
+        let mut w = vec![0.0; sched.vertex_count()];
+        let inside = sched.vertex_weights(p, &mut w);
+        let mut out = vec![0.0; width];
+        for (wr, row) in w.iter().zip(data.chunks_exact(width)) {
+            out.iter_mut().zip(row).for_each(|(o, d)| *o += wr * d);
+        }
+        (out, inside)
+    }
+
+    /// A path through Ω with some parameters held constant and others moving (crossing cells,
+    /// touching grid points, leaving the box), compared call by call with the direct blend.
+    fn check_path(np: usize, constant: &[usize]) {
+        let width = 7;
+        let (tp, data) = fixture(np, width);
+        let mut sched = TpScheduler::new(&tp);
+        let mut reference = TpScheduler::new(&tp);
+        let mut blend = CellBlend::new(&sched, width);
+        let mut rng = SplitMix64::new(11);
+        let start: Vec<f64> = (0..np).map(|_| rng.range(-0.8, 0.8)).collect();
+        let speed: Vec<f64> = (0..np).map(|k| if constant.contains(&k) { 0.0 } else { rng.range(-0.05, 0.05) }).collect();
+        let mut worst = 0.0f64;
+        for step in 0..400 {
+            let mut p: Vec<f64> = (0..np).map(|k| start[k] + speed[k] * step as f64 * (1.0 + 0.3 * (0.1 * step as f64).sin())).collect();
+            if step == 50 {
+                p[np - 1] = tp.grid().axis(np - 1).points()[3]; // on a grid point
+            }
+            let inside = blend.blend(&sched, &p, &data);
+            let (expect, expect_inside) = direct(&mut reference, &p, &data, width);
+            assert_eq!(inside, expect_inside, "inside at step {step}, p = {p:?}");
+            let scale = expect.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (a, b) in blend.values().iter().zip(&expect) {
+                worst = worst.max((a - b).abs() / scale);
+            }
+            // The scheduler passed in is only read.
+            let _ = sched.vertex_weights(&p, &mut vec![0.0; sched.vertex_count()]);
+        }
+        assert!(worst <= 1e-13, "{np} parameters, constant {constant:?}: deviation {worst:.2e}");
+        // The path left the box (the speeds carry it out) and held the constants fixed.
+        if !constant.is_empty() {
+            assert!(blend.fixed.iter().any(|(k, _)| constant.contains(k)), "{:?}", blend.fixed);
+        }
+    }
+
+    #[test]
+    fn the_cell_blend_equals_the_direct_blend_along_paths() {
+        check_path(1, &[]);
+        check_path(2, &[0]);
+        check_path(3, &[]);
+        check_path(4, &[0]);
+        check_path(4, &[1, 3]);
+        // Five moving parameters: Horner level by level.
+        check_path(5, &[]);
+    }
+
+    #[test]
+    fn horner_with_and_without_fused_multiply_adds_agree() {
+        let mut rng = SplitMix64::new(3);
+        let pw = 8;
+        let coeffs: Vec<f64> = (0..8 * pw).map(|_| rng.range(-1.0, 1.0)).collect();
+        let t = [0.3, 0.7, 0.1];
+        let (mut plain, mut fused, mut levels) = (vec![0.0; pw], vec![0.0; pw], vec![0.0; 4 * pw]);
+        horner_body::<3, 8, false>(&coeffs, pw, &t, &mut plain);
+        horner_fixed::<3, 8>(&coeffs, pw, &t, &mut fused);
+        horner_levels(&coeffs, pw, &t, &mut levels);
+        // The multilinear polynomial written out.
+        for e in 0..pw {
+            let mut expect = 0.0;
+            for c in 0..8 {
+                let m: f64 = (0..3).map(|j| if c & (1 << j) != 0 { t[j] } else { 1.0 }).product();
+                expect += coeffs[c * pw + e] * m;
+            }
+            for got in [plain[e], fused[e], levels[e]] {
+                assert!((got - expect).abs() <= 1e-15 * 8.0, "{got} vs {expect}");
+            }
+        }
+    }
+}

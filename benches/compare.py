@@ -11,6 +11,8 @@ Stages and peers:
     modelling + solve, and the solver's own time) against tpkit, objectives side by side.
   * The closed-loop wing simulation: scipy ``solve_ivp`` (RK45) and a fixed-step RK4 in numpy of
     the same closed loop against tpkit, with the final-state difference.
+  * The wing as a black box (no mask): tpkit's Tucker cross (``sampling="cross"``) against
+    teneva's TT-cross (when installed) — model points evaluated, time, ranks, σ error.
 
 Every case runs in its own subprocess so that its peak memory (ru_maxrss, which includes the
 interpreter and numpy, about 75 MB) is its own. Times are medians of ``--repeat`` runs; ratios are
@@ -103,6 +105,59 @@ def case_hosvd(peer: str, m: int) -> dict:
         out = {"sv": [s[: RANKS[n]].tolist() for n, s in enumerate(tp.singular_values)]}
     out["seconds"] = time.perf_counter() - t0
     return out
+
+
+def tt_mode_singular_values(cores: list, n: int) -> np.ndarray:
+    """Singular values of the mode-n unfolding of a TT tensor: orthogonalised around core n
+    (left of it left-orthogonal, right of it right-orthogonal), the unfolding is core n's
+    (I_n x r_(n-1) r_n) matrix times orthonormal factors, so its singular values are that matrix's."""
+    import teneva
+
+    G = teneva.orthogonalize(cores, n)[n]
+    return np.linalg.svd(G.transpose(1, 0, 2).reshape(G.shape[1], -1), compute_uv=False)
+
+
+def case_cross(peer: str, m: int) -> dict:
+    """The wing as a black box (the numpy formulas as a vectorised callable, no mask): tpkit's
+    Tucker cross against teneva's TT-cross (the entry of S(p) as a fifth dimension), each counted
+    in distinct points where the model was evaluated, with the mode singular values against the
+    full-grid ones (tpkit with the model's own mask, which equals the full stream)."""
+    import tpkit
+
+    prm = tpkit.models.wing_params()
+    axes = [np.linspace(lo, hi, m) for lo, hi in OMEGA]
+    ref = tpkit.transform(tpkit.models.aeroelastic_wing(), OMEGA, m, mask="model", accuracy_points=0)
+    ref_sv = [np.asarray(s[: RANKS[n]]) for n, s in enumerate(ref.singular_values)]
+    points: set = set()
+
+    def black_box(P):
+        points.update(map(tuple, np.round(P, 12)))
+        return wing_ab(P, prm)
+
+    t0 = time.perf_counter()
+    if peer == "tpkit_cross":
+        tp = tpkit.transform(black_box, OMEGA, m, vectorized=True, shape=(4, 5), mask="none", sampling="cross", accuracy_points=0)
+        seconds = time.perf_counter() - t0
+        sv = [np.asarray(s[: RANKS[n]]) for n, s in enumerate(tp.singular_values)]
+        ranks, requests = tp.ranks, tp.report.cross.evaluations
+    else:
+        import teneva
+
+        def f(I):
+            P = np.stack([axes[k][I[:, k]] for k in range(4)], axis=1)
+            return black_box(P).reshape(len(P), 20)[np.arange(len(P)), I[:, 4]]
+
+        info: dict = {}
+        Y = teneva.cross(f, teneva.rand([m] * 4 + [20], r=2, seed=1), e=1e-12, nswp=20, dr_max=2, info=info, cache={})
+        Y = teneva.truncate(Y, 1e-12)
+        seconds = time.perf_counter() - t0
+        allsv = [tt_mode_singular_values(Y, n) for n in range(4)]
+        ranks = [int(np.sum(s > 1e-11 * s[0])) for s in allsv]
+        sv = [s[: RANKS[n]] for n, s in enumerate(allsv)]
+        requests = int(info.get("m", 0))
+    err = max(float(np.max(np.abs(a - b) / b)) for a, b in zip(sv, ref_sv))
+    return {"seconds": seconds, "points": len(points) - 1, "requests": requests, "ranks": list(ranks), "sv_rel_err": err,
+            "grid_points": float(m) ** 4}
 
 
 def design(m: int = 22):
@@ -231,13 +286,13 @@ def main() -> int:
     if a.case:
         kind, peer, size = a.case[0], a.case[1], int(a.case[2])
         sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1] / "py" / "tests"))
-        res = {"hosvd": lambda: case_hosvd(peer, size), "lmi": lambda: case_lmi(peer, size),
+        res = {"hosvd": lambda: case_hosvd(peer, size), "lmi": lambda: case_lmi(peer, size), "cross": lambda: case_cross(peer, size),
                "sim": lambda: case_sim(peer, 22, float(a.case[3]))}[kind]()
         res["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(json.dumps(res))
         return 0
     repeat = 1 if a.smoke else a.repeat
-    results = {"hosvd": {}, "lmi": {}, "sim": {}}
+    results = {"hosvd": {}, "lmi": {}, "sim": {}, "cross": {}}
     sizes = [8] if a.smoke else [10, 20, 30, 40]
     print(f"{'stage':<8} {'size':>6} {'peer':<16} {'median s':>10} {'peak MB':>9} {'tpkit/peer':>11}  note")
     for m in sizes + ([] if a.smoke else [102]):
@@ -252,6 +307,16 @@ def main() -> int:
                 diff = max(abs(x - y) / y for s1, s2 in zip(r["sv"], row["tpkit_mask"]["sv"]) for x, y in zip(s1, s2))
                 note = f"σ rel. diff {diff:.1e}"
             print(f"{'hosvd':<8} {m:>5}⁴ {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  {note}")
+    m = 12 if a.smoke else 102
+    cross_peers = ["tpkit_cross"] + (["teneva"] if available("teneva") else [])
+    row = {p: median_case(["cross", p, str(m)], repeat) for p in cross_peers}
+    results["cross"] = row
+    for p in cross_peers:
+        r = row[p]
+        ratio = row["tpkit_cross"]["seconds"] / r["seconds"] if p != "tpkit_cross" and "seconds" in r else None
+        note = r.get("error") or (f"{r['points']} model points of {r['grid_points']:.3g} ({r['requests']} requests), ranks {r['ranks']}, "
+                                  f"σ rel. err {r['sv_rel_err']:.1e}")
+        print(f"{'cross':<8} {m:>5}⁴ {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  {note}")
     grid = 8 if a.smoke else 22
     lmi_peers = ["tpkit"] + (["cvxpy_clarabel"] + ([] if a.smoke else ["cvxpy_scs"]) if available("cvxpy") else [])
     row = {p: median_case(["lmi", p, str(grid)], repeat) for p in lmi_peers}
@@ -262,7 +327,7 @@ def main() -> int:
         print(f"{'lmi':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
               f"solve {r.get('solve_seconds', float('nan')):.4f} s, objective μ² = {r.get('objective', float('nan')):.8g} ({r.get('status', r.get('error'))})")
     t_final = 0.2 if a.smoke else 5.0
-    missing = [m for m in ("tensorly", "cvxpy", "scipy") if not available(m)]
+    missing = [m for m in ("tensorly", "cvxpy", "scipy", "teneva") if not available(m)]
     if missing:
         print(f"(peers not installed, skipped: {', '.join(missing)})")
     sim_peers = ["tpkit", "numpy_rk4"] + (["solve_ivp"] if available("scipy") else [])

@@ -64,3 +64,45 @@ fn paper_grid_ranks_and_friction_calibration_check() {
     let acc = rep.accuracy.unwrap();
     assert!(acc.max_abs_exact.unwrap() < 1e-10 * acc.max_abs_model);
 }
+
+/// The wing as a black box (no mask) by the cross approximation: the paper's ranks and the
+/// full-grid singular values from a small share of the 102⁴ grid. The full-grid values come from
+/// the model's own dependency mask, which the suite above shows equal to the full stream and the
+/// dense HOSVD; on a 20⁴ grid the cross is also checked against the dense HOSVD itself.
+#[test]
+fn the_cross_approximation_finds_the_wing_from_a_small_share_of_the_grid() {
+    let wing = AeroelasticWing::default().qlpv();
+    let grid = Grid::equidistant(&omega(), &[102; 4]).unwrap();
+    let masked = hosvd(&wing, &grid, &HosvdSettings::default()).unwrap();
+    let black_box = HosvdSettings { mask: MaskSource::None, ..Default::default() };
+    let (h, rep) = hosvd_cross(&wing, &grid, &black_box, &CrossSettings::default()).unwrap();
+    assert_eq!(h.ranks(), &[3, 2, 2, 2]);
+    for n in 0..4 {
+        for i in 0..4 {
+            let (a, b) = (h.singular_values()[n].get(i), masked.singular_values()[n].get(i));
+            if i < h.ranks()[n] {
+                assert!((a.unwrap() - b.unwrap()).abs() <= 1e-8 * b.unwrap(), "mode {n} σ{i}: {a:?} vs {b:?}");
+            }
+        }
+    }
+    assert!(rep.evaluations <= 20_000, "{} evaluations", rep.evaluations);
+    assert_eq!(rep.grid_points, 102f64.powi(4));
+    let check = rep.check.unwrap();
+    assert!(check.max_abs_error <= 1e-10 * check.max_abs_model, "{check:?}");
+    let small = Grid::equidistant(&omega(), &[20, 21, 22, 20]).unwrap();
+    let dense = hosvd_full(&sample(&wing, &small, 1 << 30).unwrap(), &HosvdSettings::default()).unwrap();
+    let (c, _) = hosvd_cross(&wing, &small, &black_box, &CrossSettings::default()).unwrap();
+    assert_eq!(c.ranks(), dense.ranks());
+    for n in 0..4 {
+        for i in 0..c.ranks()[n] {
+            let (a, b) = (c.singular_values()[n][i], dense.singular_values()[n][i]);
+            assert!((a - b).abs() <= 1e-8 * b, "20⁴ mode {n} σ{i}: {a} vs {b}");
+        }
+        let (u, v) = (c.u(n), dense.u(n));
+        for j in 0..u.ncols() {
+            for i in 0..u.nrows() {
+                assert!((u[(i, j)] - v[(i, j)]).abs() < 1e-8, "20⁴ mode {n} U[{i},{j}]");
+            }
+        }
+    }
+}

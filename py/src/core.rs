@@ -10,8 +10,8 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray2, PyRea
 use pyo3::prelude::*;
 use tpkit::core::hull::{HullDiagnostics, HullKind, HullSettings, convex_hull, hull};
 use tpkit::core::{
-    AccuracyReport, Domain, Grid, HosvdSettings, MaskSource, OptionName, OutOfDomain, RankSelection, SampleTable, Spacing, TpModel,
-    TpModelFile, TransformReport, TransformSettings, accuracy, tp_transform,
+    AccuracyReport, CrossSettings, Domain, Grid, HosvdSettings, MaskSource, OptionName, OutOfDomain, RankSelection, SampleTable, Sampling,
+    Spacing, TpModel, TpModelFile, TransformReport, TransformSettings, accuracy, tp_transform,
 };
 
 /// Diagnostics of one mode's hull (see `tpkit.hull`).
@@ -174,6 +174,59 @@ impl PyAccuracyReport {
     }
 }
 
+/// The a-posteriori check of a cross approximation on grid points it did not sample.
+#[pyclass(name = "CrossCheck", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyCrossCheck {
+    /// Grid points checked.
+    points: usize,
+    /// max over the points and entries of |S_TP − S|.
+    max_abs_error: f64,
+    /// Mean over the points of the largest entry error.
+    mean_abs_error: f64,
+    /// max |S| over the points.
+    max_abs_model: f64,
+    /// The parameter point of the largest error.
+    worst_point: Vec<f64>,
+    /// Its entry (row, col).
+    worst_entry: (usize, usize),
+}
+
+#[pymethods]
+impl PyCrossCheck {
+    fn __repr__(&self) -> String {
+        format!("CrossCheck(points={}, max_abs_error={:.2e}, max_abs_model={:.3e})", self.points, self.max_abs_error, self.max_abs_model)
+    }
+}
+
+/// What a cross approximation sampled (see `tpkit.transform(..., sampling="cross")`).
+#[pyclass(name = "CrossReport", module = "tpkit._tpkit", frozen, get_all)]
+pub struct PyCrossReport {
+    /// Model evaluations made (distinct grid points, the check's included).
+    evaluations: u64,
+    /// Points of the full grid.
+    grid_points: f64,
+    /// Fibres sampled per mode.
+    fibres: Vec<usize>,
+    /// Sweeps over the modes.
+    sweeps: usize,
+    /// The ranks after each sweep.
+    rank_history: Vec<Vec<usize>>,
+    /// Whether the sweeps stopped because nothing changed.
+    converged: bool,
+    /// The a-posteriori check, when it was made.
+    check: Option<Py<PyCrossCheck>>,
+}
+
+#[pymethods]
+impl PyCrossReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "CrossReport(evaluations={}, grid_points={:.3e}, sweeps={}, converged={})",
+            self.evaluations, self.grid_points, self.sweeps, self.converged
+        )
+    }
+}
+
 /// What the TP model transformation did (see `tpkit.transform`).
 #[pyclass(name = "TransformReport", module = "tpkit._tpkit", frozen)]
 pub struct PyTransformReport(pub TransformReport);
@@ -210,7 +263,8 @@ impl PyTransformReport {
     fn error_bound(&self) -> f64 {
         self.0.error_bound.abs()
     }
-    /// How the dependency mask was obtained: "given", "detected" or "none".
+    /// How the dependency mask was obtained: "given", "detected", "none" (the full grid
+    /// streamed) or "cross" (fibres of the cross approximation).
     #[getter]
     fn mask(&self) -> &'static str {
         self.0.mask.name()
@@ -239,6 +293,34 @@ impl PyTransformReport {
     #[getter]
     fn accuracy_seconds(&self) -> f64 {
         self.0.accuracy_seconds
+    }
+    /// What the cross approximation sampled and its check (None for full sampling).
+    #[getter]
+    fn cross(&self, py: Python<'_>) -> PyResult<Option<PyCrossReport>> {
+        let Some(c) = &self.0.cross else { return Ok(None) };
+        let check = match &c.check {
+            Some(k) => Some(Py::new(
+                py,
+                PyCrossCheck {
+                    points: k.points,
+                    max_abs_error: k.max_abs_error,
+                    mean_abs_error: k.mean_abs_error,
+                    max_abs_model: k.max_abs_model,
+                    worst_point: k.worst_point.clone(),
+                    worst_entry: k.worst_entry,
+                },
+            )?),
+            None => None,
+        };
+        Ok(Some(PyCrossReport {
+            evaluations: c.evaluations,
+            grid_points: c.grid_points,
+            fibres: c.fibres.clone(),
+            sweeps: c.sweeps,
+            rank_history: c.rank_history.clone(),
+            converged: c.converged,
+            check,
+        }))
     }
     fn __repr__(&self) -> String {
         format!(
@@ -636,7 +718,7 @@ fn rank_selection(py: Python<'_>, ranks: Option<Vec<usize>>, tol: Option<f64>) -
 
 /// The TP model transformation of `model` on the grid (see `tpkit.transform`).
 #[pyfunction]
-#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000)))]
+#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000), sampling="full", check_points=500))]
 #[allow(clippy::too_many_arguments)]
 pub fn transform(
     py: Python<'_>,
@@ -652,10 +734,18 @@ pub fn transform(
     accuracy_points: usize,
     seed: u64,
     max_samples: Option<u64>,
+    sampling: &str,
+    check_points: usize,
 ) -> PyResult<PyTpModel> {
+    let sampling = match sampling {
+        "full" => Sampling::Full,
+        "cross" => Sampling::Cross(CrossSettings { check_points, seed, ..Default::default() }),
+        other => return Err(tpkit_error(py, "InvalidInputError", &format!("sampling must be 'full' or 'cross', got {other:?}"))),
+    };
     let handle = ModelHandle::from_py(&model, nparams, shape, vectorized)?;
     let grid = grid_of(py, &bounds, grid)?;
     let settings = TransformSettings {
+        sampling,
         hosvd: HosvdSettings {
             ranks: rank_selection(py, ranks, tol)?,
             mask: option::<MaskSource>(py, mask)?,
@@ -697,6 +787,7 @@ pub fn transform_samples(
     let table = SampleTable::new(grid.clone(), (dims[n], dims[n + 1]), data).map_err(|e| to_py(py, e.into()))?;
     let settings = TransformSettings {
         hosvd: HosvdSettings { ranks: rank_selection(py, ranks, tol)?, mask: MaskSource::None, ..Default::default() },
+        sampling: Sampling::Full,
         // Random points are not on the grid, where the table has no values.
         accuracy_points: 0,
         seed: 0,

@@ -20,6 +20,8 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<core::PyTpModel>()?;
     m.add_class::<core::PyTransformReport>()?;
     m.add_class::<core::PyAccuracyReport>()?;
+    m.add_class::<core::PyCrossReport>()?;
+    m.add_class::<core::PyCrossCheck>()?;
     m.add_class::<core::PyHullDiagnostics>()?;
     m.add_class::<core::PyStartSpread>()?;
     m.add_class::<core::PyHullCandidate>()?;

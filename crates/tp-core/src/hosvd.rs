@@ -41,7 +41,7 @@ pub enum RankSelection {
     Relative(f64),
 }
 
-crate::option_names!(MaskUsed, "mask used", { "given" => Given, "detected" => Detected, "none" => None });
+crate::option_names!(MaskUsed, "mask used", { "given" => Given, "detected" => Detected, "none" => None, "cross" => Cross });
 
 /// Where the dependency mask comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -160,6 +160,8 @@ pub enum MaskUsed {
     Detected,
     /// None: the full grid was streamed.
     None,
+    /// None: the tensor was sampled on fibres by the cross approximation ([`crate::cross`]).
+    Cross,
 }
 
 /// The HOSVD-based canonical form of a sampled qLPV model (paper eq. 9).
@@ -248,7 +250,7 @@ impl Hosvd {
     }
 }
 
-fn select_rank(n: usize, s: &[f64], points: usize, sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<usize> {
+pub(crate) fn select_rank(n: usize, s: &[f64], points: usize, sel: &RankSelection, tol: &Tolerances, reject: bool) -> Result<usize> {
     let s1 = s.first().copied().unwrap_or(0.0);
     let exact = s.iter().filter(|&&x| x > tol.rank * s1 && x > 0.0).count();
     if exact == 0 {

@@ -25,6 +25,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cross;
 pub mod domain;
 pub mod error;
 mod factor;
@@ -47,6 +48,7 @@ pub mod transform;
 pub mod weight_rates;
 pub mod weights;
 
+pub use cross::{CrossCheck, CrossReport, CrossSettings, hosvd_cross};
 pub use domain::{Domain, Interval};
 pub use error::{CoreError, ModelError, Result};
 pub use file::TpModelFile;
@@ -59,6 +61,6 @@ pub use sampling::mask::{ProbeSettings, detect_dependencies};
 pub use sampling::{SampleTable, Samples, sample};
 pub use tolerances::Tolerances;
 pub use tp_model::{OutOfDomain, TpModel};
-pub use transform::{AccuracyReport, TransformReport, TransformSettings, accuracy, random_points, tp_transform};
+pub use transform::{AccuracyReport, Sampling, TransformReport, TransformSettings, accuracy, random_points, tp_transform};
 pub use weight_rates::WeightRates;
 pub use weights::ExactWeights;

@@ -1,5 +1,6 @@
 //! The whole TP model transformation (paper §3.1, Steps 1–3) and its accuracy report.
 
+use crate::cross::{CrossReport, CrossSettings, hosvd_cross};
 use crate::error::Result;
 use crate::grid::Grid;
 use crate::hosvd::{Hosvd, HosvdSettings, MaskUsed, hosvd};
@@ -15,6 +16,10 @@ use std::time::Instant;
 pub struct TransformSettings {
     /// HOSVD settings (ranks, mask, tolerances, slab size).
     pub hosvd: HosvdSettings,
+    /// How the grid is sampled: in full (streamed, or per entry on a dependency mask), or on
+    /// chosen fibres by the cross approximation. Default [`Sampling::Full`].
+    #[serde(default)]
+    pub sampling: Sampling,
     /// Number of seeded random points of the accuracy report (0 skips it). Default 200.
     pub accuracy_points: usize,
     /// Seed of the accuracy points. Default 1.
@@ -23,8 +28,20 @@ pub struct TransformSettings {
 
 impl Default for TransformSettings {
     fn default() -> Self {
-        TransformSettings { hosvd: HosvdSettings::default(), accuracy_points: 200, seed: 1 }
+        TransformSettings { hosvd: HosvdSettings::default(), sampling: Sampling::Full, accuracy_points: 200, seed: 1 }
     }
+}
+
+/// How the transformation samples the model on the grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub enum Sampling {
+    /// Every grid point (streamed slab by slab), or every entry on the sub-grid of its own
+    /// parameters when a dependency mask is given or detected. (Default.)
+    #[default]
+    Full,
+    /// The Tucker cross approximation ([`crate::cross`]): the model only on chosen fibres, with
+    /// an a-posteriori check on held-out grid points. For expensive black boxes.
+    Cross(CrossSettings),
 }
 
 /// Error of a TP model against its original model on seeded random points of Ω.
@@ -134,6 +151,9 @@ pub struct TransformReport {
     pub hosvd_seconds: f64,
     /// Wall time of the accuracy report, seconds.
     pub accuracy_seconds: f64,
+    /// What the cross approximation sampled and its check (None for full sampling).
+    #[serde(default)]
+    pub cross: Option<CrossReport>,
 }
 
 impl TransformReport {
@@ -151,6 +171,7 @@ impl TransformReport {
             accuracy,
             hosvd_seconds: hs,
             accuracy_seconds: acs,
+            cross: None,
         }
     }
 }
@@ -172,11 +193,18 @@ impl TransformReport {
 /// ```
 pub fn tp_transform<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &TransformSettings) -> Result<(TpModel, TransformReport)> {
     let t0 = Instant::now();
-    let h = hosvd(model, grid, &settings.hosvd)?;
+    let (h, cross) = match &settings.sampling {
+        Sampling::Full => (hosvd(model, grid, &settings.hosvd)?, None),
+        Sampling::Cross(c) => {
+            let (h, r) = hosvd_cross(model, grid, &settings.hosvd, c)?;
+            (h, Some(r))
+        }
+    };
     let hs = t0.elapsed().as_secs_f64();
     let tp = TpModel::from_hosvd(grid, &h)?;
     let t1 = Instant::now();
     let acc = if settings.accuracy_points > 0 { Some(accuracy(model, &tp, settings.accuracy_points, settings.seed)?) } else { None };
-    let report = TransformReport::new(grid, &h, acc, hs, t1.elapsed().as_secs_f64());
+    let mut report = TransformReport::new(grid, &h, acc, hs, t1.elapsed().as_secs_f64());
+    report.cross = cross;
     Ok((tp, report))
 }

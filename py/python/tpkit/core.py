@@ -355,6 +355,8 @@ def transform(
     accuracy_points: int = 200,
     seed: int = 1,
     max_samples: int | None = 10**9,
+    sampling: Literal["full", "cross"] = "full",
+    check_points: int = 500,
 ) -> TPModel:
     """TP model transformation of ``model`` over ``domain`` (paper Sec. 3.1, Steps 1-3).
 
@@ -385,11 +387,21 @@ def transform(
     accuracy_points : int
         Seeded random points of the accuracy report (0 skips it).
     seed : int
-        Seed of the accuracy points.
+        Seed of the accuracy points (and of the cross approximation's random fibres and check
+        points).
     max_samples : int or None
         Refuse (with an estimate of the run time) a transformation that would evaluate the model
         more often than this, all passes together; ``None`` lifts the limit. Ctrl-C stops a
-        running transformation within about a second either way.
+        running transformation within about a second either way. (Full sampling only.)
+    sampling : {'full', 'cross'}
+        ``'full'`` samples every grid point (streamed, or per entry on a dependency mask).
+        ``'cross'`` is a Tucker cross approximation for expensive black boxes: the model is
+        evaluated only on chosen fibres (pivots of maximal volume plus seeded random fibres,
+        sweeps until no rank changes), exact when the sampled tensor has exactly low multilinear
+        rank and a heuristic otherwise; ``mask`` does not apply. ``report.cross`` tells the
+        evaluations made, the ranks per sweep and an a-posteriori check on held-out grid points.
+    check_points : int
+        Held-out random grid points of the cross approximation's check (0 skips it).
 
     Returns
     -------
@@ -450,6 +462,7 @@ def transform(
         ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,
         accuracy_points=_count("accuracy_points", accuracy_points, 0), seed=_count("seed", seed, 0),
         max_samples=None if max_samples is None else _count("max_samples", max_samples, 1),
+        sampling=sampling, check_points=_count("check_points", check_points, 0),
     ))
 
 

@@ -111,7 +111,7 @@ const CHUNK: usize = 1024;
 /// and the first failing point is reported with its own error (a vectorised callable cannot say
 /// which point it failed on). If every point succeeds alone, the batch's error is reported at the
 /// batch's first point.
-fn batch_failure<M: QlpvModel + ?Sized>(model: &M, pts: &[f64], n: usize, batch_error: crate::ModelError) -> CoreError {
+pub(crate) fn batch_failure<M: QlpvModel + ?Sized>(model: &M, pts: &[f64], n: usize, batch_error: crate::ModelError) -> CoreError {
     let (r, c) = model.shape();
     let mut out = vec![0.0; r * c];
     for p in pts.chunks_exact(n.max(1)) {

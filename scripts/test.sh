@@ -19,8 +19,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
 "$VENV/bin/python" -m pip install --quiet "maturin>=1.16,<2" "numpy>=1.22" "pytest>=7" \
-  scipy cvxpy clarabel control teneva "hypothesis>=6" \
-  matplotlib mypy numpydoc pdoc   # the cross-check peers (teneva: the TT-cross of benches/compare.py), the fuzz test, the plots, the stub and docstring checks, the API reference
+  scipy cvxpy clarabel control teneva distributed "hypothesis>=6" \
+  matplotlib mypy numpydoc pdoc   # the cross-check peers (teneva: the TT-cross of benches/compare.py; distributed: the Dask executor test), the fuzz test, the plots, the stub and docstring checks, the API reference
 rm -rf target/wheels
 "$VENV/bin/python" -m maturin build --release --quiet -m py/Cargo.toml -o target/wheels
 "$VENV/bin/python" -m pip install --quiet --force-reinstall --no-deps target/wheels/*.whl

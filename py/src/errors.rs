@@ -93,6 +93,13 @@ pub fn guard<T>(f: impl FnOnce() -> tpkit::Result<T>) -> tpkit::Result<T> {
     }
 }
 
+/// Whether a running native call has been asked to stop (Ctrl-C): Python code that a native call
+/// runs and that waits itself (the executor sampler) polls this and gives up.
+#[pyfunction]
+pub fn interrupt_requested() -> bool {
+    tpkit::core::interrupt::requested()
+}
+
 /// How often a waiting call looks for a pending signal.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
 

@@ -41,6 +41,7 @@ fn _tpkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyRegionMap>()?;
     m.add_function(wrap_pyfunction!(convert::option_names, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::interrupt_requested, m)?)?;
     m.add_function(wrap_pyfunction!(core::transform_samples, m)?)?;
     m.add_function(wrap_pyfunction!(core::tp_model_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(core::hull_weights, m)?)?;

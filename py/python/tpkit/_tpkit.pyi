@@ -37,6 +37,7 @@ __all__ = [
     "decay_search",
     "fingerprint",
     "hull_weights",
+    "interrupt_requested",
     "ladder_study",
     "load",
     "option_names",
@@ -513,6 +514,7 @@ def transform(model: Callable[..., Any] | Model, bounds: Sequence[tuple[float, f
               shape: tuple[int, int], nparams: int, vectorized: bool = False, ranks: Optional[Sequence[int]] = None,
               tol: Optional[float] = None, mask: str = "auto", accuracy_points: int = 200, seed: int = 1,
               max_samples: Optional[int] = ..., sampling: str = "full", check_points: int = 500) -> TPModel: ...
+def interrupt_requested() -> bool: ...
 def transform_samples(samples: np.ndarray, bounds: Sequence[tuple[float, float]], grid: Sequence[Sequence[float]], *,
                       ranks: Optional[Sequence[int]] = None, tol: Optional[float] = None) -> TPModel: ...
 def tp_model_from_arrays(core: np.ndarray, weights: Sequence[np.ndarray], bounds: Sequence[tuple[float, float]],

@@ -357,6 +357,11 @@ def transform(
     max_samples: int | None = 10**9,
     sampling: Literal["full", "cross"] = "full",
     check_points: int = 500,
+    executor=None,
+    chunk: int = 1024,
+    retries: int = 2,
+    cache=None,
+    progress: bool = False,
 ) -> TPModel:
     """TP model transformation of ``model`` over ``domain`` (paper Sec. 3.1, Steps 1-3).
 
@@ -402,6 +407,24 @@ def transform(
         evaluations made, the ranks per sweep and an a-posteriori check on held-out grid points.
     check_points : int
         Held-out random grid points of the cross approximation's check (0 skips it).
+    executor : concurrent.futures.Executor, optional
+        Evaluate a callable model on this executor: a ``ProcessPoolExecutor``, Dask's
+        ``distributed.Client(...).get_executor()``, joblib/loky's or Ray's executor wrappers (tpkit
+        depends on none of them). Each batch the transformation asks for (a slab of the streamed
+        grid, the fibres of a cross sweep) goes out in chunks of ``chunk`` points whose results are
+        written as they arrive, so memory stays bounded by a batch. The model must be picklable
+        for process-based executors. Not for built-in models (they run natively).
+    chunk : int
+        Points per submitted chunk.
+    retries : int
+        Times a failed chunk is submitted again; then the transformation fails with
+        ``ModelEvaluationError`` naming the chunk's points.
+    cache : str or os.PathLike, optional
+        A directory of finished chunks, content-addressed (SHA-256 of the model's module and
+        name, its shape and the chunk's points): an interrupted transformation run again with the
+        same settings reads them instead of evaluating again. Use one directory per model.
+    progress : bool
+        Report the points evaluated (a tqdm bar when tqdm is installed, else a line on stderr).
 
     Returns
     -------
@@ -457,6 +480,28 @@ def transform(
                 raise ShapeError(f"the model must return a matrix, got shape {arr.shape}")
         else:
             shp = tuple(int(x) for x in shape)
+    sampler = None
+    if executor is not None or cache is not None or progress:
+        if isinstance(model, Model):
+            raise InvalidInputError("executor, cache and progress apply to Python callables; built-in models are evaluated natively")
+        from .executor import ExecutorSampler, InlineExecutor, model_key
+
+        sampler = ExecutorSampler(model, vectorized=vectorized, shape=tuple(int(x) for x in shp),
+                                  executor=executor if executor is not None else InlineExecutor(),
+                                  chunk=_count("chunk", chunk, 1), retries=_count("retries", retries, 0), cache=cache,
+                                  cache_key=model_key(model), progress=bool(progress))
+        model, vectorized = sampler, True
+    try:
+        return _transform_native(model, dom, points, shp, nparams, vectorized, ranks, tol, mask, accuracy_points, seed,
+                                 max_samples, sampling, check_points)
+    finally:
+        if sampler is not None:
+            sampler.close()
+
+
+def _transform_native(model, dom, points, shp, nparams, vectorized, ranks, tol, mask, accuracy_points, seed, max_samples,
+                      sampling, check_points) -> TPModel:
+    """The native transformation with the checked arguments of :func:`transform`."""
     return TPModel(_tpkit.transform(
         model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
         ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,

@@ -716,9 +716,26 @@ fn rank_selection(py: Python<'_>, ranks: Option<Vec<usize>>, tol: Option<f64>) -
     })
 }
 
+/// Runs `f` with the native progress reports going to the Python callable `reporter`
+/// (`reporter(stage, done, total, unit)`), when there is one. A reporter that raises is ignored
+/// (progress must not stop the work).
+pub(crate) fn with_reporter<T>(reporter: Option<Py<PyAny>>, f: impl FnOnce() -> T) -> T {
+    match reporter {
+        None => f(),
+        Some(cb) => tpkit::core::progress::with_progress(
+            std::sync::Arc::new(move |p: &tpkit::core::progress::Progress| {
+                Python::attach(|py| {
+                    let _ = cb.call1(py, (p.stage, p.done, p.total, p.unit));
+                });
+            }),
+            f,
+        ),
+    }
+}
+
 /// The TP model transformation of `model` on the grid (see `tpkit.transform`).
 #[pyfunction]
-#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000), sampling="full", check_points=500))]
+#[pyo3(signature = (model, bounds, grid, *, shape, nparams, vectorized=false, ranks=None, tol=None, mask="auto", accuracy_points=200, seed=1, max_samples=Some(1_000_000_000), sampling="full", check_points=500, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn transform(
     py: Python<'_>,
@@ -736,6 +753,7 @@ pub fn transform(
     max_samples: Option<u64>,
     sampling: &str,
     check_points: usize,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<PyTpModel> {
     let sampling = match sampling {
         "full" => Sampling::Full,
@@ -757,7 +775,7 @@ pub fn transform(
     };
     let (tp, rep) = {
         let m = handle.as_model();
-        native(py, || tp_transform(m.as_ref(), &grid, &settings).map_err(tpkit::Error::from))?
+        native(py, || with_reporter(progress, || tp_transform(m.as_ref(), &grid, &settings).map_err(tpkit::Error::from)))?
     };
     Ok(PyTpModel { tp, model: Some(handle), report: Some(rep), hull: None, hull_kinds: None })
 }

@@ -444,7 +444,7 @@ pub fn synthesize<'py>(
 /// The largest decay rate of a design and the verified design at it: (report, controller,
 /// observer).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation, pole_region, observer_pole_region, tol, max_rate, method, scaling_on))]
+#[pyo3(signature = (a, b, c, *, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation, pole_region, observer_pole_region, tol, max_rate, method, scaling_on, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn decay_search<'py>(
     py: Python<'py>,
@@ -464,6 +464,7 @@ pub fn decay_search<'py>(
     max_rate: f64,
     method: &str,
     scaling_on: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(PyDecaySearchReport, Option<PyDesignPart>, Option<PyDesignPart>)> {
     let sys = system(py, &a, &b, &c)?;
     let relaxation = option::<Relaxation>(py, relaxation)?;
@@ -490,7 +491,7 @@ pub fn decay_search<'py>(
         DesignKind::OutputFeedback => DecayTarget::OutputFeedback { controller: cs, observer: os, observer_factor },
     };
     let settings = DecaySearchSettings { tol, max_rate, method: option::<SearchMethod>(py, method)?, ..Default::default() };
-    let found = native(py, || Ok(tpkit::lmi::max_decay_rate(&sys, &target, &settings)?))?;
+    let found = native(py, || crate::core::with_reporter(progress, || Ok(tpkit::lmi::max_decay_rate(&sys, &target, &settings)?)))?;
     Ok((
         PyDecaySearchReport(found.report),
         found.controller.map(|d| PyDesignPart(Part::Controller(Box::new(d)))),

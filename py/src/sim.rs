@@ -451,14 +451,18 @@ type BatchTuple = (&'static str, Option<f64>, Vec<f64>, Vec<f64>, Vec<f64>, f64,
 
 /// The generic closed loop from many initial states in parallel (see `tpkit.simulate_batch`).
 #[pyfunction]
+#[pyo3(signature = (tp, x0s, keep_trajectories, args, progress=None))]
 pub fn simulate_batch(
     py: Python<'_>,
     tp: PyRef<'_, PyTpModel>,
     x0s: Vec<Vec<f64>>,
     keep_trajectories: bool,
     args: LoopArgs<'_>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Vec<BatchTuple>> {
-    let runs = with_loop(py, &tp, args, |plant, spec, settings| Ok(plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?))?;
+    let runs = with_loop(py, &tp, args, |plant, spec, settings| {
+        crate::core::with_reporter(progress, || Ok(plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?))
+    })?;
     Ok(runs
         .into_iter()
         .map(|b| {

@@ -121,3 +121,43 @@ def test_ctrl_c_stops_a_transformation_waiting_on_its_executor():
 def test_built_in_models_run_natively():
     with pytest.raises(tpkit.InvalidInputError, match="built-in"):
         tpkit.transform(tpkit.models.coulomb(), [(-1, 1)], 20, executor=InlineExecutor())
+
+
+def test_a_built_in_model_reports_its_stream():
+    import io
+
+    from tpkit.progress import ProgressReporter
+
+    out = io.StringIO()
+    rep = ProgressReporter(stream=out)
+    rep.tqdm = False  # the plain line, whatever is installed (set before the first report)
+    calls = []
+
+    def spy(stage, done, total, unit):
+        calls.append((stage, done, total, unit))
+        rep(stage, done, total, unit)
+
+    wing = tpkit.models.aeroelastic_wing()
+    tp = tpkit.core._transform_native(wing, [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)],
+                                       [list(np.linspace(a, b, 20)) for a, b in [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]],
+                                       (4, 5), 4, False, None, None, "none", 0, 1, None, "full", 500, spy)
+    rep.close()
+    assert tp.ranks == [3, 2, 2, 2]
+    ends = [c for c in calls if c[0] == "sampling the grid" and c[1] == c[2]]
+    assert ends and all(c[2] == 20**4 and c[3] == "points" for c in ends)
+    assert "of 160000 points" in out.getvalue()
+
+
+def test_batches_and_searches_report_progress(wing_design, wing_cno, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "tqdm", None)  # the plain line, whatever is installed
+    A, B, C, design = wing_design
+    x0s = [[0.01 * k, 0.05, 0.0, 0.0] for k in range(4)]
+    b = tpkit.simulate_batch(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, x0s, t_final=0.05,
+                             schedule_states=(1, 2, 3), fixed_params={0: 20.0}, C=np.eye(2, 4), progress=True)
+    assert b.success.all()
+    assert "simulating: 4 of 4 runs" in capsys.readouterr().err
+    r = tpkit.max_decay_rate(A, B, tol=1e-2, max_rate=8.0, progress=True)
+    assert r.success
+    assert f"decay-rate search: {r.solves}" in capsys.readouterr().err

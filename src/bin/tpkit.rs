@@ -459,6 +459,30 @@ fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or("not settled".into(), |x| format!("{x:.3} {unit}"))
 }
 
+/// Runs `f` with a progress bar of the long native work (sampling, searches, batches) on stderr
+/// when stdout is a terminal; without one (output piped or redirected) there is no bar.
+fn with_progress_bar<T>(f: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
+    if !std::io::stdout().is_terminal() {
+        return f();
+    }
+    let bar = indicatif::ProgressBar::new(0);
+    let style = indicatif::ProgressStyle::with_template("{msg:>20} {bar:30} {pos}/{len} {per_sec}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    let shown = bar.clone();
+    let out = tpkit::core::progress::with_progress(
+        std::sync::Arc::new(move |p: &tpkit::core::progress::Progress| {
+            shown.set_message(format!("{} ({})", p.stage, p.unit));
+            shown.set_length(p.total.unwrap_or(p.done.max(1)));
+            shown.set_position(p.done);
+        }),
+        f,
+    );
+    bar.finish_and_clear();
+    out
+}
+
 fn wing(
     s: &WingStudySettings,
     search: Option<&DesignSearchSettings>,
@@ -470,10 +494,10 @@ fn wing(
     // Output locations are checked (and created) before the work, not after it.
     let report_path = report_path.unwrap_or_else(|| out.join("report.json"));
     prepare_outputs(out, &report_path)?;
-    let (rep, art) = match search {
-        Some(ds) => run_wing_design(s, ds, &mut progress)?,
-        None => run_wing_study(s, &mut progress)?,
-    };
+    let (rep, art) = with_progress_bar(|| match search {
+        Some(ds) => run_wing_design(s, ds, &mut progress),
+        None => run_wing_study(s, &mut progress),
+    })?;
     print_summary(&rep);
     if let Some(d) = &rep.design_search {
         print_design_search(d);

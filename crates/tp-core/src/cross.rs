@@ -112,6 +112,7 @@ struct Sampler<'m, M: QlpvModel + ?Sized> {
     entries: usize,
     cache: HashMap<u64, usize>,
     store: Vec<f64>,
+    progress: crate::progress::Counter,
 }
 
 impl<M: QlpvModel + ?Sized> Sampler<'_, M> {
@@ -152,6 +153,7 @@ impl<M: QlpvModel + ?Sized> Sampler<'_, M> {
                 self.cache.insert(*key, self.store.len() / self.entries);
                 self.store.extend_from_slice(&out[j * self.entries..(j + 1) * self.entries]);
             }
+            self.progress.add(chunk.len() as u64);
         }
         Ok(())
     }
@@ -271,6 +273,7 @@ pub fn hosvd_cross<M: QlpvModel + ?Sized>(
         entries,
         cache: HashMap::new(),
         store: Vec::new(),
+        progress: crate::progress::Counter::new("cross sampling", "points", None),
     };
     let mut rng = SplitMix64::new(cross.seed);
     let mut random_index = |m: usize| ((rng.uniform() * m as f64) as usize).min(m - 1);
@@ -393,6 +396,7 @@ pub fn hosvd_cross<M: QlpvModel + ?Sized>(
         tolerances: settings.tolerances,
     };
     let check = if cross.check_points > 0 { Some(check(&mut sampler, &hosvd, grid, cross)?) } else { None };
+    sampler.progress.finish();
     let report = CrossReport {
         evaluations: sampler.evaluations(),
         grid_points: sizes.iter().map(|&m| m as f64).product(),

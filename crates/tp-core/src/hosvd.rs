@@ -381,14 +381,18 @@ where
     let nslabs: usize = outer_sizes.iter().product();
     let slab_len: usize = local.iter().map(|&k| grid.axis(k).len()).product::<usize>() * group.entries.len();
     let inner_parallel = nslabs < 2 * rayon::current_num_threads();
+    let slab_points = (slab_len / group.entries.len().max(1)) as u64;
+    let counter = crate::progress::Counter::new("sampling the grid", "points", Some(slab_points * nslabs as u64));
     let run = |acc: &mut A, buf: &mut Vec<f64>, s: usize| -> Result<()> {
         let mut oidx = vec![0; outer.len()];
         multi_index(s, &outer_sizes, &mut oidx);
         buf.resize(slab_len, 0.0);
         sample_block(model, grid, base, local, &outer, &oidx, &group.entries, buf, inner_parallel)?;
-        f(acc, &oidx, buf)
+        f(acc, &oidx, buf)?;
+        counter.add(slab_points);
+        Ok(())
     };
-    if inner_parallel {
+    let out = if inner_parallel {
         let mut acc = init();
         let mut buf = Vec::new();
         for s in 0..nslabs {
@@ -408,7 +412,9 @@ where
             .map(|r: Result<(A, Vec<f64>)>| r.map(|(a, _)| a))
             .try_reduce_with(merge)
             .unwrap_or_else(|| Ok(init()))
-    }
+    };
+    counter.finish();
+    out
 }
 
 /// The HOSVD-based canonical form of `model` sampled on `grid`, without the full tensor

@@ -39,6 +39,7 @@ pub(crate) mod linalg;
 pub(crate) mod magnitude;
 pub mod model;
 pub mod names;
+pub mod progress;
 pub mod rng;
 pub mod sampling;
 pub(crate) mod tensor;

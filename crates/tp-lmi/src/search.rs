@@ -331,6 +331,16 @@ impl Log {
     fn exhausted(&self) -> bool {
         self.solves >= self.budget
     }
+    /// Records a step and reports the solves so far ([`tp_core::progress`]).
+    fn push(&mut self, step: SearchStep) {
+        self.steps.push(step);
+        tp_core::progress::report(&tp_core::progress::Progress {
+            stage: "decay-rate search",
+            done: self.solves as u64,
+            total: None,
+            unit: "solves",
+        });
+    }
 }
 
 /// The decay blocks of `sys` at `rate` plus the slack term `slack(c)` (c = 2 for vertices, 4
@@ -526,7 +536,7 @@ fn search_part(
     let base = base_scaling(policy, sys);
     let record = |log: &mut Log, p: &Probe, status: LmiStatus, rule: StepRule, t0: Instant| {
         log.solves += 1;
-        log.steps.push(SearchStep {
+        log.push(SearchStep {
             part,
             kind: StepKind::Margin,
             rule,
@@ -711,7 +721,7 @@ impl Finals<'_> {
             let core = final_core(self.sys, cs, DesignPart::Controller, alpha, p)?;
             log.solves += core.solves;
             let d = controller_design(self.sys, alpha, core);
-            log.steps.push(design_step(DesignPart::Controller, rule, alpha, d.status, d.solves, t0));
+            log.push(design_step(DesignPart::Controller, rule, alpha, d.status, d.solves, t0));
             out.0 = Some(d);
         }
         if let (Some((os, k)), Some(p)) = (self.observer, feasible.1) {
@@ -720,7 +730,7 @@ impl Finals<'_> {
             let core = final_core(self.dual, &observer_as_dual(os), DesignPart::Observer, rate, p)?;
             log.solves += core.solves;
             let d = observer_design(self.sys, rate, core);
-            log.steps.push(design_step(DesignPart::Observer, rule, rate, d.status, d.solves, t0));
+            log.push(design_step(DesignPart::Observer, rule, rate, d.status, d.solves, t0));
             out.1 = Some(d);
         }
         Ok(out)
@@ -885,7 +895,7 @@ fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) ->
             let t0 = Instant::now();
             let check = |probe: &Probe, status: LmiStatus, t0: Instant, log: &mut Log| {
                 log.solves += 1;
-                log.steps.push(SearchStep {
+                log.push(SearchStep {
                     part: DesignPart::Observer,
                     kind: StepKind::Margin,
                     rule: StepRule::Check,

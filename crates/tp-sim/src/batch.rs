@@ -93,10 +93,16 @@ pub fn simulate_batch(
     keep_trajectories: bool,
 ) -> Result<Vec<BatchRun>, SimError> {
     use rayon::prelude::*;
+    let counter = tp_core::progress::Counter::new("simulating", "runs", Some(x0s.len() as u64));
     let runs: Vec<Vec<BatchRun>> = x0s
         .par_iter()
-        .map(|x0| run_lockstep(LoopPlant::PointWise(plant), spec, std::slice::from_ref(x0), settings, keep_trajectories))
+        .map(|x0| {
+            let r = run_lockstep(LoopPlant::PointWise(plant), spec, std::slice::from_ref(x0), settings, keep_trajectories);
+            counter.add(1);
+            r
+        })
         .collect::<Result<_, _>>()?;
+    counter.finish();
     Ok(runs.into_iter().flatten().collect())
 }
 

@@ -8,7 +8,7 @@ Compensation in TP Model Form - Aeroelastic Wing as an Example System*.
 >>> tp.ranks
 [1]
 """
-from . import exceptions, executor, integral, interop, lmi, models, options, parameter_dependent, performance, plot, sim
+from . import exceptions, executor, integral, interop, lmi, models, options, parameter_dependent, performance, plot, progress, sim
 from ._tpkit import __version__
 from .core import (AccuracyReport, DecayBound, HullCandidate, HullChoice, HullDiagnostics, Model, StartSpread, TPModel,
                    TransformReport, hull, hull_weights, transform, transform_samples)
@@ -40,5 +40,5 @@ __all__ = [
     "integral_action", "with_integrators", "split_integral_gains",
     "simulate", "simulate_batch", "BatchResult", "stability_region", "StabilityRegion", "Observed", "simulate_wing", "wing_plant", "Plant", "ClosedLoopResponse", "SignalMetrics", "response_metrics", "signal_metrics", "wing_study", "wing_design", "conservatism_ladder",
     "to_control", "models", "lmi", "parameter_dependent", "performance", "integral", "sim", "interop", "options", "plot", "exceptions",
-    "executor",
+    "executor", "progress",
 ] + exceptions.__all__

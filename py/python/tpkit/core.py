@@ -424,7 +424,8 @@ def transform(
         name, its shape and the chunk's points): an interrupted transformation run again with the
         same settings reads them instead of evaluating again. Use one directory per model.
     progress : bool
-        Report the points evaluated (a tqdm bar when tqdm is installed, else a line on stderr).
+        Report the progress of the sampling (points evaluated, of how many when known): a tqdm bar
+        when tqdm is installed, else a line on stderr.
 
     Returns
     -------
@@ -481,33 +482,40 @@ def transform(
         else:
             shp = tuple(int(x) for x in shape)
     sampler = None
-    if executor is not None or cache is not None or progress:
+    if executor is not None or cache is not None:
         if isinstance(model, Model):
-            raise InvalidInputError("executor, cache and progress apply to Python callables; built-in models are evaluated natively")
+            raise InvalidInputError("executor and cache apply to Python callables; built-in models are evaluated natively")
         from .executor import ExecutorSampler, InlineExecutor, model_key
 
         sampler = ExecutorSampler(model, vectorized=vectorized, shape=tuple(int(x) for x in shp),
                                   executor=executor if executor is not None else InlineExecutor(),
                                   chunk=_count("chunk", chunk, 1), retries=_count("retries", retries, 0), cache=cache,
-                                  cache_key=model_key(model), progress=bool(progress))
+                                  cache_key=model_key(model), progress=False)
         model, vectorized = sampler, True
+    reporter = None
+    if progress:
+        from .progress import ProgressReporter
+
+        reporter = ProgressReporter()
     try:
         return _transform_native(model, dom, points, shp, nparams, vectorized, ranks, tol, mask, accuracy_points, seed,
-                                 max_samples, sampling, check_points)
+                                 max_samples, sampling, check_points, reporter)
     finally:
         if sampler is not None:
             sampler.close()
+        if reporter is not None:
+            reporter.close()
 
 
 def _transform_native(model, dom, points, shp, nparams, vectorized, ranks, tol, mask, accuracy_points, seed, max_samples,
-                      sampling, check_points) -> TPModel:
+                      sampling, check_points, reporter) -> TPModel:
     """The native transformation with the checked arguments of :func:`transform`."""
     return TPModel(_tpkit.transform(
         model, dom, points, shape=tuple(int(x) for x in shp), nparams=nparams, vectorized=vectorized,
         ranks=None if ranks is None else [_count("ranks", r, 1) for r in ranks], tol=tol, mask=mask,
         accuracy_points=_count("accuracy_points", accuracy_points, 0), seed=_count("seed", seed, 0),
         max_samples=None if max_samples is None else _count("max_samples", max_samples, 1),
-        sampling=sampling, check_points=_count("check_points", check_points, 0),
+        sampling=sampling, check_points=_count("check_points", check_points, 0), progress=reporter,
     ))
 
 

@@ -703,13 +703,34 @@ class DecayRateSearch:
         return self.outcome in usable and self.design.success
 
 
+def _decay_search_native(A, B, C, design, objective, initial_state_bound, observer_objective, observer_factor, pairs, relaxation,
+                         pole_region, observer_pole_region, tol, max_rate, method, scaling, reporter):
+    """The native search with the checked arguments of :func:`max_decay_rate`."""
+    return _tpkit.decay_search(A, B, C, design=str(design), objective=str(objective),
+                                initial_state_bound=_phi(objective, initial_state_bound),
+                                observer_objective=str(observer_objective), observer_factor=float(observer_factor),
+                                pairs=bool(pairs), relaxation=_relaxation(relaxation),
+                                pole_region=_region(pole_region), observer_pole_region=_region(observer_pole_region),
+                                tol=float(tol), max_rate=float(max_rate), method=str(method),
+                                scaling_on=bool(scaling), progress=reporter)
+
+
+def _reporter(progress: bool):
+    """A :class:`tpkit.progress.ProgressReporter` when ``progress``, else None."""
+    if not progress:
+        return None
+    from .progress import ProgressReporter
+
+    return ProgressReporter()
+
+
 def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objective: Objective = "feasibility",
                    initial_state_bound: float | None = None, observer_objective: ObserverObjective = "min_gain",
                    observer_factor: float = 3.0, pairs: bool = True, relaxation: Relaxation | None = None,
                    pole_region: PoleRegion | None = None, observer_pole_region: PoleRegion | None = None,
                    tol: float = 1e-3,
                    max_rate: float = 1e3, method: SearchMethod = "margin", scaling: bool = True,
-                   model=None) -> DecayRateSearch:
+                   model=None, progress: bool = False) -> DecayRateSearch:
     """The largest decay rate of a design on vertex systems, and the verified design at it.
 
     Parameters
@@ -748,6 +769,9 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
         Apply the exact power-of-two state scaling before the LMIs (default).
     model : TPModel, optional
         Bind the design to the model the vertices came from.
+    progress : bool
+        Report the solves as they are made (a tqdm bar when tqdm is installed, else a line on
+        stderr).
 
     Returns
     -------
@@ -768,13 +792,14 @@ def max_decay_rate(A, B, C=None, *, design: DesignKind = "state_feedback", objec
     """
     A, B = _stack("A", A), _stack("B", B)
     C = _output_stack(C, A.shape[0], A.shape[1])
-    rep, ctrl, obs = _tpkit.decay_search(A, B, C, design=str(design), objective=str(objective),
-                                         initial_state_bound=_phi(objective, initial_state_bound),
-                                         observer_objective=str(observer_objective), observer_factor=float(observer_factor),
-                                         pairs=bool(pairs), relaxation=_relaxation(relaxation),
-                                         pole_region=_region(pole_region), observer_pole_region=_region(observer_pole_region),
-                                         tol=float(tol), max_rate=float(max_rate), method=str(method),
-                                         scaling_on=bool(scaling))
+    reporter = _reporter(progress)
+    try:
+        found = _decay_search_native(A, B, C, design, objective, initial_state_bound, observer_objective, observer_factor, pairs,
+                                     relaxation, pole_region, observer_pole_region, tol, max_rate, method, scaling, reporter)
+    finally:
+        if reporter is not None:
+            reporter.close()
+    rep, ctrl, obs = found
     halves = [p for p in (ctrl, obs) if p is not None]
     failing = next((p for p in halves if not LmiStatus(p.status).is_feasible), None)
     status = (failing or (halves[0] if halves else None))

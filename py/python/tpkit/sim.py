@@ -318,7 +318,8 @@ class BatchResult:
         return np.array([s is SimStatus.COMPLETED for s in self.status])
 
 
-def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False, **options) -> BatchResult:
+def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False, progress: bool = False,
+                   **options) -> BatchResult:
     """:func:`simulate` from many initial states (a built-in plant's runs in parallel).
 
     The GIL is released; with a Python plant the runs advance in lock step on one thread (they
@@ -335,6 +336,9 @@ def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False
         One initial state per row.
     keep_trajectories : bool
         Keep every run's :class:`ClosedLoopResponse` (memory: k trajectories).
+    progress : bool
+        Report the runs finished (a tqdm bar when tqdm is installed, else a line on stderr);
+        for a built-in plant's parallel runs.
     **options
         Every keyword option of :func:`simulate` (``t_final``, ``dt``, ``scheduling``, ...).
 
@@ -358,7 +362,16 @@ def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False
     if unknown:
         raise TypeError(f"simulate_batch got unexpected options {sorted(unknown)}")
     args = _loop_args(plant, model, design, **{**defaults, **options})
-    runs = _tpkit.simulate_batch(model._native, [list(map(float, r)) for r in X], bool(keep_trajectories), args)
+    reporter = None
+    if progress:
+        from .progress import ProgressReporter
+
+        reporter = ProgressReporter()
+    try:
+        runs = _tpkit.simulate_batch(model._native, [list(map(float, r)) for r in X], bool(keep_trajectories), args, reporter)
+    finally:
+        if reporter is not None:
+            reporter.close()
     return BatchResult(
         x0=X, status=[SimStatus(r[0]) for r in runs], stopped_at=[r[1] for r in runs],
         final_states=np.array([r[2] for r in runs]), peak_states=np.array([r[3] for r in runs]),

@@ -14,7 +14,7 @@
 //! QR of [Tᵀ; Yᵀ] (a TSQR step), so its cost per block is O(c·k²) plus O(M·c·k) for the projection.
 
 use crate::error::Result;
-use crate::linalg::{mul, mul_add, thin_svd};
+use crate::linalg::{mul, mul_add, sum_squares, thin_svd};
 use faer::{Mat, MatRef};
 
 #[derive(Clone, Debug)]
@@ -25,42 +25,69 @@ pub(crate) struct ThinFactor {
     drop: f64,
     /// Sum of ‖E‖² of dropped residuals.
     pub dropped_sq: f64,
+    /// The residual's buffer, kept between pushes (no allocation per block).
+    work: Mat<f64>,
 }
 
 impl ThinFactor {
     pub fn new(m: usize, drop: f64) -> Self {
-        ThinFactor { m, q: Mat::zeros(m, 0), t: Mat::zeros(0, 0), drop, dropped_sq: 0.0 }
+        ThinFactor { m, q: Mat::zeros(m, 0), t: Mat::zeros(0, 0), drop, dropped_sq: 0.0, work: Mat::zeros(0, 0) }
     }
 
     /// Adds the columns of `c` (M × any).
     pub fn push(&mut self, c: MatRef<'_, f64>) -> Result<()> {
         debug_assert_eq!(c.nrows(), self.m);
-        let ncols = c.ncols();
-        if ncols == 0 {
+        if c.ncols() == 0 {
             return Ok(());
         }
-        let norm_c = c.norm_l2();
+        let mut e = std::mem::replace(&mut self.work, Mat::zeros(0, 0));
+        if e.nrows() != self.m || e.ncols() != c.ncols() {
+            e = Mat::zeros(self.m, c.ncols());
+        }
+        e.copy_from(c);
+        let r = self.push_owned(&mut e);
+        self.work = e;
+        r
+    }
+
+    /// [`ThinFactor::push`] of the columns of `c`, using `c` itself as the residual's buffer
+    /// (its contents are destroyed): no copy of the block.
+    pub fn push_in_place(&mut self, c: &mut Mat<f64>) -> Result<()> {
+        debug_assert_eq!(c.nrows(), self.m);
+        if c.ncols() == 0 {
+            return Ok(());
+        }
+        self.push_owned(c)
+    }
+
+    /// The push with E = the block, overwritten by the residual.
+    fn push_owned(&mut self, e: &mut Mat<f64>) -> Result<()> {
+        let ncols = e.ncols();
+        let norm_c = sum_squares(e.as_ref()).sqrt();
         if norm_c == 0.0 {
             return Ok(());
         }
         let k = self.q.ncols();
         // Y = Qᵀ C, E = C − Q Y, twice.
         let mut y = Mat::zeros(k, ncols);
-        let mut e = c.to_owned();
         let thresh = self.drop * norm_c;
+        // ‖E‖², computed once per state of E (it is read by the drop test and the bookkeeping).
+        let mut e_sq = None;
         if k > 0 {
             for pass in 0..2 {
                 let dy = mul(self.q.transpose(), e.as_ref());
                 mul_add(e.as_mut(), self.q.as_ref(), dy.as_ref(), -1.0);
                 y += &dy;
+                let sq = sum_squares(e.as_ref());
+                e_sq = Some(sq);
                 // A residual already below the drop threshold is dropped: the second pass would
                 // only refine Y by less than that residual, and no direction is added.
-                if pass == 0 && e.norm_l2() <= thresh {
+                if pass == 0 && sq.sqrt() <= thresh {
                     break;
                 }
             }
         }
-        let norm_e = e.norm_l2();
+        let norm_e = e_sq.unwrap_or_else(|| sum_squares(e.as_ref())).sqrt();
         let mut new_dirs = Mat::<f64>::zeros(self.m, 0);
         if norm_e > thresh && k < self.m {
             let svd = thin_svd(e.as_ref(), "SVD of a streaming residual")?;
@@ -76,6 +103,7 @@ impl ThinFactor {
                 let p = p.qr().compute_thin_Q();
                 let z = mul(p.transpose(), e.as_ref());
                 mul_add(e.as_mut(), p.as_ref(), z.as_ref(), -1.0);
+                e_sq = None;
                 let mut y2 = Mat::zeros(k + keep, ncols);
                 y2.as_mut().subrows_mut(0, k).copy_from(&y);
                 y2.as_mut().subrows_mut(k, keep).copy_from(&z);
@@ -83,7 +111,10 @@ impl ThinFactor {
                 new_dirs = p;
             }
         }
-        self.dropped_sq += e.squared_norm_l2();
+        self.dropped_sq += match e_sq {
+            Some(sq) => sq,
+            None => sum_squares(e.as_ref()),
+        };
         let kk = k + new_dirs.ncols();
         if new_dirs.ncols() > 0 {
             let mut q2 = Mat::zeros(self.m, kk);

@@ -754,34 +754,45 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
         let mut shape: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
         shape.push(g);
         let scale = self.out_weight(group).sqrt();
-        let init = || (local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>(), 0.0f64, vec![0.0; wlen]);
-        let (accs, ssq, w) = for_each_slab(
+        // Per thread: the factors, the sum of squares, the fused core's accumulator and the
+        // unfoldings' buffers (reused slab after slab).
+        type Acc = (Vec<ThinFactor>, f64, Vec<f64>, Vec<Mat<f64>>);
+        let init = || -> Acc {
+            let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>();
+            (factors, 0.0f64, vec![0.0; wlen], vec![Mat::zeros(0, 0); local.len()])
+        };
+        let (accs, ssq, w, _) = for_each_slab(
             self.model,
             self.grid,
             &self.base,
             group,
             local,
             init,
-            |(accs, ssq, w): &mut (Vec<ThinFactor>, f64, Vec<f64>), oidx, data| {
+            |(accs, ssq, w, unfolded): &mut Acc, oidx, data| {
                 if count_sq {
-                    *ssq += data.iter().map(|x| x * x).sum::<f64>();
+                    *ssq += crate::linalg::sum_squares_slice(data);
                 }
                 for (pos, acc) in accs.iter_mut().enumerate() {
-                    let mut f = unfold(data, &shape, pos);
-                    f *= faer::Scale(scale);
-                    acc.push(f.as_ref())?;
+                    // The unfolding is copied once, into this thread's buffer, which the factor
+                    // then overwrites with the residual.
+                    let f = &mut unfolded[pos];
+                    crate::tensor::unfold_into(data, &shape, pos, f);
+                    if scale != 1.0 {
+                        *f *= faer::Scale(scale);
+                    }
+                    acc.push_in_place(f)?;
                 }
                 if last_fused {
                     project_on_early(w, data, outer, &orank, oidx, early);
                 }
                 Ok(())
             },
-            |(mut a, sa, mut wa), (b, sb, wb)| {
+            |(mut a, sa, mut wa, buf), (b, sb, wb, _)| {
                 for (x, y) in a.iter_mut().zip(b) {
                     x.merge(y)?;
                 }
                 wa.iter_mut().zip(wb).for_each(|(x, y)| *x += y);
-                Ok((a, sa + sb, wa))
+                Ok((a, sa + sb, wa, buf))
             },
         )?;
         for (&k, acc) in local.iter().zip(accs) {

@@ -60,3 +60,57 @@ pub(crate) fn pinv(a: MatRef<'_, f64>, rtol: f64) -> Result<(Mat<f64>, usize)> {
 pub(crate) fn rowmajor(data: &[f64], r: usize, c: usize) -> MatRef<'_, f64> {
     MatRef::from_row_major_slice(data, r, c)
 }
+
+/// Σ xᵢ² of a slice, with independent partial sums (so that it vectorises). No scaling against
+/// overflow: the transformation's samples are at unit scale ([`crate::magnitude::SAFE_EXPONENT`]).
+pub(crate) fn sum_squares_slice(v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f64 = chunks.remainder().iter().map(|x| x * x).sum();
+    for c in chunks {
+        for i in 0..8 {
+            acc[i] += c[i] * c[i];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
+/// Σ aᵢⱼ² of a matrix (‖A‖²_F), column by column (see [`sum_squares_slice`]).
+pub(crate) fn sum_squares(a: MatRef<'_, f64>) -> f64 {
+    if a.col_stride() == 1 && a.row_stride() != 1 {
+        // Row-major: row by row.
+        return (0..a.nrows()).map(|i| a.row(i).try_as_row_major().map_or(0.0, |r| sum_squares_slice(r.as_slice()))).sum();
+    }
+    (0..a.ncols())
+        .map(|j| {
+            let col = a.col(j);
+            match col.try_as_col_major() {
+                Some(c) => sum_squares_slice(c.as_slice()),
+                None => (0..col.nrows()).map(|i| col[i] * col[i]).sum(),
+            }
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod sum_squares_tests {
+    use super::*;
+
+    #[test]
+    fn sum_squares_equals_the_plain_sum_in_every_layout() {
+        let data: Vec<f64> = (0..7 * 13).map(|i| ((i as f64) * 0.37).sin() * 10f64.powi(i % 5 - 2)).collect();
+        let plain: f64 = data.iter().map(|x| x * x).sum();
+        let close = |a: f64| (a - plain).abs() <= 1e-14 * plain;
+        assert!(close(sum_squares_slice(&data)));
+        assert!(close(sum_squares(rowmajor(&data, 7, 13))));
+        assert!(close(sum_squares(MatRef::from_column_major_slice(&data, 7, 13))));
+        let m = Mat::from_fn(7, 13, |i, j| data[i * 13 + j]);
+        assert!(close(sum_squares(m.as_ref())));
+        // A strided view (every other column) and an empty one.
+        let half: f64 = (0..7).flat_map(|i| (0..13).step_by(2).map(move |j| (i, j))).map(|(i, j)| data[i * 13 + j].powi(2)).sum();
+        let strided = m.as_ref().subcols(0, 13);
+        let every_other = Mat::from_fn(7, 7, |i, j| strided[(i, 2 * j)]);
+        assert!((sum_squares(every_other.as_ref()) - half).abs() <= 1e-14 * half);
+        assert_eq!(sum_squares(Mat::<f64>::zeros(0, 3).as_ref()), 0.0);
+    }
+}

@@ -44,7 +44,17 @@ pub(crate) fn exponent(x: f64) -> i32 {
 
 /// Largest magnitude of the finite values of `v` (0 when there is none).
 pub(crate) fn max_abs(v: &[f64]) -> f64 {
-    v.iter().filter(|x| x.is_finite()).fold(0.0f64, |a, x| a.max(x.abs()))
+    // Independent partial maxima (so that it vectorises); non-finite values count as 0.
+    let mut acc = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let tail = chunks.remainder().iter().filter(|x| x.is_finite()).fold(0.0f64, |a, x| a.max(x.abs()));
+    for c in chunks {
+        for i in 0..8 {
+            let x = c[i].abs();
+            acc[i] = if x < f64::INFINITY && x > acc[i] { x } else { acc[i] };
+        }
+    }
+    acc.iter().fold(tail, |a, &x| a.max(x))
 }
 
 /// Scaled data whose largest magnitude lies in [2⁻ˢᴬᶠᴱ, 2ˢᴬᶠᴱ] can be squared and summed over
@@ -264,5 +274,23 @@ mod tests {
         // Other errors pass through at once.
         let r: Result<((), i32)> = at_unit_scale(0, |_| Err(crate::CoreError::InvalidSetting { name: "x", reason: "y".into() }));
         assert!(matches!(r, Err(crate::CoreError::InvalidSetting { .. })));
+    }
+}
+
+#[cfg(test)]
+mod max_abs_tests {
+    use super::max_abs;
+
+    #[test]
+    fn max_abs_skips_non_finite_values_at_every_position() {
+        let mut v: Vec<f64> = (0..37).map(|i| ((i as f64) * 1.3).cos() * (i as f64 + 1.0)).collect();
+        let plain = |v: &[f64]| v.iter().filter(|x| x.is_finite()).fold(0.0f64, |a, x| a.max(x.abs()));
+        assert_eq!(max_abs(&v), plain(&v));
+        for (i, bad) in [(3, f64::NAN), (17, f64::INFINITY), (36, f64::NEG_INFINITY)] {
+            v[i] = bad;
+            assert_eq!(max_abs(&v), plain(&v), "with {bad} at {i}");
+        }
+        assert_eq!(max_abs(&[]), 0.0);
+        assert_eq!(max_abs(&[f64::NAN; 9]), 0.0);
     }
 }

@@ -35,6 +35,24 @@ pub(crate) fn mode_product(data: &[f64], shape: &[usize], pos: usize, mat: MatRe
     out
 }
 
+/// [`unfold`] into `out` (reallocated only when its shape differs).
+pub(crate) fn unfold_into(data: &[f64], shape: &[usize], pos: usize, out: &mut Mat<f64>) {
+    let s = shape[pos];
+    let a: usize = shape[..pos].iter().product();
+    let b: usize = shape[pos + 1..].iter().product();
+    if out.nrows() != s || out.ncols() != a * b {
+        *out = Mat::zeros(s, a * b);
+    }
+    for ia in 0..a {
+        for i in 0..s {
+            let src = &data[(ia * s + i) * b..(ia * s + i + 1) * b];
+            for (ib, &v) in src.iter().enumerate() {
+                out[(i, ia * b + ib)] = v;
+            }
+        }
+    }
+}
+
 /// The mode-`pos` unfolding: shape[pos] rows; columns run over (indices before pos) × (indices
 /// after pos), the latter fastest. Any column order gives the same singular structure.
 pub(crate) fn unfold(data: &[f64], shape: &[usize], pos: usize) -> Mat<f64> {

@@ -137,7 +137,6 @@ pub(crate) fn sample_block<M: QlpvModel + ?Sized>(
     out: &mut [f64],
     parallel: bool,
 ) -> Result<()> {
-    let n = grid.dim();
     let (_, cols) = model.shape();
     let e_all = model.shape().0 * cols;
     let g = entries.len();
@@ -148,24 +147,79 @@ pub(crate) fn sample_block<M: QlpvModel + ?Sized>(
     for (&k, &i) in outer.iter().zip(outer_idx) {
         p0[k] = grid.axis(k).points()[i];
     }
+    // Every entry in order (the black-box stream): the model writes straight into `out`.
+    let all_entries = g == e_all && entries.iter().enumerate().all(|(i, &e)| i == e);
+    thread_local! {
+        /// Points and values of a chunk, reused by every chunk a thread samples.
+        static BUFFERS: std::cell::RefCell<(Vec<f64>, Vec<f64>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    }
     let work = |(chunk_id, dst): (usize, &mut [f64])| -> Result<()> {
         crate::interrupt::check()?;
-        let start = chunk_id * CHUNK;
-        let cnt = dst.len() / g;
-        let mut pts = vec![0.0; cnt * n];
-        let mut vals = vec![0.0; cnt * e_all];
-        let mut idx = vec![0usize; local.len()];
-        for j in 0..cnt {
-            multi_index(start + j, &local_sizes, &mut idx);
-            let p = &mut pts[j * n..(j + 1) * n];
-            p.copy_from_slice(&p0);
-            for (&k, &i) in local.iter().zip(&idx) {
-                p[k] = grid.axis(k).points()[i];
-            }
+        BUFFERS.with(|cell| {
+            let (pts, vals) = &mut *cell.borrow_mut();
+            fill_chunk(model, grid, &p0, local, &local_sizes, chunk_id * CHUNK, dst, entries, all_entries, pts, vals)
+        })
+    };
+    if parallel && npts > CHUNK {
+        out.par_chunks_mut(CHUNK * g).enumerate().try_for_each(work)
+    } else {
+        out.chunks_mut(CHUNK * g).enumerate().try_for_each(work)
+    }
+}
+
+/// One chunk of [`sample_block`]: the points from local index `start` on, evaluated into `dst`
+/// (through `vals` when only some entries are kept), every value checked to be finite.
+#[allow(clippy::too_many_arguments)]
+fn fill_chunk<M: QlpvModel + ?Sized>(
+    model: &M,
+    grid: &Grid,
+    p0: &[f64],
+    local: &[usize],
+    local_sizes: &[usize],
+    start: usize,
+    dst: &mut [f64],
+    entries: &[usize],
+    all_entries: bool,
+    pts: &mut Vec<f64>,
+    vals: &mut Vec<f64>,
+) -> Result<()> {
+    let n = p0.len();
+    let (_, cols) = model.shape();
+    let e_all = model.shape().0 * cols;
+    let g = entries.len();
+    let cnt = dst.len() / g;
+    pts.resize(cnt * n, 0.0);
+    let mut idx = vec![0usize; local.len()];
+    for j in 0..cnt {
+        multi_index(start + j, local_sizes, &mut idx);
+        let p = &mut pts[j * n..(j + 1) * n];
+        for (d, s) in p.iter_mut().zip(p0) {
+            *d = *s;
         }
-        if let Err(source) = model.eval_batch(&pts, &mut vals) {
-            return Err(batch_failure(model, &pts, n, source));
+        for (&k, &i) in local.iter().zip(&idx) {
+            p[k] = grid.axis(k).points()[i];
         }
+    }
+    if all_entries {
+        if let Err(source) = model.eval_batch(pts, dst) {
+            return Err(batch_failure(model, pts, n, source));
+        }
+        if let Some(i) = dst.iter().position(|v| !v.is_finite()) {
+            let (j, ei) = (i / e_all, i % e_all);
+            return Err(CoreError::NonFiniteSample {
+                point: pts[j * n..(j + 1) * n].to_vec(),
+                row: ei / cols,
+                col: ei % cols,
+                value: dst[i],
+            });
+        }
+        return Ok(());
+    }
+    vals.resize(cnt * e_all, 0.0);
+    if let Err(source) = model.eval_batch(pts, vals) {
+        return Err(batch_failure(model, pts, n, source));
+    }
+    {
         for j in 0..cnt {
             for (gi, &ei) in entries.iter().enumerate() {
                 let v = vals[j * e_all + ei];
@@ -180,11 +234,6 @@ pub(crate) fn sample_block<M: QlpvModel + ?Sized>(
                 dst[j * g + gi] = v;
             }
         }
-        Ok(())
-    };
-    if parallel && npts > CHUNK {
-        out.par_chunks_mut(CHUNK * g).enumerate().try_for_each(work)
-    } else {
-        out.chunks_mut(CHUNK * g).enumerate().try_for_each(work)
     }
+    Ok(())
 }

@@ -1,41 +1,11 @@
 //! The cross approximation against the full-array HOSVD (exactly low ranks), on a model whose
 //! ranks are only approximately low, and its inputs and failures.
 
+mod common;
+
+use common::{assert_same, three_param_model};
 use std::sync::atomic::{AtomicU64, Ordering};
 use tp_core::*;
-
-fn rel_err(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
-}
-
-/// Ranks, kept singular values (relative), weights (same sign convention) and core agree.
-fn assert_same(a: &Hosvd, b: &Hosvd, tol: f64) {
-    assert_eq!(a.ranks(), b.ranks());
-    for n in 0..a.ranks().len() {
-        for i in 0..a.ranks()[n] {
-            let (x, y) = (a.singular_values()[n][i], b.singular_values()[n][i]);
-            assert!(rel_err(x, y) < tol, "mode {n} σ{i}: {x} vs {y}");
-        }
-        let (ua, ub) = (a.u(n), b.u(n));
-        for j in 0..ua.ncols() {
-            for i in 0..ua.nrows() {
-                assert!((ua[(i, j)] - ub[(i, j)]).abs() < 1e-8, "mode {n} U[{i},{j}]: {} vs {}", ua[(i, j)], ub[(i, j)]);
-            }
-        }
-    }
-    let scale = b.core().iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (x, y) in a.core().iter().zip(b.core()) {
-        assert!((x - y).abs() <= 1e-8 * scale, "core {x} vs {y}");
-    }
-}
-
-/// The 3 × 2 model of the transform suite: entries on one, two and all three parameters.
-fn three_param_model() -> FnModel<'static> {
-    FnModel::new(3, 3, 2, |p, s| {
-        let (x, y, z) = (p[0], p[1], p[2]);
-        s.copy_from_slice(&[1.0, x * x, (y).exp() * x, z.sin(), 2.0 - x * y * z, 0.5 * (z * z + y)]);
-    })
-}
 
 fn cross(seed: u64) -> Sampling {
     Sampling::Cross(CrossSettings { seed, ..Default::default() })
@@ -51,7 +21,7 @@ fn exactly_low_ranks_give_the_full_array_hosvd() {
     for (model, grid) in cases {
         let full = hosvd_full(&sampling::sample(model, &grid, 1 << 30).unwrap(), &HosvdSettings::default()).unwrap();
         let (h, rep) = hosvd_cross(model, &grid, &HosvdSettings::default(), &CrossSettings::default()).unwrap();
-        assert_same(&h, &full, 1e-10);
+        assert_same(&h, &full, 1e-10, 1e-8);
         assert_eq!(h.mask_used(), MaskUsed::Cross);
         assert!(rep.converged, "{rep:?}");
         assert!((rep.evaluations as f64) < rep.grid_points, "{} of {}", rep.evaluations, rep.grid_points);

@@ -1,40 +1,9 @@
 //! HOSVD paths against each other and against known answers.
 
+mod common;
+
+use common::{assert_same, rel_err, three_param_model};
 use tp_core::*;
-
-fn rel_err(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
-}
-
-/// Compares two canonical forms: ranks, kept singular values (relative), weights (same sign
-/// convention, so equal entrywise) and the core.
-fn assert_same(a: &Hosvd, b: &Hosvd, tol: f64) {
-    assert_eq!(a.ranks(), b.ranks());
-    for n in 0..a.ranks().len() {
-        for i in 0..a.ranks()[n] {
-            let (x, y) = (a.singular_values()[n][i], b.singular_values()[n][i]);
-            assert!(rel_err(x, y) < tol, "mode {n} σ{i}: {x} vs {y}");
-        }
-        let (ua, ub) = (a.u(n), b.u(n));
-        for j in 0..ua.ncols() {
-            for i in 0..ua.nrows() {
-                assert!((ua[(i, j)] - ub[(i, j)]).abs() < 1e-7, "mode {n} U[{i},{j}]");
-            }
-        }
-    }
-    let scale = a.core().iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (x, y) in a.core().iter().zip(b.core()) {
-        assert!((x - y).abs() <= 1e-8 * scale, "core {x} vs {y}");
-    }
-}
-
-fn three_param_model() -> FnModel<'static> {
-    // 3 × 2 matrix with mixed dependencies: some on one parameter, some on two, one on all three.
-    FnModel::new(3, 3, 2, |p, s| {
-        let (x, y, z) = (p[0], p[1], p[2]);
-        s.copy_from_slice(&[1.0, x * x, (y).exp() * x, z.sin(), 2.0 - x * y * z, 0.5 * (z * z + y)]);
-    })
-}
 
 fn all_paths(model: &dyn QlpvModel, grid: &Grid) -> (Hosvd, Hosvd, Hosvd, Hosvd) {
     let full = hosvd_full(&sample(model, grid, 1 << 30).unwrap(), &HosvdSettings::default()).unwrap();
@@ -52,9 +21,9 @@ fn streaming_and_masked_equal_full_array_hosvd() {
     let (full, det, stream, one) = all_paths(&m, &grid);
     assert_eq!(det.mask_used(), MaskUsed::Detected);
     assert!(det.groups() > 1);
-    assert_same(&det, &full, 1e-9);
-    assert_same(&stream, &full, 1e-9);
-    assert_same(&one, &full, 1e-9);
+    assert_same(&det, &full, 1e-9, 1e-7);
+    assert_same(&stream, &full, 1e-9, 1e-7);
+    assert_same(&one, &full, 1e-9, 1e-7);
 }
 
 #[test]

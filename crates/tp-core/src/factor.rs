@@ -15,7 +15,8 @@
 
 use crate::error::Result;
 use crate::linalg::{mul, mul_add, sum_squares, thin_svd};
-use faer::{Mat, MatRef};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Mat, MatMut, MatRef};
 
 #[derive(Clone, Debug)]
 pub(crate) struct ThinFactor {
@@ -45,27 +46,28 @@ impl ThinFactor {
             e = Mat::zeros(self.m, c.ncols());
         }
         e.copy_from(c);
-        let r = self.push_owned(&mut e);
+        let r = self.push_owned(e.as_mut());
         self.work = e;
-        r
+        r.map(drop)
     }
 
-    /// [`ThinFactor::push`] of the columns of `c`, using `c` itself as the residual's buffer
-    /// (its contents are destroyed): no copy of the block.
-    pub fn push_in_place(&mut self, c: &mut Mat<f64>) -> Result<()> {
-        debug_assert_eq!(c.nrows(), self.m);
-        if c.ncols() == 0 {
-            return Ok(());
+    /// [`ThinFactor::push`] of a row-major M × (len/M) block held in `rows`, which becomes the
+    /// residual's buffer (its contents are destroyed; no copy of the block); returns ‖C‖²_F.
+    pub fn push_rows(&mut self, rows: &mut [f64]) -> Result<f64> {
+        let cols = rows.len() / self.m;
+        if cols == 0 {
+            return Ok(0.0);
         }
-        self.push_owned(c)
+        self.push_owned(MatMut::from_row_major_slice_mut(rows, self.m, cols))
     }
 
     /// The push with E = the block, overwritten by the residual.
-    fn push_owned(&mut self, e: &mut Mat<f64>) -> Result<()> {
+    fn push_owned(&mut self, mut e: MatMut<'_, f64>) -> Result<f64> {
         let ncols = e.ncols();
-        let norm_c = sum_squares(e.as_ref()).sqrt();
+        let c_sq = sum_squares(e.rb());
+        let norm_c = c_sq.sqrt();
         if norm_c == 0.0 {
-            return Ok(());
+            return Ok(0.0);
         }
         let k = self.q.ncols();
         // Y = Qᵀ C, E = C − Q Y, twice.
@@ -75,10 +77,10 @@ impl ThinFactor {
         let mut e_sq = None;
         if k > 0 {
             for pass in 0..2 {
-                let dy = mul(self.q.transpose(), e.as_ref());
-                mul_add(e.as_mut(), self.q.as_ref(), dy.as_ref(), -1.0);
+                let dy = mul(self.q.transpose(), e.rb());
+                mul_add(e.rb_mut(), self.q.as_ref(), dy.as_ref(), -1.0);
                 y += &dy;
-                let sq = sum_squares(e.as_ref());
+                let sq = sum_squares(e.rb());
                 e_sq = Some(sq);
                 // A residual already below the drop threshold is dropped: the second pass would
                 // only refine Y by less than that residual, and no direction is added.
@@ -87,10 +89,10 @@ impl ThinFactor {
                 }
             }
         }
-        let norm_e = e_sq.unwrap_or_else(|| sum_squares(e.as_ref())).sqrt();
+        let norm_e = e_sq.unwrap_or_else(|| sum_squares(e.rb())).sqrt();
         let mut new_dirs = Mat::<f64>::zeros(self.m, 0);
         if norm_e > thresh && k < self.m {
-            let svd = thin_svd(e.as_ref(), "SVD of a streaming residual")?;
+            let svd = thin_svd(e.rb(), "SVD of a streaming residual")?;
             let s = svd.S().column_vector();
             let keep = (0..s.nrows()).filter(|&i| s[i] > thresh).count().min(self.m - k);
             if keep > 0 {
@@ -101,8 +103,8 @@ impl ThinFactor {
                     mul_add(p.as_mut(), self.q.as_ref(), d.as_ref(), -1.0);
                 }
                 let p = p.qr().compute_thin_Q();
-                let z = mul(p.transpose(), e.as_ref());
-                mul_add(e.as_mut(), p.as_ref(), z.as_ref(), -1.0);
+                let z = mul(p.transpose(), e.rb());
+                mul_add(e.rb_mut(), p.as_ref(), z.as_ref(), -1.0);
                 e_sq = None;
                 let mut y2 = Mat::zeros(k + keep, ncols);
                 y2.as_mut().subrows_mut(0, k).copy_from(&y);
@@ -113,7 +115,7 @@ impl ThinFactor {
         }
         self.dropped_sq += match e_sq {
             Some(sq) => sq,
-            None => sum_squares(e.as_ref()),
+            None => sum_squares(e.rb()),
         };
         let kk = k + new_dirs.ncols();
         if new_dirs.ncols() > 0 {
@@ -132,7 +134,7 @@ impl ThinFactor {
         let mut t = Mat::zeros(kk, kk);
         t.as_mut().subcols_mut(0, r.nrows()).copy_from(r.transpose());
         self.t = t;
-        Ok(())
+        Ok(c_sq)
     }
 
     /// Adds another factor's column space (used to reduce per-thread factors).

@@ -756,10 +756,10 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
         let scale = self.out_weight(group).sqrt();
         // Per thread: the factors, the sum of squares, the fused core's accumulator and the
         // unfoldings' buffers (reused slab after slab).
-        type Acc = (Vec<ThinFactor>, f64, Vec<f64>, Vec<Mat<f64>>);
+        type Acc = (Vec<ThinFactor>, f64, Vec<f64>, Vec<Vec<f64>>);
         let init = || -> Acc {
             let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>();
-            (factors, 0.0f64, vec![0.0; wlen], vec![Mat::zeros(0, 0); local.len()])
+            (factors, 0.0f64, vec![0.0; wlen], vec![Vec::new(); local.len()])
         };
         let (accs, ssq, w, _) = for_each_slab(
             self.model,
@@ -769,18 +769,19 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
             local,
             init,
             |(accs, ssq, w, unfolded): &mut Acc, oidx, data| {
-                if count_sq {
-                    *ssq += crate::linalg::sum_squares_slice(data);
-                }
                 for (pos, acc) in accs.iter_mut().enumerate() {
-                    // The unfolding is copied once, into this thread's buffer, which the factor
-                    // then overwrites with the residual.
+                    // The unfolding is copied once, row-major, into this thread's buffer, which
+                    // the factor then overwrites with the residual.
                     let f = &mut unfolded[pos];
-                    crate::tensor::unfold_into(data, &shape, pos, f);
+                    crate::tensor::unfold_rows_into(data, &shape, pos, f);
                     if scale != 1.0 {
-                        *f *= faer::Scale(scale);
+                        f.iter_mut().for_each(|x| *x *= scale);
                     }
-                    acc.push_in_place(f)?;
+                    let block_sq = acc.push_rows(f)?;
+                    // The slab's sum of squares is the first unfolding's (same entries).
+                    if count_sq && pos == 0 {
+                        *ssq += if scale == 1.0 { block_sq } else { crate::linalg::sum_squares_slice(data) };
+                    }
                 }
                 if last_fused {
                     project_on_early(w, data, outer, &orank, oidx, early);

@@ -35,20 +35,20 @@ pub(crate) fn mode_product(data: &[f64], shape: &[usize], pos: usize, mat: MatRe
     out
 }
 
-/// [`unfold`] into `out` (reallocated only when its shape differs).
-pub(crate) fn unfold_into(data: &[f64], shape: &[usize], pos: usize, out: &mut Mat<f64>) {
+/// The mode-`pos` unfolding (see [`unfold`]) into `out` as a row-major shape[pos] × (rest) block (resized to fit): row i holds
+/// the unfolding's row i, copied in runs of the trailing axes' length.
+pub(crate) fn unfold_rows_into(data: &[f64], shape: &[usize], pos: usize, out: &mut Vec<f64>) {
     let s = shape[pos];
     let a: usize = shape[..pos].iter().product();
     let b: usize = shape[pos + 1..].iter().product();
-    if out.nrows() != s || out.ncols() != a * b {
-        *out = Mat::zeros(s, a * b);
+    out.resize(data.len(), 0.0);
+    if a == 1 {
+        out.copy_from_slice(data);
+        return;
     }
     for ia in 0..a {
         for i in 0..s {
-            let src = &data[(ia * s + i) * b..(ia * s + i + 1) * b];
-            for (ib, &v) in src.iter().enumerate() {
-                out[(i, ia * b + ib)] = v;
-            }
+            out[i * a * b + ia * b..i * a * b + (ia + 1) * b].copy_from_slice(&data[(ia * s + i) * b..(ia * s + i + 1) * b]);
         }
     }
 }

@@ -46,28 +46,29 @@ impl ThinFactor {
             e = Mat::zeros(self.m, c.ncols());
         }
         e.copy_from(c);
-        let r = self.push_owned(e.as_mut());
+        let r = self.push_owned(e.as_mut(), None);
         self.work = e;
-        r.map(drop)
+        r
     }
 
     /// [`ThinFactor::push`] of a row-major M × (len/M) block held in `rows`, which becomes the
-    /// residual's buffer (its contents are destroyed; no copy of the block); returns ‖C‖²_F.
-    pub fn push_rows(&mut self, rows: &mut [f64]) -> Result<f64> {
+    /// residual's buffer (its contents are destroyed; no copy of the block).
+    /// `c_sq` is ‖C‖²_F, known to the caller.
+    pub fn push_rows(&mut self, rows: &mut [f64], c_sq: f64) -> Result<()> {
         let cols = rows.len() / self.m;
         if cols == 0 {
-            return Ok(0.0);
+            return Ok(());
         }
-        self.push_owned(MatMut::from_row_major_slice_mut(rows, self.m, cols))
+        self.push_owned(MatMut::from_row_major_slice_mut(rows, self.m, cols), Some(c_sq))
     }
 
     /// The push with E = the block, overwritten by the residual.
-    fn push_owned(&mut self, mut e: MatMut<'_, f64>) -> Result<f64> {
+    fn push_owned(&mut self, mut e: MatMut<'_, f64>, c_sq: Option<f64>) -> Result<()> {
         let ncols = e.ncols();
-        let c_sq = sum_squares(e.rb());
+        let c_sq = c_sq.unwrap_or_else(|| sum_squares(e.rb()));
         let norm_c = c_sq.sqrt();
         if norm_c == 0.0 {
-            return Ok(0.0);
+            return Ok(());
         }
         let k = self.q.ncols();
         // Y = Qᵀ C, E = C − Q Y, twice.
@@ -134,7 +135,7 @@ impl ThinFactor {
         let mut t = Mat::zeros(kk, kk);
         t.as_mut().subcols_mut(0, r.nrows()).copy_from(r.transpose());
         self.t = t;
-        Ok(c_sq)
+        Ok(())
     }
 
     /// Adds another factor's column space (used to reduce per-thread factors).

@@ -366,14 +366,15 @@ fn chunks_of(modes: &[usize], sizes: &[usize], g: usize, budget: usize) -> Vec<V
 }
 
 /// Runs `f` over every slab of a group (local modes full, the others of the group fixed), in
-/// parallel, folding into per-thread accumulators that `merge` reduces.
+/// parallel, folding into per-thread accumulators that `merge` reduces. `f` may overwrite the
+/// slab (its buffer is refilled for the next one).
 #[allow(clippy::too_many_arguments)]
 fn for_each_slab<M, A, I, F, R>(model: &M, grid: &Grid, base: &[f64], group: &Group, local: &[usize], init: I, f: F, merge: R) -> Result<A>
 where
     M: QlpvModel + ?Sized,
     A: Send,
     I: Fn() -> A + Sync + Send,
-    F: Fn(&mut A, &[usize], &[f64]) -> Result<()> + Sync + Send,
+    F: Fn(&mut A, &[usize], &mut [f64]) -> Result<()> + Sync + Send,
     R: Fn(A, A) -> Result<A> + Sync + Send,
 {
     let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
@@ -769,22 +770,27 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
             local,
             init,
             |(accs, ssq, w, unfolded): &mut Acc, oidx, data| {
-                for (pos, acc) in accs.iter_mut().enumerate() {
-                    // The unfolding is copied once, row-major, into this thread's buffer, which
-                    // the factor then overwrites with the residual.
-                    let f = &mut unfolded[pos];
-                    crate::tensor::unfold_rows_into(data, &shape, pos, f);
-                    if scale != 1.0 {
-                        f.iter_mut().for_each(|x| *x *= scale);
-                    }
-                    let block_sq = acc.push_rows(f)?;
-                    // The slab's sum of squares is the first unfolding's (same entries).
-                    if count_sq && pos == 0 {
-                        *ssq += if scale == 1.0 { block_sq } else { crate::linalg::sum_squares_slice(data) };
-                    }
-                }
                 if last_fused {
                     project_on_early(w, data, outer, &orank, oidx, early);
+                }
+                if scale != 1.0 {
+                    data.iter_mut().for_each(|x| *x *= scale);
+                }
+                // Every unfolding holds the slab's entries: one sum of squares for all.
+                let slab_sq = crate::linalg::sum_squares_slice(data);
+                if count_sq {
+                    *ssq += slab_sq / (scale * scale);
+                }
+                // The later modes' unfoldings are copied row-major into this thread's buffers;
+                // the leading mode's is the slab itself, pushed last in place. Each factor
+                // overwrites its block with the residual.
+                for (pos, acc) in accs.iter_mut().enumerate().skip(1) {
+                    let f = &mut unfolded[pos];
+                    crate::tensor::unfold_rows_into(data, &shape, pos, f);
+                    acc.push_rows(f, slab_sq)?;
+                }
+                if let Some(acc) = accs.first_mut() {
+                    acc.push_rows(data, slab_sq)?;
                 }
                 Ok(())
             },

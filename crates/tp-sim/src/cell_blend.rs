@@ -11,9 +11,9 @@
 //! ```
 //!
 //! Its 2^k coefficients (k moving parameters) follow from the blends at the cell's 2^k corners by
-//! finite differences along each axis. They are computed when p enters a new cell — rarely:
-//! on the wing's 5 s run the scheduling state crosses a cell boundary a few hundred times in
-//! 5·10⁴ steps — and between, a stage costs 2^k − 1 multiply-adds per entry (Horner's scheme over
+//! finite differences along each axis. They are computed when p enters a new cell — rarely, since
+//! a fixed step small enough for the loop moves p by a fraction of a cell — and between, a stage
+//! costs 2^k − 1 multiply-adds per entry (Horner's scheme over
 //! the coordinates) instead of an interpolation of every weight and a sum over all R vertices.
 //! A parameter that has not changed for [`FIXED_AFTER`] calls in a row (a constant of the run,
 //! like the wing's airspeed) is contracted into the coefficients instead of counted as moving.

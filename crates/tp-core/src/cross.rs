@@ -113,6 +113,8 @@ struct Sampler<'m, M: QlpvModel + ?Sized> {
     cache: HashMap<u64, usize>,
     store: Vec<f64>,
     progress: crate::progress::Counter,
+    /// Evaluations allowed ([`HosvdSettings::max_samples`]).
+    max_samples: u64,
 }
 
 impl<M: QlpvModel + ?Sized> Sampler<'_, M> {
@@ -129,6 +131,17 @@ impl<M: QlpvModel + ?Sized> Sampler<'_, M> {
             if !self.cache.contains_key(&key) && seen.insert(key) {
                 missing.push((key, idx));
             }
+        }
+        let after = self.cache.len() as u64 + missing.len() as u64;
+        if after > self.max_samples {
+            return Err(CoreError::InvalidSetting {
+                name: "max_samples",
+                reason: format!(
+                    "the cross approximation would evaluate the model {after} times (limit {}; {} made so far): raise `max_samples`, or coarsen the grid",
+                    self.max_samples,
+                    self.cache.len()
+                ),
+            });
         }
         for chunk in missing.chunks(BATCH) {
             if crate::interrupt::requested() {
@@ -245,11 +258,13 @@ fn pivot_cross(states: &[ModeState], n: usize) -> Vec<Vec<usize>> {
 
 /// The HOSVD-based canonical form of `model` on `grid` from a Tucker cross approximation (see the
 /// module documentation), and what it sampled. The ranks follow `settings.ranks` applied to each
-/// mode's fibre matrix; the mask settings do not apply (no entry is sampled on a sub-grid).
+/// mode's fibre matrix; the mask settings do not apply (no entry is sampled on a sub-grid);
+/// `settings.max_samples` bounds the evaluations (the check's included).
 /// `singular_values` lists the kept values only (the discarded ones are not observed).
 ///
 /// # Errors
-/// [`CoreError::InvalidSetting`], model failures and non-finite samples (with their point),
+/// [`CoreError::InvalidSetting`] (also when the evaluations would exceed `max_samples`), model
+/// failures and non-finite samples (with their point),
 /// [`CoreError::Interrupted`], [`CoreError::NoConvergence`] of an SVD.
 pub fn hosvd_cross<M: QlpvModel + ?Sized>(
     model: &M,
@@ -274,6 +289,7 @@ pub fn hosvd_cross<M: QlpvModel + ?Sized>(
         cache: HashMap::new(),
         store: Vec::new(),
         progress: crate::progress::Counter::new("cross sampling", "points", None),
+        max_samples: settings.max_samples,
     };
     let mut rng = SplitMix64::new(cross.seed);
     let mut random_index = |m: usize| ((rng.uniform() * m as f64) as usize).min(m - 1);

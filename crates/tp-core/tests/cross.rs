@@ -107,6 +107,14 @@ fn model_failures_and_bad_settings_are_errors() {
     let bad = CrossSettings { max_sweeps: 0, ..Default::default() };
     assert!(matches!(hosvd_cross(&failing, &grid, &HosvdSettings::default(), &bad), Err(CoreError::InvalidSetting { .. })));
     assert_eq!(calls.load(Ordering::Relaxed), 0, "settings are checked before the model is called");
+    // A limit below what the cross needs stops it before the sweep that would exceed it.
+    let limited = HosvdSettings { max_samples: 50, ..Default::default() };
+    let before = calls.load(Ordering::Relaxed);
+    match hosvd_cross(&failing, &grid, &limited, &CrossSettings::default()) {
+        Err(CoreError::InvalidSetting { name: "max_samples", reason }) => assert!(reason.contains("limit 50"), "{reason}"),
+        other => panic!("expected the max_samples refusal, got {other:?}"),
+    }
+    assert!(calls.load(Ordering::Relaxed) - before <= 50);
     let three = Grid::equidistant(&Domain::new(&[(0.0, 1.0), (0.0, 1.0), (0.0, 1.0)]).unwrap(), &[5, 5, 5]).unwrap();
     assert!(matches!(hosvd_cross(&failing, &three, &HosvdSettings::default(), &CrossSettings::default()), Err(CoreError::Shape { .. })));
 }

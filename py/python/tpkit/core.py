@@ -397,7 +397,8 @@ def transform(
     max_samples : int or None
         Refuse (with an estimate of the run time) a transformation that would evaluate the model
         more often than this, all passes together; ``None`` lifts the limit. Ctrl-C stops a
-        running transformation within about a second either way. (Full sampling only.)
+        running transformation within about a second either way. With ``sampling="cross"`` the
+        limit is checked before each batch of fibres (no run-time estimate).
     sampling : {'full', 'cross'}
         ``'full'`` samples every grid point (streamed, or per entry on a dependency mask).
         ``'cross'`` is a Tucker cross approximation for expensive black boxes: the model is

@@ -216,7 +216,7 @@ const MAX_STEPS: f64 = 1e10;
 /// Bytes of recorded trajectory above which a run is refused.
 const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
-/// The vertex matrices of the loop, one row of `cols` values per vertex, for allocation-free
+/// The vertex matrices of the loop, one row of values per vertex, for allocation-free
 /// blending: per vertex r the observer's rows [A_r B_r K_r] (n × (n + m + q), row-major), then
 /// −F_r (m × n, row-major). Blended, row i of the first block gives x̂'_i as one dot product with
 /// (x̂, u, y − C x̂), and the second gives u = (−F) x̂.

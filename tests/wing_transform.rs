@@ -19,7 +19,9 @@ fn wing_hosvd_paths_agree_with_full_array_hosvd() {
     let detected = hosvd(&Masked { model: &wing, mask: None }, &grid, &HosvdSettings::default()).unwrap();
     assert_eq!(detected.mask_used(), MaskUsed::Detected);
     let streamed = hosvd(&wing, &grid, &HosvdSettings { mask: MaskSource::None, slab_elements: 500, ..Default::default() }).unwrap();
-    for h in [&given, &detected, &streamed] {
+    // Slabs of (α, v) at 9·8·20 doubles: the black box's single pass over the grid.
+    let once = hosvd(&wing, &grid, &HosvdSettings { mask: MaskSource::None, slab_elements: 4000, ..Default::default() }).unwrap();
+    for h in [&given, &detected, &streamed, &once] {
         assert_eq!(h.ranks(), &[3, 2, 2, 2]);
         assert_eq!(h.ranks(), full.ranks());
         for n in 0..4 {

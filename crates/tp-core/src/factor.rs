@@ -48,7 +48,7 @@ impl ThinFactor {
         e.copy_from(c);
         let r = self.push_owned(e.as_mut(), None);
         self.work = e;
-        r
+        r.map(drop)
     }
 
     /// [`ThinFactor::push`] of a row-major M × (len/M) block held in `rows`, which becomes the
@@ -59,16 +59,34 @@ impl ThinFactor {
         if cols == 0 {
             return Ok(());
         }
+        self.push_owned(MatMut::from_row_major_slice_mut(rows, self.m, cols), Some(c_sq)).map(drop)
+    }
+
+    /// [`ThinFactor::push_rows`] that also returns the block's coordinates Y in the basis as it
+    /// is after the push (k × len/M, k the basis's columns now): C = Q·Y + E with the dropped
+    /// residual ‖E‖_F ≤ `drop`·‖C‖_F. The basis only grows (new columns are appended), so Y stays
+    /// valid in every later basis, padded with zeros.
+    pub fn push_rows_coords(&mut self, rows: &mut [f64], c_sq: f64) -> Result<Mat<f64>> {
+        let cols = rows.len() / self.m;
+        if cols == 0 {
+            return Ok(Mat::zeros(self.q.ncols(), 0));
+        }
         self.push_owned(MatMut::from_row_major_slice_mut(rows, self.m, cols), Some(c_sq))
     }
 
-    /// The push with E = the block, overwritten by the residual.
-    fn push_owned(&mut self, mut e: MatMut<'_, f64>, c_sq: Option<f64>) -> Result<()> {
+    /// The orthonormal basis Q (M × k) of what was pushed so far.
+    pub fn basis(&self) -> faer::MatRef<'_, f64> {
+        self.q.as_ref()
+    }
+
+    /// The push with E = the block, overwritten by the residual; returns the block's
+    /// coordinates in the updated basis.
+    fn push_owned(&mut self, mut e: MatMut<'_, f64>, c_sq: Option<f64>) -> Result<Mat<f64>> {
         let ncols = e.ncols();
         let c_sq = c_sq.unwrap_or_else(|| sum_squares(e.rb()));
         let norm_c = c_sq.sqrt();
         if norm_c == 0.0 {
-            return Ok(());
+            return Ok(Mat::zeros(self.q.ncols(), ncols));
         }
         let k = self.q.ncols();
         // Y = Qᵀ C, E = C − Q Y, twice.
@@ -135,7 +153,7 @@ impl ThinFactor {
         let mut t = Mat::zeros(kk, kk);
         t.as_mut().subcols_mut(0, r.nrows()).copy_from(r.transpose());
         self.t = t;
-        Ok(())
+        Ok(y)
     }
 
     /// Adds another factor's column space (used to reduce per-thread factors).

@@ -17,12 +17,14 @@ use crate::magnitude::{Scaled, at_unit_scale, exponent, ldexp, max_abs, probe_ex
 use crate::model::{DependencyMask, QlpvModel};
 use crate::sampling::mask::{ProbeSettings, detect_dependencies};
 use crate::sampling::{Samples, check_model_grid, eval_checked, sample_block};
-use crate::tensor::{mode_product, multi_index, unfold};
+use crate::tensor::{linear_index, mode_product, multi_index, unfold, unfold_rows_into};
 use crate::tolerances::Tolerances;
 use faer::Mat;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
 
 /// Largest core tensor the transformation builds (4 GiB): more vertices than any LMI could take.
 pub const MAX_CORE_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
@@ -100,7 +102,7 @@ pub struct HosvdSettings {
     /// Dependency mask source. Default [`MaskSource::Auto`].
     pub mask: MaskSource,
     /// Largest slab, in doubles, sampled at once per thread (default 2²⁰ = 8 MiB). Peak memory
-    /// of the streaming path is about (threads + 1) × this.
+    /// of the streaming path is about (threads + 1 + [`PROJECTION_SLABS`]) × this.
     pub slab_elements: usize,
     /// Numerical tolerances.
     pub tolerances: Tolerances,
@@ -422,8 +424,9 @@ where
 /// (paper §3.1, Steps 1–2).
 ///
 /// Memory: with a mask, the largest dependency group's sub-grid; without one, about
-/// (threads + 1) slabs of `slab_elements` doubles. The wing's 102⁴ grid with its mask samples
-/// five 102² sub-grids.
+/// (threads + 1) slabs of `slab_elements` doubles plus the single pass's projections (at most
+/// [`PROJECTION_SLABS`] slabs). The wing's 102⁴ grid with its mask samples five 102² sub-grids;
+/// without it, the grid once (slabs of 102² points, projections of 1.2 slabs).
 ///
 /// Numerics: singular values and vectors come from an SVD of backward-stable thin factors of the
 /// unfoldings (no Gram matrix), so small singular values keep their relative accuracy. Each Uₙ
@@ -515,7 +518,8 @@ fn hosvd_unit<M: QlpvModel + ?Sized>(model: &M, grid: &Grid, settings: &HosvdSet
 }
 
 /// Model evaluations the transformation will make with `mask`: every group's sub-grid once per
-/// streaming pass, plus the core pass unless it is fused into the last one.
+/// streaming pass plus the core pass, or once for the black-box stream's single pass (planned
+/// as such; if its projections do not fit, the passes it then needs are checked before they run).
 fn planned_samples(mask: &DependencyMask, grid: &Grid, budget: usize) -> f64 {
     let sizes = grid.sizes();
     let groups = groups_of(mask, grid.dim());
@@ -528,8 +532,10 @@ fn planned_samples(mask: &DependencyMask, grid: &Grid, budget: usize) -> f64 {
                 return 1.0;
             }
             let passes = chunks_of(&g.modes, &sizes, g.entries.len(), budget).len();
-            let fused = single && g.modes.len() == grid.dim() && passes >= 2;
-            points * (passes + usize::from(!fused)) as f64
+            if single && g.modes.len() == grid.dim() && passes >= 2 {
+                return points;
+            }
+            points * (passes + 1) as f64
         })
         .sum()
 }
@@ -655,12 +661,12 @@ fn hosvd_masked<M: QlpvModel + ?Sized>(
     })
 }
 
-/// The finished modes: singular values, truncated U, dropped energy, and the fused core's
-/// partial projection (the modes of the last pass, and its accumulator) when there is one.
+/// The finished modes: singular values, truncated U, dropped energy, and the single pass's
+/// partial core (the modes it keeps whole, and W) when there is one.
 type FinishedModes = (Vec<Vec<f64>>, Vec<Mat<f64>>, f64, Option<(Vec<usize>, Vec<f64>)>);
 
 /// The state of the factorisation of all groups: one streaming thin factor per mode, the modes
-/// finished early by the fused black-box path, and that path's partial core.
+/// finished early by the black-box single pass, and that pass's partial core.
 struct Factoring<'a, M: ?Sized> {
     model: &'a M,
     grid: &'a Grid,
@@ -669,9 +675,9 @@ struct Factoring<'a, M: ?Sized> {
     /// Every parameter at its first grid point (where a group's absent parameters sit).
     base: Vec<f64>,
     factors: Vec<ThinFactor>,
-    /// Fused path: (σ, U) of the modes finalised before the last pass.
+    /// Single pass: (σ, U) of the modes finished after it (its slabs' modes).
     early: Vec<Option<(Vec<f64>, Mat<f64>)>>,
-    /// Fused path: the last pass's modes and its partial core (earlier modes projected).
+    /// Single pass: the modes W keeps whole and W (the others projected on their U).
     fused: Option<(Vec<usize>, Vec<f64>)>,
     dropped_early: f64,
 }
@@ -709,19 +715,15 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
 
     /// Streams a group's sub-grid through the factors of its modes, in passes of modes whose slab
     /// fits the budget; returns the group's sum of squares. With `fuse` (and at least two passes)
-    /// the modes of the earlier passes are finished before the last, which also accumulates the
-    /// core's projection on them (no separate core pass).
+    /// one pass does all: see [`Factoring::single_pass`].
     fn stream_group(&mut self, group: &Group, fuse: bool) -> Result<f64> {
         let chunks = chunks_of(&group.modes, &self.sizes, group.entries.len(), self.settings.slab_elements);
-        let fuse = fuse && chunks.len() >= 2;
+        if fuse && chunks.len() >= 2 {
+            return self.single_pass(group, &chunks);
+        }
         let mut total_sq = 0.0;
         for (ci, local) in chunks.iter().enumerate() {
-            let last_fused = fuse && ci + 1 == chunks.len();
-            let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
-            if last_fused {
-                self.finish_early(&outer)?;
-            }
-            let ssq = self.stream_pass(group, local, &outer, ci == 0, last_fused)?;
+            let ssq = self.stream_pass(group, local, ci == 0)?;
             if ci == 0 {
                 total_sq = ssq;
             }
@@ -729,50 +731,160 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
         Ok(total_sq)
     }
 
-    /// Finishes the factors of `modes` now (the fused path's earlier passes).
-    fn finish_early(&mut self, modes: &[usize]) -> Result<()> {
-        let s = self.settings;
-        for &k in modes {
-            let f = std::mem::replace(&mut self.factors[k], ThinFactor::new(self.sizes[k], s.tolerances.stream_drop));
-            self.dropped_early += f.dropped_sq;
-            let (sv_k, u_k) = f.finish()?;
-            let r = select_rank(k, &sv_k, self.sizes[k], &s.ranks, &s.tolerances, s.reject_saturated_rank)?;
-            self.early[k] = Some((sv_k, truncate(&u_k, r, self.sizes[k])));
-        }
-        Ok(())
-    }
-
-    /// One pass over a group's sub-grid with the modes `local` in each slab: their unfoldings go
-    /// into per-thread factors (merged into the mode factors); the sum of squares is returned when
-    /// `count_sq`; on the fused last pass the slabs are also projected on the earlier modes' U.
-    fn stream_pass(&mut self, group: &Group, local: &[usize], outer: &[usize], count_sq: bool, last_fused: bool) -> Result<f64> {
-        let (sizes, drop) = (&self.sizes, self.settings.tolerances.stream_drop);
+    /// The black-box stream (one group over every mode, two or more chunks) in one pass over the
+    /// grid. The slabs hold the first chunk's modes L. Each slab is pushed into L's factors and
+    /// its projection on L's bases is kept (the leading mode's coordinates come from its push,
+    /// the other local modes' by mode products). A basis only grows, so after the pass every
+    /// projection is rotated into the finished U of L: that gives W = S ×_{k∈L} U_kᵀ, exact up to
+    /// the dropped residuals. As U_k has orthonormal columns, the other modes' unfoldings of W
+    /// have the singular values and left singular vectors of S's, so their factors come from W,
+    /// and so does the core: the grid is sampled once. Projections beyond
+    /// [`PROJECTION_SLABS`] slabs (modes of L with many significant directions) end this:
+    /// the other chunks then get their own passes and the core its pass.
+    fn single_pass(&mut self, group: &Group, chunks: &[Vec<usize>]) -> Result<f64> {
+        let local = &chunks[0];
+        let outer: Vec<usize> = group.modes.iter().copied().filter(|k| !local.contains(k)).collect();
+        let (sizes, stream_drop) = (&self.sizes, self.settings.tolerances.stream_drop);
         let g = group.entries.len();
-        let early = &self.early;
-        let orank: Vec<usize> = outer.iter().map(|&k| early[k].as_ref().map_or(0, |e| e.1.ncols())).collect();
-        let wlen: usize =
-            if last_fused { orank.iter().product::<usize>() * local.iter().map(|&k| sizes[k]).product::<usize>() * g } else { 0 };
         let mut shape: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
         shape.push(g);
-        let scale = self.out_weight(group).sqrt();
-        // Per thread: the factors, the sum of squares, the fused core's accumulator and the
-        // unfoldings' buffers (reused slab after slab).
-        type Acc = (Vec<ThinFactor>, f64, Vec<f64>, Vec<Vec<f64>>);
-        let init = || -> Acc {
-            let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>();
-            (factors, 0.0f64, vec![0.0; wlen], vec![Vec::new(); local.len()])
-        };
-        let (accs, ssq, w, _) = for_each_slab(
+        let outer_sizes: Vec<usize> = outer.iter().map(|&k| sizes[k]).collect();
+        let cap = PROJECTION_SLABS.saturating_mul(self.settings.slab_elements);
+        let stored = AtomicUsize::new(0);
+        let overflow = AtomicBool::new(false);
+        let started = Instant::now();
+        let init = || vec![SlabPart::new(local, sizes, stream_drop)];
+        let parts = for_each_slab(
             self.model,
             self.grid,
             &self.base,
             group,
             local,
             init,
-            |(accs, ssq, w, unfolded): &mut Acc, oidx, data| {
-                if last_fused {
-                    project_on_early(w, data, outer, &orank, oidx, early);
+            |parts: &mut Vec<SlabPart>, oidx, data| {
+                let part = parts.last_mut().expect("a fold starts with one part");
+                let slab_sq = crate::linalg::sum_squares_slice(data);
+                part.ssq += slab_sq;
+                // The later local modes' unfoldings from row-major copies, the leading mode's
+                // in place on the slab (pushed last: the push overwrites it with the residual).
+                for pos in 1..local.len() {
+                    let f = &mut part.unfolded[pos];
+                    unfold_rows_into(data, &shape, pos, f);
+                    part.factors[pos].push_rows(f, slab_sq)?;
                 }
+                let y = part.factors[0].push_rows_coords(data, slab_sq)?;
+                if overflow.load(Ordering::Relaxed) {
+                    part.blocks.clear();
+                    return Ok(());
+                }
+                let (q, block) = project_slab(&y, &part.factors[1..], &shape);
+                if stored.fetch_add(block.len(), Ordering::Relaxed) + block.len() > cap {
+                    overflow.store(true, Ordering::Relaxed);
+                    part.blocks.clear();
+                } else {
+                    part.blocks.push(SlabBlock { slab: linear_index(oidx, &outer_sizes), q, data: block });
+                }
+                Ok(())
+            },
+            |mut a, b| {
+                a.extend(b);
+                Ok(a)
+            },
+        )?;
+        let ssq: f64 = parts.iter().map(|p| p.ssq).sum();
+        // Each part's bases (its blocks' coordinates) before its factors go into the modes'.
+        let mut kept: Vec<(Vec<Mat<f64>>, Vec<SlabBlock>)> = Vec::with_capacity(parts.len());
+        for part in parts {
+            let bases = part.factors.iter().map(|f| f.basis().to_owned()).collect();
+            for (&k, f) in local.iter().zip(part.factors) {
+                self.factors[k].merge(f)?;
+            }
+            kept.push((bases, part.blocks));
+        }
+        let v = self.finish_local(local)?;
+        let nq = v.iter().map(|m| m.ncols()).fold(1usize, usize::saturating_mul);
+        let wlen = nq.saturating_mul(outer_sizes.iter().product()).saturating_mul(g);
+        if overflow.load(Ordering::Relaxed) || wlen > cap {
+            drop(kept);
+            return self.remaining_passes(group, chunks, started.elapsed().as_secs_f64()).map(|_| ssq);
+        }
+        let w = assemble_projection(&kept, &v, outer_sizes.iter().product(), g);
+        drop(kept);
+        let mut wshape: Vec<usize> = v.iter().map(|m| m.ncols()).collect();
+        wshape.extend(&outer_sizes);
+        wshape.push(g);
+        for (pos, &k) in outer.iter().enumerate() {
+            self.factors[k].push(unfold(&w, &wshape, local.len() + pos).as_ref())?;
+        }
+        let ranks: Vec<usize> = local.iter().map(|&k| self.early[k].as_ref().map_or(1, |e| e.1.ncols())).collect();
+        self.fused = Some((outer, leading_block(&w, &wshape, &ranks)));
+        Ok(ssq)
+    }
+
+    /// Finishes the factors of the single pass's local modes: their σ and truncated U go to
+    /// `early`; returned per mode is V = [truncated U | the remaining columns of U], the basis
+    /// the projections are rotated into (its leading block is the core's).
+    fn finish_local(&mut self, modes: &[usize]) -> Result<Vec<Mat<f64>>> {
+        let s = self.settings;
+        let mut out = Vec::with_capacity(modes.len());
+        for &k in modes {
+            let f = std::mem::replace(&mut self.factors[k], ThinFactor::new(self.sizes[k], s.tolerances.stream_drop));
+            self.dropped_early += f.dropped_sq;
+            let (sv_k, u_k) = f.finish()?;
+            let r = select_rank(k, &sv_k, self.sizes[k], &s.ranks, &s.tolerances, s.reject_saturated_rank)?;
+            let t = truncate(&u_k, r, self.sizes[k]);
+            let rest = u_k.ncols().saturating_sub(r);
+            let mut v = Mat::zeros(self.sizes[k], t.ncols() + rest);
+            v.as_mut().subcols_mut(0, t.ncols()).copy_from(&t);
+            v.as_mut().subcols_mut(t.ncols(), rest).copy_from(u_k.as_ref().subcols(r.min(u_k.ncols()), rest));
+            self.early[k] = Some((sv_k, t));
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// After a single pass whose projections did not fit: a pass per remaining chunk and a core
+    /// pass, refused (with the estimate the first pass's time gives) if the sample limit does
+    /// not allow them.
+    fn remaining_passes(&mut self, group: &Group, chunks: &[Vec<usize>], first_seconds: f64) -> Result<()> {
+        let points: f64 = group.modes.iter().map(|&k| self.sizes[k] as f64).product();
+        let samples = points * (chunks.len() + 1) as f64;
+        let limit = self.settings.max_samples as f64;
+        if samples > limit {
+            let threads = rayon::current_num_threads();
+            let rate = points / first_seconds.max(1e-12);
+            return Err(CoreError::TooManySamples { samples, limit, seconds: samples / rate, rate: rate / threads as f64, threads });
+        }
+        for local in &chunks[1..] {
+            self.stream_pass(group, local, false)?;
+        }
+        Ok(())
+    }
+
+    /// One pass over a group's sub-grid with the modes `local` in each slab: their unfoldings go
+    /// into per-thread factors (merged into the mode factors); the sum of squares is returned when
+    /// `count_sq`.
+    fn stream_pass(&mut self, group: &Group, local: &[usize], count_sq: bool) -> Result<f64> {
+        let (sizes, drop) = (&self.sizes, self.settings.tolerances.stream_drop);
+        let g = group.entries.len();
+        let mut shape: Vec<usize> = local.iter().map(|&k| sizes[k]).collect();
+        shape.push(g);
+        let scale = self.out_weight(group).sqrt();
+        // Per thread: the factors, the sum of squares and the unfoldings' buffers (reused slab
+        // after slab).
+        type Acc = (Vec<ThinFactor>, f64, Vec<Vec<f64>>);
+        let init = || -> Acc {
+            let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>();
+            (factors, 0.0f64, vec![Vec::new(); local.len()])
+        };
+        let (accs, ssq, _) = for_each_slab(
+            self.model,
+            self.grid,
+            &self.base,
+            group,
+            local,
+            init,
+            |(accs, ssq, unfolded): &mut Acc, _oidx, data| {
                 if scale != 1.0 {
                     data.iter_mut().for_each(|x| *x *= scale);
                 }
@@ -786,7 +898,7 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
                 // overwrites its block with the residual.
                 for (pos, acc) in accs.iter_mut().enumerate().skip(1) {
                     let f = &mut unfolded[pos];
-                    crate::tensor::unfold_rows_into(data, &shape, pos, f);
+                    unfold_rows_into(data, &shape, pos, f);
                     acc.push_rows(f, slab_sq)?;
                 }
                 if let Some(acc) = accs.first_mut() {
@@ -794,19 +906,15 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
                 }
                 Ok(())
             },
-            |(mut a, sa, mut wa, buf), (b, sb, wb, _)| {
+            |(mut a, sa, buf), (b, sb, _)| {
                 for (x, y) in a.iter_mut().zip(b) {
                     x.merge(y)?;
                 }
-                wa.iter_mut().zip(wb).for_each(|(x, y)| *x += y);
-                Ok((a, sa + sb, wa, buf))
+                Ok((a, sa + sb, buf))
             },
         )?;
         for (&k, acc) in local.iter().zip(accs) {
             self.factors[k].merge(acc)?;
-        }
-        if last_fused {
-            self.fused = Some((local.to_vec(), w));
         }
         Ok(ssq)
     }
@@ -845,22 +953,99 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
     }
 }
 
-/// Fused path: w[i_outer, :] += (∏ U_k[o_k, i_k]) · slab, for the slab at outer grid indices `oidx`.
-fn project_on_early(w: &mut [f64], data: &[f64], outer: &[usize], orank: &[usize], oidx: &[usize], early: &[Option<(Vec<f64>, Mat<f64>)>]) {
-    let no: usize = orank.iter().product();
-    let mut oi = vec![0; outer.len()];
-    for o in 0..no {
-        multi_index(o, orank, &mut oi);
-        let c: f64 = outer.iter().zip(&oi).zip(oidx).map(|((&k, &i), &gi)| early[k].as_ref().map_or(0.0, |e| e.1[(gi, i)])).product();
-        if c != 0.0 {
-            let dst = &mut w[o * data.len()..(o + 1) * data.len()];
-            dst.iter_mut().zip(data).for_each(|(d, x)| *d += c * x);
-        }
+/// The single pass's projections stop being kept beyond this many slabs' worth of doubles
+/// (`slab_elements` each): 64 MiB at the default slab. The wing's 102⁴ grid needs 1.2.
+pub const PROJECTION_SLABS: usize = 8;
+
+/// One fold's share of the single pass: its factors of the local modes, sum of squares,
+/// unfolding buffers and the projections of its slabs.
+struct SlabPart {
+    factors: Vec<ThinFactor>,
+    ssq: f64,
+    unfolded: Vec<Vec<f64>>,
+    blocks: Vec<SlabBlock>,
+}
+
+impl SlabPart {
+    fn new(local: &[usize], sizes: &[usize], drop: f64) -> Self {
+        let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect();
+        SlabPart { factors, ssq: 0.0, unfolded: vec![Vec::new(); local.len()], blocks: Vec::new() }
     }
 }
 
-/// The fused path's core: `w` has shape (ranks of the earlier modes…, sizes of the last-pass
-/// modes `local`…, entries); project the last-pass modes.
+/// A slab's projection on its part's local bases as they were after its push (their first
+/// `q[pos]` columns): shape (q…, entries), C order.
+struct SlabBlock {
+    /// The slab's linear index over the outer modes.
+    slab: usize,
+    q: Vec<usize>,
+    data: Vec<f64>,
+}
+
+/// A slab's projection on the local bases: the leading mode's coordinates `y` (from its push;
+/// k₀ × the other local axes' points · entries) projected along each later local mode on Qᵀ.
+fn project_slab(y: &Mat<f64>, others: &[ThinFactor], shape: &[usize]) -> (Vec<usize>, Vec<f64>) {
+    let (k0, cols) = (y.nrows(), y.ncols());
+    let mut d = vec![0.0; k0 * cols];
+    for c in 0..cols {
+        for a in 0..k0 {
+            d[a * cols + c] = y[(a, c)];
+        }
+    }
+    let mut sh = shape.to_vec();
+    sh[0] = k0;
+    let mut q = vec![k0];
+    for (pos, f) in others.iter().enumerate() {
+        let b = f.basis();
+        d = mode_product(&d, &sh, pos + 1, b.transpose());
+        sh[pos + 1] = b.ncols();
+        q.push(b.ncols());
+    }
+    (q, d)
+}
+
+/// W = S ×_{k∈L} V_kᵀ, shape (columns of each V…, outer points, entries), from the parts'
+/// projections: a block, in its part's bases Q_k (a prefix of their columns), is rotated by
+/// V_kᵀ·Q_k and written at its slab.
+fn assemble_projection(parts: &[(Vec<Mat<f64>>, Vec<SlabBlock>)], v: &[Mat<f64>], nouter: usize, g: usize) -> Vec<f64> {
+    let qf: Vec<usize> = v.iter().map(|m| m.ncols()).collect();
+    let nq: usize = qf.iter().product();
+    let mut w = vec![0.0; nq * nouter * g];
+    for (bases, blocks) in parts {
+        let rot: Vec<Mat<f64>> = v.iter().zip(bases).map(|(v, q)| crate::linalg::mul(v.transpose(), q.as_ref())).collect();
+        for b in blocks {
+            let mut d = b.data.clone();
+            let mut sh: Vec<usize> = b.q.clone();
+            sh.push(g);
+            for (pos, r) in rot.iter().enumerate() {
+                d = mode_product(&d, &sh, pos, r.as_ref().subcols(0, b.q[pos]));
+                sh[pos] = qf[pos];
+            }
+            for qi in 0..nq {
+                w[(qi * nouter + b.slab) * g..][..g].copy_from_slice(&d[qi * g..(qi + 1) * g]);
+            }
+        }
+    }
+    w
+}
+
+/// The sub-tensor of `data` (C order, `shape`) with its leading axes cut to their first
+/// `lead[i]` indices (the others whole).
+fn leading_block(data: &[f64], shape: &[usize], lead: &[usize]) -> Vec<f64> {
+    let run: usize = shape[lead.len()..].iter().product();
+    let n: usize = lead.iter().product();
+    let mut out = Vec::with_capacity(n * run);
+    let mut idx = vec![0; lead.len()];
+    for i in 0..n {
+        multi_index(i, lead, &mut idx);
+        let src = linear_index(&idx, &shape[..lead.len()]) * run;
+        out.extend_from_slice(&data[src..src + run]);
+    }
+    out
+}
+
+/// The single pass's core: `w` has shape (ranks of the projected modes…, sizes of the modes
+/// `local` kept whole…, entries); project the modes kept whole.
 fn fused_core(local: &[usize], w: Vec<f64>, us: &[Mat<f64>], ranks: &[usize], sizes: &[usize], entries: usize) -> Vec<f64> {
     let mut shape: Vec<usize> = (0..sizes.len()).map(|k| if local.contains(&k) { sizes[k] } else { ranks[k] }).collect();
     shape.push(entries);

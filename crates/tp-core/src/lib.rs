@@ -55,7 +55,7 @@ pub use error::{CoreError, ModelError, Result};
 pub use file::TpModelFile;
 pub use gains::Gains;
 pub use grid::{Axis, Grid, Spacing};
-pub use hosvd::{Hosvd, HosvdSettings, MaskSource, MaskUsed, RankSelection, hosvd, hosvd_full};
+pub use hosvd::{Hosvd, HosvdSettings, MaskSource, MaskUsed, PROJECTION_SLABS, RankSelection, hosvd, hosvd_full};
 pub use model::{DependencyMask, FnModel, Masked, QlpvModel};
 pub use names::{OptionName, UnknownName};
 pub use sampling::mask::{ProbeSettings, detect_dependencies};

@@ -183,3 +183,62 @@ fn a_frozen_parameter_gives_the_same_model_on_its_slice_and_fewer_vertices() {
     assert!(matches!(tp.frozen(3, 0.0), Err(CoreError::Shape { .. })));
     assert!(matches!(tp.freeze_vertex_data(1, &w[..1], &tp.vertices()), Err(CoreError::Shape { .. })));
 }
+
+/// A model that counts its evaluations.
+fn counted<'a>(inner: &'a FnModel<'static>, calls: &'a std::sync::atomic::AtomicUsize) -> FnModel<'a> {
+    let (rows, cols) = inner.shape();
+    FnModel::new(inner.nparams(), rows, cols, move |p, s| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        inner.eval(p, s).unwrap();
+    })
+}
+
+#[test]
+fn the_black_box_stream_samples_the_grid_once_and_equals_the_dense_hosvd() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let m = three_param_model();
+    let grid = Grid::equidistant(&Domain::new(&[(-1.0, 1.0), (0.0, 1.5), (-2.0, 2.0)]).unwrap(), &[9, 11, 13]).unwrap();
+    let points = 9 * 11 * 13;
+    let full = hosvd_full(&sample(&m, &grid, 1 << 30).unwrap(), &HosvdSettings::default()).unwrap();
+    // Slabs of modes (0, 1) (9·11·6 = 594 doubles): two chunks, one pass.
+    let calls = AtomicUsize::new(0);
+    let once =
+        hosvd(&counted(&m, &calls), &grid, &HosvdSettings { mask: MaskSource::None, slab_elements: 600, ..Default::default() }).unwrap();
+    let n = calls.load(Ordering::Relaxed);
+    assert!(n >= points && n < points + 50, "{n} evaluations for {points} points");
+    assert_same(&once, &full, 1e-10, 1e-8);
+    // Slabs of one mode whose projections do not fit: a pass per mode and a core pass.
+    calls.store(0, Ordering::Relaxed);
+    let passes =
+        hosvd(&counted(&m, &calls), &grid, &HosvdSettings { mask: MaskSource::None, slab_elements: 64, ..Default::default() }).unwrap();
+    let n = calls.load(Ordering::Relaxed);
+    assert!(n >= 4 * points && n < 4 * points + 50, "{n} evaluations for {points} points");
+    assert_same(&passes, &full, 1e-10, 1e-8);
+    // Those extra passes count against the sample limit: refused once the first pass shows them.
+    let limited = HosvdSettings { mask: MaskSource::None, slab_elements: 64, max_samples: 2 * points as u64, ..Default::default() };
+    match hosvd(&m, &grid, &limited) {
+        Err(CoreError::TooManySamples { samples, limit, seconds, .. }) => {
+            assert_eq!((samples, limit), (4.0 * points as f64, 2.0 * points as f64));
+            assert!(seconds > 0.0);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_single_pass_keeps_the_untruncated_spectrum_of_the_later_modes() {
+    // e^(xyz) has only approximately low ranks: modes 0 and 1 are truncated at 1e-6, yet mode 2's
+    // singular values are those of the sampled tensor, and the core that of the truncated form.
+    let f = FnModel::scalar(3, |p| (p[0] * p[1] * p[2]).exp());
+    let grid = Grid::equidistant(&Domain::new(&[(0.0, 1.0), (0.0, 1.5), (-1.0, 1.0)]).unwrap(), &[15, 16, 17]).unwrap();
+    let rel = RankSelection::Relative(1e-6);
+    let full = hosvd_full(&sample(&f, &grid, 1 << 30).unwrap(), &HosvdSettings { ranks: rel.clone(), ..Default::default() }).unwrap();
+    let once = hosvd(&f, &grid, &HosvdSettings { ranks: rel, mask: MaskSource::None, slab_elements: 300, ..Default::default() }).unwrap();
+    assert!(full.ranks().iter().all(|&r| (3..12).contains(&r)), "{:?}", full.ranks());
+    assert_same(&once, &full, 1e-9, 1e-7);
+    // Below the kept ones too, down to 1e-12 of σ₁.
+    let (a, b) = (&once.singular_values()[2], &full.singular_values()[2]);
+    for i in (0..b.len()).take_while(|&i| b[i] > 1e-12 * b[0]) {
+        assert!(rel_err(a[i], b[i]) < 1e-4, "σ{i}: {} vs {}", a[i], b[i]);
+    }
+}

@@ -37,6 +37,14 @@ impl SymVar {
             x[self.offset + crate::svec::svec_index(r, c)]
         })
     }
+    /// Writes X (its upper triangle) into a point vector.
+    pub(crate) fn set(&self, x: &mut [f64], v: MatRef<'_, f64>) {
+        for j in 0..self.n {
+            for i in 0..=j {
+                x[self.offset + crate::svec::svec_index(i, j)] = v[(i, j)];
+            }
+        }
+    }
 }
 
 impl MatVar {
@@ -47,6 +55,14 @@ impl MatVar {
     /// The value in a solution vector.
     pub fn value(&self, x: &[f64]) -> Mat<f64> {
         Mat::from_fn(self.rows, self.cols, |i, j| x[self.offset + i * self.cols + j])
+    }
+    /// Writes the matrix into a point vector.
+    pub(crate) fn set(&self, x: &mut [f64], v: MatRef<'_, f64>) {
+        for i in 0..self.rows {
+            for j in 0..self.cols {
+                x[self.offset + i * self.cols + j] = v[(i, j)];
+            }
+        }
     }
 }
 

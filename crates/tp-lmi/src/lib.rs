@@ -74,6 +74,7 @@ pub use search::{
 pub use solve::{BlockCheck, LmiSettings, LmiSolution, LmiStatus, Verification, solve, verify};
 pub use system::{PolytopicSystem, SAME_INPUT_TOL};
 pub use theorems::{
-    ControllerDesign, ControllerObjective, ControllerSettings, DesignPart, ObserverDesign, ObserverObjective, ObserverSettings,
-    OutputFeedbackDesign, decay_observer, decay_state_feedback, default_rate_margin, from_rows, output_feedback, spectral_abscissa,
+    CANDIDATE_STATUS, ControllerDesign, ControllerObjective, ControllerSettings, DesignPart, ObserverDesign, ObserverObjective,
+    ObserverSettings, OutputFeedbackDesign, decay_observer, decay_state_feedback, default_rate_margin, from_rows, output_feedback,
+    spectral_abscissa,
 };

@@ -45,8 +45,8 @@ use crate::scaling::{Scaling, StateScaling};
 use crate::solve::{LmiSettings, LmiStatus, solve};
 use crate::system::PolytopicSystem;
 use crate::theorems::{
-    ControllerDesign, ControllerSettings, DesignPart, ObserverDesign, ObserverSettings, OutputFeedbackDesign, combine, controller_design,
-    decay_core, default_rate_margin, observer_design,
+    Candidate, ControllerDesign, ControllerSettings, DesignPart, ObserverDesign, ObserverSettings, OutputFeedbackDesign, combine,
+    controller_design, decay_core, decay_core_from, default_rate_margin, observer_design,
 };
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, MatRef};
@@ -309,6 +309,8 @@ struct Probe {
     t: f64,
     /// X (unscaled), when a point was returned.
     x: Option<Mat<f64>>,
+    /// The M_r (unscaled) of that point.
+    m: Option<Vec<Mat<f64>>>,
     /// The rate (X, M_r) certify ([`crate::certified_decay_rate`]); −∞ without a point.
     certified: f64,
 }
@@ -401,36 +403,26 @@ fn run_probe(
                 None => certified_decay_rate_for(scaled, x, &ms, pc),
             };
             // Certified in the scaled coordinates (the power-of-two congruence is exact). A margin
-            // point may have a singular X; X + εI keeps strict blocks strict for small ε.
+            // point may have a singular X; X + εI keeps strict blocks strict for small ε. Each
+            // shift is certified once; the best one is kept (the last of equals).
             let n = xs.nrows();
             let tr = (0..n).map(|i| xs[(i, i)]).sum::<f64>() / n as f64;
-            let certified = REGULARISATIONS
-                .iter()
-                .map(|e| {
-                    let xe = Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 });
-                    cert(xe.as_ref())
-                })
-                .fold(f64::NEG_INFINITY, f64::max);
-            let x = (certified > f64::NEG_INFINITY).then(|| {
-                let best = REGULARISATIONS
-                    .iter()
-                    .map(|e| Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 }))
-                    .max_by(|a, b| {
-                        certified_decay_rate_for(scaled, a.as_ref(), &ms, pc).total_cmp(&certified_decay_rate_for(
-                            scaled,
-                            b.as_ref(),
-                            &ms,
-                            pc,
-                        ))
-                    })
-                    .unwrap_or_else(|| xs.clone());
-                scaling.unscale_lyapunov(best.as_ref())
-            });
-            Probe { rate, t, x, certified }
+            let mut best: Option<(f64, Mat<f64>)> = None;
+            for e in REGULARISATIONS {
+                let xe = Mat::from_fn(n, n, |i, j| xs[(i, j)] + if i == j { e * tr } else { 0.0 });
+                let c = cert(xe.as_ref());
+                if best.as_ref().is_none_or(|(b, _)| c >= *b) {
+                    best = Some((c, xe));
+                }
+            }
+            let (certified, best) = best.expect("at least one shift");
+            let x = (certified > f64::NEG_INFINITY).then(|| scaling.unscale_lyapunov(best.as_ref()));
+            let m = x.as_ref().map(|_| ms.iter().map(|m| scaling.unscale_m(m.as_ref())).collect());
+            Probe { rate, t, x, m, certified }
         }
         // Every rate is feasible when the margin can grow without bound (B of full row rank).
-        LmiStatus::Unbounded => Probe { rate, t: f64::INFINITY, x: None, certified: f64::INFINITY },
-        _ => Probe { rate, t: f64::NAN, x: None, certified: f64::NEG_INFINITY },
+        LmiStatus::Unbounded => Probe { rate, t: f64::INFINITY, x: None, m: None, certified: f64::INFINITY },
+        _ => Probe { rate, t: f64::NAN, x: None, m: None, certified: f64::NEG_INFINITY },
     };
     Ok((probe, sol.status))
 }
@@ -685,9 +677,16 @@ struct Finals<'a> {
     tol: f64,
 }
 
+/// Interior-point iterations the final design gets in the probe's scaling before the default
+/// scaling is tried (under [`Scaling::Auto`]): the wing's designs that solve take ≤ 45, while one
+/// that the probe's scaling does not suit ran 168 before failing verification.
+pub const FIRST_ATTEMPT_ITERATIONS: u32 = 60;
+
 /// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in
-/// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome is solved once more
-/// with the default policy (the probe's scaling may not suit the design's objective).
+/// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome — or a solve still
+/// running after [`FIRST_ATTEMPT_ITERATIONS`] — is solved once more with the default policy (the
+/// probe's scaling may not suit the design's objective), and a first attempt cut short gets its
+/// full iteration budget when that fails too.
 fn final_core(
     sys: &PolytopicSystem,
     settings: &ControllerSettings,
@@ -697,11 +696,30 @@ fn final_core(
 ) -> Result<crate::theorems::Core> {
     let base = base_scaling(&settings.scaling, sys);
     let s = final_controller(settings, rate, cap.certified, next_scaling(&settings.scaling, &base, cap.x.as_ref()));
-    let mut core = decay_core(sys, &s, part)?;
-    if core.status.is_doubtful() && settings.scaling == Scaling::Auto {
-        let again = decay_core(sys, &ControllerSettings { scaling: Scaling::Auto, ..s }, part)?;
-        let solves = core.solves + again.solves;
-        core = if again.status.is_feasible() { again } else { core };
+    // The probe's own point, when the design has no objective of its own and it passes the
+    // design's LMIs (it certifies `cap.certified` ≥ the design rate): no solve.
+    let candidate = match (&cap.x, &cap.m) {
+        (Some(x), Some(m)) => Some(Candidate { x, m }),
+        _ => None,
+    };
+    let auto = settings.scaling == Scaling::Auto;
+    let budget = s.lmi.max_iter;
+    let first_budget = if auto { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
+    let first = ControllerSettings { lmi: LmiSettings { max_iter: first_budget, ..s.lmi.clone() }, ..s.clone() };
+    let mut core = decay_core_from(sys, &first, part, candidate)?;
+    if core.status.is_doubtful() && auto {
+        let again = decay_core(sys, &ControllerSettings { scaling: Scaling::Auto, ..s.clone() }, part)?;
+        let mut solves = core.solves + again.solves;
+        let cut_short = first_budget < budget && core.solution.iterations >= first_budget;
+        core = if again.status.is_feasible() {
+            again
+        } else if cut_short {
+            let full = decay_core_from(sys, &s, part, None)?;
+            solves += full.solves;
+            full
+        } else {
+            core
+        };
         core.solves = solves;
     }
     Ok(core)
@@ -862,7 +880,7 @@ fn finish(
 
 fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) -> Result<DecaySearch> {
     let tol = search.tol;
-    let zero = Probe { rate: 0.0, t: 0.0, x: None, certified: 0.0 };
+    let zero = Probe { rate: 0.0, t: 0.0, x: None, m: None, certified: 0.0 };
     let mut limited_by = None;
     // The controller's search (or the observer's when it is alone).
     let (mut pc, mut po): (Option<Probe>, Option<Probe>) = (None, None);
@@ -991,7 +1009,7 @@ fn margin_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) ->
 fn bisection_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log) -> Result<DecaySearch> {
     // Each probe is the design itself, verified: a design at rate a is what `solve_at` returns
     // when every part's design rate is feasible (`feasible` holds the part's own rate: no cap).
-    let unbounded = Probe { rate: f64::INFINITY, t: 0.0, x: None, certified: f64::INFINITY };
+    let unbounded = Probe { rate: f64::INFINITY, t: 0.0, x: None, m: None, certified: f64::INFINITY };
     let probes = (f.controller.map(|_| &unbounded), f.observer.map(|_| &unbounded));
     let at = |a: f64, rule: StepRule, log: &mut Log| f.solve_at(a, probes, rule, log);
     let d0 = at(0.0, StepRule::Start, log)?;

@@ -425,7 +425,75 @@ fn labels(part: DesignPart) -> (&'static str, &'static str) {
 }
 
 /// One solve of the decay LMIs of `sys` at α + δ in the coordinates of `scaling`.
-fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart, scaling: &StateScaling) -> Result<Core> {
+/// A point of a part's decay LMIs found before its design (a rate search's probe), unscaled:
+/// X and the M_r.
+#[derive(Clone, Copy)]
+pub(crate) struct Candidate<'a> {
+    pub x: &'a Mat<f64>,
+    pub m: &'a [Mat<f64>],
+}
+
+/// How a design that reused its search's probe point says so in `solver_status`.
+pub const CANDIDATE_STATUS: &str = "not solved: the search's probe point, verified on the design's LMIs";
+
+/// Relative headroom of a reused point over the normalisation X ⪰ floor.
+const CANDIDATE_HEADROOM: f64 = 1e-6;
+
+/// The design's LMIs at a candidate point: X̃ = D⁻¹XD⁻¹ and M̃_r = M_r D⁻¹ / s_u in the design's
+/// coordinates, scaled by one factor so that X̃ ⪰ floor (the decay blocks are homogeneous of
+/// degree one in (X, M): the factor leaves the rate they prove unchanged). A solution record
+/// (status [`LmiStatus::Solved`], no solver iterations) when every block passes [`crate::verify`].
+fn candidate_solution(
+    prob: &LmiProblem,
+    c: Candidate<'_>,
+    scaling: &StateScaling,
+    floor: &Mat<f64>,
+    xv: crate::expr::SymVar,
+    mv: &[crate::expr::MatVar],
+    lmi: &LmiSettings,
+) -> Option<LmiSolution> {
+    let t0 = std::time::Instant::now();
+    let n = xv.dim();
+    if c.x.nrows() != n || c.x.ncols() != n || c.m.len() != mv.len() || c.m.iter().zip(mv).any(|(m, v)| (m.nrows(), m.ncols()) != v.dims())
+    {
+        return None;
+    }
+    let d = &scaling.state;
+    let xs = Mat::from_fn(n, n, |i, j| c.x[(i, j)] / (d[i] * d[j]));
+    // The floor is diagonal: λ_min(F^{-1/2} X̃ F^{-1/2}) ≥ 1 ⟺ X̃ ⪰ F.
+    let f: Vec<f64> = (0..n).map(|i| floor[(i, i)].sqrt()).collect();
+    let g = Mat::from_fn(n, n, |i, j| xs[(i, j)] / (f[i] * f[j]));
+    let lmin = g.self_adjoint_eigenvalues(faer::Side::Lower).ok()?.into_iter().fold(f64::INFINITY, f64::min);
+    if !(lmin > 0.0 && lmin.is_finite()) {
+        return None;
+    }
+    let k = (1.0 + CANDIDATE_HEADROOM) / lmin;
+    let mut x = vec![0.0; prob.num_vars()];
+    xv.set(&mut x, Mat::from_fn(n, n, |i, j| k * xs[(i, j)]).as_ref());
+    for (v, m) in mv.iter().zip(c.m) {
+        v.set(&mut x, Mat::from_fn(m.nrows(), m.ncols(), |i, j| k * m[(i, j)] / (scaling.input * d[j])).as_ref());
+    }
+    let verification = crate::solve::verify(prob, &x, lmi.verify_tol);
+    verification.passed.then(|| LmiSolution {
+        status: LmiStatus::Solved,
+        solver_status: CANDIDATE_STATUS.into(),
+        objective: prob.objective_value(&x),
+        x,
+        iterations: 0,
+        solve_time: 0.0,
+        setup_time: t0.elapsed().as_secs_f64(),
+        residuals: (f64::NAN, f64::NAN),
+        verification,
+    })
+}
+
+fn decay_core_once(
+    sys: &PolytopicSystem,
+    s: &ControllerSettings,
+    part: DesignPart,
+    scaling: &StateScaling,
+    candidate: Option<Candidate<'_>>,
+) -> Result<Core> {
     let scaled = scaling.apply(sys)?;
     let (n, m, rn) = (sys.nstates(), sys.ninputs(), sys.len());
     let delta = s.effective_rate_margin();
@@ -509,7 +577,18 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
             prob.psd(blk, 0.0, format!("output bound vertex {r}"))?;
         }
     }
-    let solution = solve(&prob, &s.lmi)?;
+    // A feasibility design (no objective, no bound, no pole region, no slack matrices) is any
+    // point of its LMIs: a candidate that passes their verification is used as it is.
+    let plain = s.objective == ControllerObjective::Feasibility
+        && s.input_bound.is_none()
+        && s.output_bound.is_none()
+        && s.pole_region.is_empty()
+        && slack.is_none();
+    let reused = candidate.filter(|_| plain).and_then(|c| candidate_solution(&prob, c, scaling, &floor, xv, &mv, &s.lmi));
+    let solution = match reused {
+        Some(sol) => sol,
+        None => solve(&prob, &s.lmi)?,
+    };
     let xs = xv.value(&solution.x);
     let mss: Vec<Mat<f64>> = mv.iter().map(|v| v.value(&solution.x)).collect();
     let returned_point = solution.status.is_feasible() || solution.status == LmiStatus::VerificationFailed;
@@ -535,8 +614,8 @@ fn decay_core_once(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPa
         status,
         rate_margin: delta,
         scaling: scaling.clone(),
+        solves: usize::from(solution.iterations > 0 || solution.solver_status != CANDIDATE_STATUS),
         solution,
-        solves: 1,
     })
 }
 
@@ -570,6 +649,16 @@ pub(crate) fn check_design_size(sys: &PolytopicSystem, pc: PairConditions) -> Re
 }
 
 pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: DesignPart) -> Result<Core> {
+    decay_core_from(sys, s, part, None)
+}
+
+/// [`decay_core`] that first tries `candidate` (see [`Candidate`]) as the design's point.
+pub(crate) fn decay_core_from(
+    sys: &PolytopicSystem,
+    s: &ControllerSettings,
+    part: DesignPart,
+    candidate: Option<Candidate<'_>>,
+) -> Result<Core> {
     s.validate()?;
     check_design_size(sys, s.pair_conditions())?;
     let base = match &s.scaling {
@@ -577,7 +666,7 @@ pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: De
         Scaling::Given(g) => g.clone(),
         Scaling::Auto => StateScaling::equilibrate(sys),
     };
-    let first = decay_core_once(sys, s, part, &base)?;
+    let first = decay_core_once(sys, s, part, &base, candidate)?;
     if s.scaling != Scaling::Auto || !(first.status.is_doubtful() || first.status == LmiStatus::Infeasible) {
         return Ok(first);
     }
@@ -597,7 +686,7 @@ pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: De
     for _ in 0..CONTINUATION_HALVINGS {
         rate *= 0.5;
         ladder.push(rate);
-        let c = decay_core_once(sys, &feasibility(rate), part, &base)?;
+        let c = decay_core_once(sys, &feasibility(rate), part, &base, None)?;
         solves += 1;
         if c.status.is_feasible() {
             anchor = Some(c);
@@ -613,14 +702,14 @@ pub(crate) fn decay_core(sys: &PolytopicSystem, s: &ControllerSettings, part: De
     // Up: double back to the requested rate, rescaling from each solved X.
     ladder.pop();
     while let Some(r) = ladder.pop() {
-        let next = decay_core_once(sys, &feasibility(r), part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base))?;
+        let next = decay_core_once(sys, &feasibility(r), part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base), None)?;
         solves += 1;
         if !next.status.is_feasible() {
             return Ok(Core { solves, ..first });
         }
         anchor = next;
     }
-    let last = decay_core_once(sys, s, part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base))?;
+    let last = decay_core_once(sys, s, part, &StateScaling::from_lyapunov(anchor.x.as_ref(), &base), None)?;
     solves += 1;
     Ok(if last.status.is_feasible() { Core { solves, ..last } } else { Core { solves, ..first } })
 }

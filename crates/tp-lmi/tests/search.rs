@@ -245,3 +245,39 @@ fn every_objective_is_monotone_in_the_rate() {
         }
     }
 }
+
+#[test]
+fn a_feasibility_design_reuses_the_searchs_point_and_it_passes_the_decay_blocks() {
+    let sys = stabilisable(6, 1).remove(0);
+    let run = |objective, initial_state_bound| {
+        let t = DecayTarget::StateFeedback(ControllerSettings { objective, initial_state_bound, ..Default::default() });
+        max_decay_rate(&sys, &t, &DecaySearchSettings { max_rate: 50.0, ..Default::default() }).unwrap()
+    };
+    let found = run(ControllerObjective::Feasibility, None);
+    let d = found.controller.unwrap();
+    assert!(d.status.is_feasible(), "{:?}", d.status);
+    assert_eq!((d.solution.solver_status.as_str(), d.solution.iterations, d.solves), (CANDIDATE_STATUS, 0, 0));
+    // Every solve counted is a probe's.
+    let probes: usize = found.report.steps.iter().filter(|s| s.kind == StepKind::Margin).map(|s| s.solves).sum();
+    assert_eq!(found.report.solves, probes);
+    // Independently of the search: the vertex blocks (A_r − B_r F_r) X + X (…)ᵀ + 2αX ⪯ 0 at the
+    // claimed rate, and the certificate recomputed from (X, M_r = F_r X).
+    let alpha = d.decay_rate;
+    let x = from_rows(d.x.as_ref().unwrap());
+    let f: Vec<Mat<f64>> = d.gains.as_ref().unwrap().iter().map(|g| from_rows(g)).collect();
+    for r in 0..sys.len() {
+        let acl = sys.a(r) - sys.b(r) * &f[r];
+        let blk = &acl * &x + &x * acl.transpose() + &x * (2.0 * alpha);
+        let lmax = blk.self_adjoint_eigenvalues(faer::Side::Lower).unwrap().into_iter().fold(f64::NEG_INFINITY, f64::max);
+        let scale = (0..4).map(|i| blk[(i, i)].abs()).fold(1.0, f64::max);
+        assert!(lmax <= 1e-9 * scale, "vertex {r}: λ_max {lmax:e}");
+    }
+    // (M_r comes back through the published gains F_r = M_r X⁻¹, which costs digits when X is
+    // ill-conditioned: the certificate agrees to 1e-5, and proves the claim.)
+    let m: Vec<Mat<f64>> = f.iter().map(|f| f * &x).collect();
+    let again = certified_decay_rate_for(&sys, x.as_ref(), &m, ControllerSettings::default().pair_conditions());
+    assert!(again >= alpha && (again - d.certified_decay_rate.unwrap()).abs() <= 1e-5 * again, "{again} vs {:?}", d.certified_decay_rate);
+    // A design with an objective of its own is solved.
+    let min_input = run(ControllerObjective::MinInputBound, Some(1.0)).controller.unwrap();
+    assert!(min_input.status.is_feasible() && min_input.solution.iterations > 0 && min_input.solution.solver_status != CANDIDATE_STATUS);
+}

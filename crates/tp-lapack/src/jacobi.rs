@@ -165,11 +165,21 @@ pub(crate) fn symmetric_eigenvalues(b: &mut [f64], n: usize, w: &mut [f64]) -> b
     if b[..n * n].iter().any(|x| !x.is_finite()) {
         return false;
     }
+    // To unit size by a power of two (exact, so the steps are those of the unscaled matrix): the
+    // reduction's sums of squares then neither overflow nor underflow.
+    let big = b[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if big == 0.0 {
+        w[..n].fill(0.0);
+        return true;
+    }
+    let (down, up) = power_of_two_scale(big);
+    b[..n * n].iter_mut().for_each(|x| *x *= down);
     let mut e = [0.0; SMALL];
     tridiagonalise(b, n, &mut w[..n], &mut e[..n - 1]);
     if !tridiagonal_qr(&mut w[..n], &mut e[..n - 1]) {
         return false;
     }
+    w[..n].iter_mut().for_each(|x| *x *= up);
     for i in 1..n {
         let mut j = i;
         while j > 0 && w[j - 1] > w[j] {
@@ -178,6 +188,13 @@ pub(crate) fn symmetric_eigenvalues(b: &mut [f64], n: usize, w: &mut [f64]) -> b
         }
     }
     true
+}
+
+/// (2⁻ᵏ, 2ᵏ) with 2ᵏ ≤ `big` < 2ᵏ⁺¹ for a finite positive `big` (k clamped to the normal range).
+fn power_of_two_scale(big: f64) -> (f64, f64) {
+    let k = (((big.to_bits() >> 52) & 0x7ff) as i32 - 1023).clamp(-1022, 1023);
+    let pow = |e: i32| f64::from_bits(((e + 1023) as u64) << 52);
+    (pow(-k), pow(k))
 }
 
 /// √(x² + z²): directly when the squares neither overflow nor underflow (glibc's `hypot`, careful
@@ -521,6 +538,20 @@ mod tests {
                 for i in 0..n {
                     assert!((w[i] - faer[i]).abs() < 1e-13 * scale, "n {n} case {case} λ{i}: {} vs faer {}", w[i], faer[i]);
                 }
+            }
+        }
+        // Far from unit size: the same digits (the reduction's sums of squares underflowed to 0
+        // at 1e-250 before the power-of-two scaling).
+        for scale in [1e-250, 1e250] {
+            let n = 5;
+            let q = Mat::from_fn(n, n, |_, _| lcg(&mut seed)).qr().compute_Q();
+            let a = &q * Mat::from_fn(n, n, |i, j| if i == j { (i as f64 - 1.7) * scale } else { 0.0 }) * q.transpose();
+            let mut b: Vec<f64> = (0..n).flat_map(|j| (0..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect();
+            let mut w = vec![0.0; n];
+            assert!(symmetric_eigenvalues(&mut b, n, &mut w), "scale {scale:e} did not converge");
+            let faer = a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+            for i in 0..n {
+                assert!((w[i] - faer[i]).abs() < 1e-13 * 3.3 * scale, "scale {scale:e} λ{i}: {} vs faer {}", w[i], faer[i]);
             }
         }
         let mut bad = vec![f64::NAN; 4];

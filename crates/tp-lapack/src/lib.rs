@@ -84,14 +84,13 @@ pub unsafe extern "C" fn dgemm_(
         let ta = up(*transa) != b'N';
         let tb = up(*transb) != b'N';
         if m * n * k <= SMALL_PRODUCT {
-            let (lda, ldb, ldc) = (*lda as usize, *ldb as usize, *ldc as usize);
-            let opa = |i: usize, l: usize| if ta { *a.add(i * lda + l) } else { *a.add(l * lda + i) };
-            let opb = |l: usize, j: usize| if tb { *b.add(l * ldb + j) } else { *b.add(j * ldb + l) };
-            for j in 0..n {
-                for i in 0..m {
-                    let acc: f64 = (0..k).map(|l| opa(i, l) * opb(l, j)).sum();
-                    update(c.add(j * ldc + i), *beta, *alpha, acc);
-                }
+            let d =
+                SmallProduct { m, n, k, a, lda: *lda as usize, b, ldb: *ldb as usize, c, ldc: *ldc as usize, alpha: *alpha, beta: *beta };
+            match (ta, tb) {
+                (false, false) => d.run::<false, false>(),
+                (true, false) => d.run::<true, false>(),
+                (false, true) => d.run::<false, true>(),
+                (true, true) => d.run::<true, true>(),
             }
             return;
         }
@@ -110,6 +109,41 @@ use faer::prelude::ReborrowMut;
 /// Products with m·n·k up to this (16³) are computed by plain loops: below it faer's dispatch,
 /// packing and planning cost more than the arithmetic (Clarabel's PSD cones call 4 × 4 and 5 × 5).
 const SMALL_PRODUCT: usize = jacobi::SMALL * jacobi::SMALL * jacobi::SMALL;
+
+/// A small `dgemm_` call: plain loops, one copy per transpose combination (the loads then have
+/// fixed strides and the sums vectorise).
+struct SmallProduct {
+    m: usize,
+    n: usize,
+    k: usize,
+    a: *const f64,
+    lda: usize,
+    b: *const f64,
+    ldb: usize,
+    c: *mut f64,
+    ldc: usize,
+    alpha: f64,
+    beta: f64,
+}
+
+impl SmallProduct {
+    #[inline(always)]
+    unsafe fn run<const TA: bool, const TB: bool>(&self) {
+        unsafe {
+            let opa = |i: usize, l: usize| if TA { *self.a.add(i * self.lda + l) } else { *self.a.add(l * self.lda + i) };
+            let opb = |l: usize, j: usize| if TB { *self.b.add(l * self.ldb + j) } else { *self.b.add(j * self.ldb + l) };
+            for j in 0..self.n {
+                for i in 0..self.m {
+                    let mut acc = 0.0;
+                    for l in 0..self.k {
+                        acc += opa(i, l) * opb(l, j);
+                    }
+                    update(self.c.add(j * self.ldc + i), self.beta, self.alpha, acc);
+                }
+            }
+        }
+    }
+}
 
 /// c ← beta·c + alpha·acc, with beta = 0 overwriting (NaN in C must not survive, as in BLAS).
 #[inline]

@@ -678,8 +678,9 @@ struct Finals<'a> {
 }
 
 /// Interior-point iterations the final design gets in the probe's scaling before the default
-/// scaling is tried (under [`Scaling::Auto`]): the wing's designs that solve take ≤ 45, while one
-/// that the probe's scaling does not suit ran 168 before failing verification.
+/// scaling is tried (under [`Scaling::Auto`]): the wing's probes and designs that solve take a few
+/// tens, while a design whose objective the probe's scaling does not suit can run most of the
+/// budget ([`LmiSettings::max_iter`]) before it fails verification.
 pub const FIRST_ATTEMPT_ITERATIONS: u32 = 60;
 
 /// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in

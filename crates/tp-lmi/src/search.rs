@@ -30,7 +30,11 @@
 //! **The design that is used.** The search ends by solving the design itself — the part's own
 //! objective and bounds — at a rate that was probed feasible (the claimed rate plus the rate
 //! margin δ sits at or below the bracket's solved end, see [`crate::theorems`]), and reports that
-//! solve's status and verification. If it fails, the rate backs off and is solved again. For
+//! solve's status and verification. A feasibility design (no objective, bound or pole region of
+//! its own) is not solved again: the best probe's point, which certifies that end, is scaled to
+//! the design's normalisation and kept when every block of the design's LMIs passes
+//! [`crate::verify`] (its record says so: [`crate::CANDIDATE_STATUS`], no iterations); else it is
+//! solved. If the design fails, the rate backs off and is solved again. For
 //! output feedback the observer is held to its rate rule (factor × the controller's rate): it is
 //! checked at the controller's rate and searched only when it binds. Designs with a fixed input
 //! or output bound, or a pole region, are not in the probes; they are searched by bisection on the design itself
@@ -705,7 +709,9 @@ fn final_core(
     };
     let auto = settings.scaling == Scaling::Auto;
     let budget = s.lmi.max_iter;
-    let first_budget = if auto { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
+    // Only a probe's scaling is cut short: without a probe point the first attempt is already in
+    // the default scaling.
+    let first_budget = if auto && cap.x.is_some() { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
     let first = ControllerSettings { lmi: LmiSettings { max_iter: first_budget, ..s.lmi.clone() }, ..s.clone() };
     let mut core = decay_core_from(sys, &first, part, candidate)?;
     if core.status.is_doubtful() && auto {

@@ -36,7 +36,8 @@ impl Default for LmiSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[must_use]
 pub enum LmiStatus {
-    /// Clarabel solved it and every block passed verification.
+    /// Clarabel solved it (or, for a decay-rate search's feasibility design, the search's probe
+    /// point was reused: see [`crate::CANDIDATE_STATUS`]) and every block passed verification.
     Solved,
     /// Clarabel reported `AlmostSolved` and every block passed verification: usable.
     SolvedInaccurate,

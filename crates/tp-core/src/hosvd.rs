@@ -6,7 +6,7 @@
 //! [`hosvd`] never forms the full tensor. Entries are grouped by the parameters they depend on
 //! (the [`DependencyMask`]); each group is sampled only on the sub-grid of its own parameters,
 //! and a group that depends on many parameters is streamed slab by slab through a backward-stable
-//! [`ThinFactor`](crate::factor) per mode. [`hosvd_full`] is the plain dense HOSVD of a sampled
+//! thin factor (`ThinFactor`) per mode. [`hosvd_full`] is the plain dense HOSVD of a sampled
 //! tensor (TP Tool's `hosvd_lpv`), kept as the reference.
 
 use crate::error::{CoreError, Result};

@@ -4,7 +4,7 @@
 //!
 //! 1. a qLPV model S(p) = [A(p) B(p); C(p) D(p)] ([`QlpvModel`], eq. 6) on a hyper-rectangle
 //!    Ω ([`Domain`]) discretised by a [`Grid`] (Step 1);
-//! 2. the HOSVD along the parameter modes ([`hosvd`], eq. 9): per-mode singular values, orthonormal
+//! 2. the HOSVD along the parameter modes ([`hosvd()`], eq. 9): per-mode singular values, orthonormal
 //!    weighting matrices Uₙ and the core tensor — computed without the full sampled tensor, from
 //!    dependency groups ([`DependencyMask`]) or slab by slab (Step 2);
 //! 3. the TP model ([`TpModel`], eq. 7) with weights at any point, interpolated or exact

@@ -181,7 +181,7 @@ impl TpModel {
         Ok(Mat::from_fn(r, c, |i, j| out[i * c + j]))
     }
 
-    /// Σ over vertices of ∏ₙ wₙ[iₙ] · 𝒮[i₁…i_N] for given per-mode weight vectors.
+    /// Σ over vertices of ∏ₙ wₙ\[iₙ\] · 𝒮\[i₁…i_N\] for given per-mode weight vectors.
     ///
     /// # Errors
     /// [`CoreError::Shape`] when a weight vector has the wrong length.
@@ -216,7 +216,7 @@ impl TpModel {
         Ok(())
     }
 
-    /// The per-vertex weights ∏ₙ wₙ[iₙ] (C order) for per-mode weight vectors: the convex
+    /// The per-vertex weights ∏ₙ wₙ\[iₙ\] (C order) for per-mode weight vectors: the convex
     /// combination coefficients a polytopic controller uses.
     pub fn vertex_weights(&self, w: &[Vec<f64>]) -> Vec<f64> {
         let ranks = self.ranks();

@@ -9,7 +9,7 @@
 //!
 //! Matrices up to 16 × 16 — the 4 × 4 and 5 × 5 blocks of the wing's LMIs, called hundreds of
 //! thousands of times per solve — take a path of their own on stack buffers: products by plain
-//! loops, eigenvalues by tridiagonal QR steps, eigenvectors and SVDs by Jacobi ([`jacobi`]); faer
+//! loops, eigenvalues by tridiagonal QR steps, eigenvectors and SVDs by Jacobi (module `jacobi`); faer
 //! serves the larger ones. Both agree to 10⁻¹³ relative (the tests run every routine at both sizes).
 //!
 //! Link it by depending on it and naming it once (`use tp_lapack as _;`). It must not be combined

@@ -34,7 +34,7 @@
 //! two vertex blocks: Γ_rs + Γ_sr − Γ_rr − Γ_ss = −(B_r − B_s)(M_s − M_r) − (…)ᵀ = 0, so
 //! Γ_rs + Γ_sr = Γ_rr + Γ_ss ⪯ 0 — and Tuan's block is (1 + 2/(R−1)) Γ_rr + Γ_ss ⪯ 0 likewise,
 //! each with the α-coefficient of the sum. The decay designs therefore do not hand such blocks to
-//! the solver ([`PairConditions::decay_conditions`] with the classes of
+//! the solver (`PairConditions::decay_conditions` with the classes of
 //! [`crate::PolytopicSystem::input_classes`]); the optimum is the same, and the certificates still
 //! check every pair of the relaxation, so a pair whose input matrices agree only to
 //! [`crate::SAME_INPUT_TOL`] is proved, not assumed. (Not for the slack relaxation: there the

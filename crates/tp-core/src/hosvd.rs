@@ -699,6 +699,17 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
         }
     }
 
+    /// [`for_each_slab`] over this factorisation's model and grid.
+    fn slabs<A, I, F, R>(&self, group: &Group, local: &[usize], init: I, f: F, merge: R) -> Result<A>
+    where
+        A: Send,
+        I: Fn() -> A + Sync + Send,
+        F: Fn(&mut A, &[usize], &mut [f64]) -> Result<()> + Sync + Send,
+        R: Fn(A, A) -> Result<A> + Sync + Send,
+    {
+        for_each_slab(self.model, self.grid, &self.base, group, local, init, f, merge)
+    }
+
     /// ∏ of the grid sizes of the modes a group does not depend on (its samples repeat that often).
     fn out_weight(&self, group: &Group) -> f64 {
         (0..self.sizes.len()).filter(|k| !group.modes.contains(k)).map(|k| self.sizes[k] as f64).product()
@@ -754,10 +765,7 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
         let overflow = AtomicBool::new(false);
         let started = Instant::now();
         let init = || vec![SlabPart::new(local, sizes, stream_drop)];
-        let parts = for_each_slab(
-            self.model,
-            self.grid,
-            &self.base,
+        let parts = self.slabs(
             group,
             local,
             init,
@@ -765,14 +773,7 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
                 let part = parts.last_mut().expect("a fold starts with one part");
                 let slab_sq = crate::linalg::sum_squares_slice(data);
                 part.ssq += slab_sq;
-                // The later local modes' unfoldings from row-major copies, the leading mode's
-                // in place on the slab (pushed last: the push overwrites it with the residual).
-                for pos in 1..local.len() {
-                    let f = &mut part.unfolded[pos];
-                    unfold_rows_into(data, &shape, pos, f);
-                    part.factors[pos].push_rows(f, slab_sq)?;
-                }
-                let y = part.factors[0].push_rows_coords(data, slab_sq)?;
+                let y = push_slab(&mut part.factors, &mut part.unfolded, data, &shape, slab_sq)?;
                 if overflow.load(Ordering::Relaxed) {
                     part.blocks.clear();
                     return Ok(());
@@ -877,10 +878,7 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
             let factors = local.iter().map(|&k| ThinFactor::new(sizes[k], drop)).collect::<Vec<_>>();
             (factors, 0.0f64, vec![Vec::new(); local.len()])
         };
-        let (accs, ssq, _) = for_each_slab(
-            self.model,
-            self.grid,
-            &self.base,
+        let (accs, ssq, _) = self.slabs(
             group,
             local,
             init,
@@ -893,18 +891,7 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
                 if count_sq {
                     *ssq += slab_sq / (scale * scale);
                 }
-                // The later modes' unfoldings are copied row-major into this thread's buffers;
-                // the leading mode's is the slab itself, pushed last in place. Each factor
-                // overwrites its block with the residual.
-                for (pos, acc) in accs.iter_mut().enumerate().skip(1) {
-                    let f = &mut unfolded[pos];
-                    unfold_rows_into(data, &shape, pos, f);
-                    acc.push_rows(f, slab_sq)?;
-                }
-                if let Some(acc) = accs.first_mut() {
-                    acc.push_rows(data, slab_sq)?;
-                }
-                Ok(())
+                push_slab(accs, unfolded, data, &shape, slab_sq).map(|_| ())
             },
             |(mut a, sa, buf), (b, sb, _)| {
                 for (x, y) in a.iter_mut().zip(b) {
@@ -950,6 +937,22 @@ impl<'a, M: QlpvModel + ?Sized> Factoring<'a, M> {
             sv.push(s_k);
         }
         Ok((sv, us, dropped, self.fused))
+    }
+}
+
+/// Pushes a slab (of the local modes, `shape` = their sizes and the entries) into their factors:
+/// the later modes' unfoldings from row-major copies in this thread's `unfolded` buffers, the
+/// leading mode's in place on the slab itself, last (each push overwrites its block with the
+/// residual). Returns the slab's coordinates in the leading mode's basis after its push.
+fn push_slab(factors: &mut [ThinFactor], unfolded: &mut [Vec<f64>], data: &mut [f64], shape: &[usize], slab_sq: f64) -> Result<Mat<f64>> {
+    for (pos, f) in factors.iter_mut().enumerate().skip(1) {
+        let buf = &mut unfolded[pos];
+        unfold_rows_into(data, shape, pos, buf);
+        f.push_rows(buf, slab_sq)?;
+    }
+    match factors.first_mut() {
+        Some(f) => f.push_rows_coords(data, slab_sq),
+        None => Ok(Mat::zeros(0, 0)),
     }
 }
 

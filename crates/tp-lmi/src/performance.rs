@@ -423,7 +423,9 @@ pub fn h2_state_feedback(sys: &PolytopicSystem, ch: &PerformanceChannels, s: &Pe
 }
 
 /// The L2 gain bound γ of the observer-based loop (u = −F(p) x̂, the observer of eqs. 25–26 with
-/// gains K(p)) from w to z, in (x, e) coordinates (see the module documentation).
+/// gains K(p)) from w to z, in (x, e) coordinates (see the module documentation). Pair blocks
+/// implied by their vertex blocks (constant B, C and D_zu: the wing at one airspeed) are not
+/// handed to the solver; they are verified at its point, with a solve of every block if they fail.
 ///
 /// # Errors
 /// As [`hinf_analysis`], and observer gains of the wrong size.
@@ -465,7 +467,32 @@ pub fn hinf_observer_loop(
     observer_loop_problem(&cl, &bw, &cz, &dzw, rn, 2 * n, s)
 }
 
-/// The BRL analysis of a loop given per ordered pair (r, s) at index r·R + s.
+/// Whether the pair block of (r, s) is implied by the vertex blocks: Φ_rs + Φ_sr = Φ_rr + Φ_ss
+/// when every datum of the loop (A_cl, B_w, C_z, D_zw, per ordered pair at index r·R + s) has
+/// M_rs + M_sr = M_rr + M_ss — Φ is linear in them for a fixed X — to [`crate::SAME_INPUT_TOL`]
+/// of the largest entry. For the observer-based loop, M_rs + M_sr − M_rr − M_ss of A_cl is
+/// ±(B_r − B_s)(F_r − F_s) and (K_r − K_s)(C_r − C_s), of C_z (D_zu,r − D_zu,s)(F_r − F_s): a
+/// constant B, C and D_zu (the wing at one airspeed) imply every pair. A Tuan pair block adds a
+/// nonnegative multiple of Φ_rr, so it is implied too.
+fn implied_pair(data: &[&[Mat<f64>]], rn: usize, r: usize, s: usize) -> bool {
+    let mut scale = 1.0f64;
+    for m in data.iter().flat_map(|d| d.iter()) {
+        for j in 0..m.ncols() {
+            for i in 0..m.nrows() {
+                scale = scale.max(m[(i, j)].abs());
+            }
+        }
+    }
+    let tol = crate::SAME_INPUT_TOL * scale;
+    data.iter().all(|d| {
+        let (a, b, c, e) = (&d[r * rn + s], &d[s * rn + r], &d[r * rn + r], &d[s * rn + s]);
+        (0..a.nrows()).all(|i| (0..a.ncols()).all(|j| (a[(i, j)] + b[(i, j)] - c[(i, j)] - e[(i, j)]).abs() <= tol))
+    })
+}
+
+/// The BRL analysis of a loop given per ordered pair (r, s) at index r·R + s; pair blocks implied
+/// by their vertex blocks ([`implied_pair`]) are not handed to the solver and are checked at its
+/// point instead.
 fn observer_loop_problem(
     cl: &[Mat<f64>],
     bw: &[Mat<f64>],
@@ -497,12 +524,33 @@ fn observer_loop_problem(
         ])
     };
     let k = nz_state + nw + nz;
-    for (label, terms) in s.pair_conditions().double_sum_terms(rn) {
+    let terms = s.pair_conditions().double_sum_terms(rn);
+    let implied: Vec<bool> = terms.iter().map(|(_, t)| t.len() >= 2 && implied_pair(&[cl, bw, cz, dzw], rn, t[0].0, t[0].1)).collect();
+    let mut full = p.clone();
+    for ((label, terms), &implied) in terms.iter().zip(&implied) {
         let blk = terms.iter().fold(Expr::zeros(k, k), |acc, &(a, b, c)| acc.add(&phi(a * rn + b).scale(c)));
-        p.nsd(blk, 0.0, format!("H∞ loop, {label}"))?;
+        if !implied {
+            p.nsd(blk.clone(), 0.0, format!("H∞ loop, {label}"))?;
+        }
+        full.nsd(blk, 0.0, format!("H∞ loop, {label}"))?;
     }
     p.minimize_scalar(g, 1.0);
-    let solution = solve(&p, &s.lmi)?;
+    full.minimize_scalar(g, 1.0);
+    let mut solution = solve(&p, &s.lmi)?;
+    if implied.iter().any(|&i| i) {
+        // The blocks left out are checked at the point (same variables, all blocks); a point
+        // that fails them, or a doubtful outcome, is solved again with every block.
+        if solution.status.is_feasible() {
+            let all = crate::solve::verify(&full, &solution.x, s.lmi.verify_tol);
+            if all.passed {
+                solution.verification = all;
+            } else {
+                solution = solve(&full, &s.lmi)?;
+            }
+        } else if solution.status.is_doubtful() {
+            solution = solve(&full, &s.lmi)?;
+        }
+    }
     let feasible = solution.status.is_feasible();
     let xs = xv.value(&solution.x);
     Ok(PerformanceDesign {

@@ -86,3 +86,40 @@ fn an_observer_with_a_constant_output_matrix_has_no_pair_blocks() {
     let rate = certified_decay_rate(&dual, x.as_ref(), &m, true);
     assert!(rate >= os.decay_rate - 1e-9, "observer certified {rate} over every pair");
 }
+
+/// 6 vertices, 3 states, 1 input; A_r varies, B is the same for all (moved by spread·(r + 1) in
+/// its first entry when spread > 0), C = I.
+fn one_input_class(spread: f64) -> PolytopicSystem {
+    let mut g = SplitMix64::new(7);
+    let n = 3;
+    let a0 = common::mildly_unstable(&mut g, n);
+    let b0 = Mat::from_fn(n, 1, |_, _| g.normal());
+    let a = (0..6).map(|_| &a0 + Mat::from_fn(n, n, |_, _| 0.1 * g.normal())).collect();
+    let b = (0..6)
+        .map(|r| {
+            let mut b = b0.clone();
+            b[(0, 0)] += spread * (r + 1) as f64;
+            b
+        })
+        .collect();
+    PolytopicSystem::new(a, b, vec![Mat::identity(n, n); 6]).unwrap()
+}
+
+#[test]
+fn the_loop_analysis_checks_implied_pairs_at_its_point_with_the_same_gamma() {
+    // One B and one C: every pair block of the (x, e) loop is the sum of its vertex blocks.
+    let (same, apart) = (one_input_class(0.0), one_input_class(1e-9));
+    let cs = ControllerSettings { decay_rate: 0.3, ..Default::default() };
+    let d = output_feedback(&same, &cs, &ObserverSettings { decay_rate: 0.9, ..Default::default() }).unwrap();
+    assert!(d.status.is_feasible(), "{:?}", d.status);
+    let gains = d.gains().unwrap();
+    let run = |sys: &PolytopicSystem| {
+        hinf_observer_loop(sys, &PerformanceChannels::input_disturbance(sys), &gains, &PerformanceSettings::default()).unwrap()
+    };
+    let (a, b) = (run(&same), run(&apart));
+    assert!(a.status.is_feasible() && b.status.is_feasible(), "{:?} {:?}", a.status, b.status);
+    // The record of each verifies all 15 pair blocks at the returned point, the left-out ones too.
+    assert_eq!((pair_blocks(&a.solution), pair_blocks(&b.solution)), (15, 15));
+    assert!(a.solution.verification.passed);
+    assert!((a.bound - b.bound).abs() <= 1e-6 * b.bound, "γ {} against {} with every pair", a.bound, b.bound);
+}

@@ -224,3 +224,24 @@ fn wing_design_paper_writes_the_frontier_and_the_binding_target() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.code() == Some(64) && err.contains("--decay"), "{err}");
 }
+
+#[test]
+fn the_progress_bar_is_drawn_on_a_terminal_and_not_when_piped() {
+    // A terminal from util-linux `script` (stdout and stderr on a pseudo-terminal).
+    if Command::new("script").arg("--version").output().is_err() {
+        eprintln!("skipped: no `script` (util-linux) to give the CLI a terminal");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("tpkit-cli-bar-{}", std::process::id()));
+    let cmd = format!("{} wing --grid 14 --t-final 1 --out {}", env!("CARGO_BIN_EXE_tpkit"), dir.display());
+    let tty = Command::new("script").args(["-qec", &cmd, "/dev/null"]).output().unwrap();
+    let shown = String::from_utf8_lossy(&tty.stdout);
+    assert!(tty.status.success(), "{shown}");
+    assert!(shown.contains("decay-rate search (solves)") && shown.contains('█'), "no bar on a terminal:\n{shown}");
+    // Piped: the same run draws nothing.
+    let piped = tpkit().args(["wing", "--grid", "14", "--t-final", "1", "--out"]).arg(&dir).output().unwrap();
+    assert!(piped.status.success());
+    let (out, err) = (String::from_utf8_lossy(&piped.stdout), String::from_utf8_lossy(&piped.stderr));
+    assert!(!out.contains('█') && !err.contains('█') && !err.contains("(solves)"), "a bar when piped:\n{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -526,18 +526,21 @@ fn observer_loop_problem(
     let k = nz_state + nw + nz;
     let terms = s.pair_conditions().double_sum_terms(rn);
     let implied: Vec<bool> = terms.iter().map(|(_, t)| t.len() >= 2 && implied_pair(&[cl, bw, cz, dzw], rn, t[0].0, t[0].1)).collect();
-    let mut full = p.clone();
+    // With implied pairs, the problem with every block too (same variables), to check the point.
+    let mut full = implied.iter().any(|&i| i).then(|| p.clone());
     for ((label, terms), &implied) in terms.iter().zip(&implied) {
         let blk = terms.iter().fold(Expr::zeros(k, k), |acc, &(a, b, c)| acc.add(&phi(a * rn + b).scale(c)));
-        if !implied {
-            p.nsd(blk.clone(), 0.0, format!("H∞ loop, {label}"))?;
+        if let Some(full) = full.as_mut() {
+            full.nsd(blk.clone(), 0.0, format!("H∞ loop, {label}"))?;
         }
-        full.nsd(blk, 0.0, format!("H∞ loop, {label}"))?;
+        if !implied {
+            p.nsd(blk, 0.0, format!("H∞ loop, {label}"))?;
+        }
     }
     p.minimize_scalar(g, 1.0);
-    full.minimize_scalar(g, 1.0);
     let mut solution = solve(&p, &s.lmi)?;
-    if implied.iter().any(|&i| i) {
+    if let Some(mut full) = full {
+        full.minimize_scalar(g, 1.0);
         // The blocks left out are checked at the point (same variables, all blocks); a point
         // that fails them, or a doubtful outcome, is solved again with every block.
         if solution.status.is_feasible() {

@@ -585,6 +585,7 @@ fn decay_core_once(
         && s.pole_region.is_empty()
         && slack.is_none();
     let reused = candidate.filter(|_| plain).and_then(|c| candidate_solution(&prob, c, scaling, &floor, xv, &mv, &s.lmi));
+    let solved = reused.is_none();
     let solution = match reused {
         Some(sol) => sol,
         None => solve(&prob, &s.lmi)?,
@@ -614,7 +615,7 @@ fn decay_core_once(
         status,
         rate_margin: delta,
         scaling: scaling.clone(),
-        solves: usize::from(solution.iterations > 0 || solution.solver_status != CANDIDATE_STATUS),
+        solves: usize::from(solved),
         solution,
     })
 }

@@ -114,7 +114,9 @@ def test_ctrl_c_stops_a_transformation_waiting_on_its_executor():
         timer.start()
         with pytest.raises(KeyboardInterrupt):
             tpkit.transform(slow, DOMAIN, SIZES, shape=(2, 3), vectorized=True, mask="none", accuracy_points=0, executor=ex)
-        assert time.monotonic() - t0 < 2.5
+        stopped = time.monotonic() - t0
+        print(f"Ctrl-C at 0.5 s: KeyboardInterrupt {stopped - 0.5:.3f} s later")
+        assert stopped < 2.5
         ex.shutdown(wait=False, cancel_futures=True)
 
 

@@ -322,25 +322,31 @@ fn plain_wing_loop(model: &tpkit::core::TpModel, gains: &tpkit::core::Gains, x0:
 }
 
 #[test]
-fn the_loop_equals_a_plain_rk4_of_the_full_vertex_blend() {
+fn both_loops_equal_a_plain_rk4_of_the_full_vertex_blend_over_the_5_s() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().expect("a solved design");
     let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
     let spec = wing_spec(&art.model, &gains, &plant);
-    let (x0, dt, steps) = ([0.01, 0.1, 0.0, 0.0], 1e-4, 10_000);
+    // The benchmark's run: 5 s at dt = 1e-4.
+    let (x0, dt, steps) = ([0.01, 0.1, 0.0, 0.0], 1e-4, 50_000);
     let plain = plain_wing_loop(&art.model, &gains, x0, dt, steps);
     let settings = LoopSettings { t_final: steps as f64 * dt, dt, record_every: 1, ..Default::default() };
-    let fast = simulate_loop(&plant, &spec, &x0, &settings).unwrap();
-    assert_eq!(fast.status, SimStatus::Completed);
-    assert_eq!(fast.states.len(), plain.len());
+    let generic = simulate_loop(&plant, &spec, &x0, &settings).unwrap();
+    let fixed =
+        common::simulate_wing_loop(&art, &SimSettings { t_final: steps as f64 * dt, dt, record_every: 1, ..Default::default() }).unwrap();
     // Relative to each signal's peak over the run (the signals pass through zero).
     let peak: Vec<f64> = (0..8).map(|i| plain.iter().map(|z| z[i].abs()).fold(0.0, f64::max)).collect();
-    let mut worst = 0.0f64;
-    for (k, z) in plain.iter().enumerate() {
-        let got: Vec<f64> = fast.states[k].iter().chain(&fast.estimates[k]).copied().collect();
-        for i in 0..8 {
-            worst = worst.max((got[i] - z[i]).abs() / peak[i]);
+    for (name, fast) in [("generic", &generic), ("fixed-size", &fixed)] {
+        assert_eq!(fast.status, SimStatus::Completed);
+        assert_eq!(fast.states.len(), plain.len());
+        let mut worst = 0.0f64;
+        for (k, z) in plain.iter().enumerate() {
+            let got: Vec<f64> = fast.states[k].iter().chain(&fast.estimates[k]).copied().collect();
+            for i in 0..8 {
+                worst = worst.max((got[i] - z[i]).abs() / peak[i]);
+            }
         }
+        println!("{name} loop: largest deviation from the plain loop over 5 s {worst:.2e} of the signal's peak");
+        assert!(worst <= 1e-9, "{name} loop: largest deviation from the plain loop: {worst:.2e} of the signal's peak");
     }
-    assert!(worst <= 1e-9, "largest deviation from the plain loop: {worst:.2e} of the signal's peak");
 }

@@ -69,19 +69,25 @@ pub(crate) struct CellBlend {
     fixed_inside: bool,
     /// Whether p was inside the grid's box at the last call.
     inside: bool,
-    /// 2^k rows of `padded` values: the coefficients of the varying entries.
+    /// The coefficients of the varying entries, chunk-major: per chunk of [`LANES`] entries its
+    /// 2^k rows of LANES values.
     coeffs: Vec<f64>,
     padded: usize,
     varying: Vec<usize>,
+    /// Whether every entry is evaluated (then `varying` is 0..width and nothing is flat).
+    dense: bool,
     /// (entry, value) of the entries constant inside the cell.
     flat: Vec<(usize, f64)>,
-    /// Horner's partial sums (2^(k−1) rows).
+    /// The evaluated varying entries (`padded` values) before they are scattered.
     partial: Vec<f64>,
+    /// One chunk's coefficients while Horner's scheme reduces them (more than 4 coordinates).
+    scratch: Vec<f64>,
     /// The corner blends (2^k × width) while rebuilding, and the contraction levels.
     corners: Vec<f64>,
     levels: Vec<Vec<f64>>,
     point_weights: Vec<f64>,
-    /// The blend at the last call (the constant entries written when the cell is entered).
+    /// The blend at the last call (the constant entries written when the cell is entered);
+    /// `width` values and, when dense, the padding.
     values: Vec<f64>,
 }
 
@@ -104,8 +110,10 @@ impl CellBlend {
             coeffs: Vec::new(),
             padded: 0,
             varying: Vec::new(),
+            dense: false,
             flat: Vec::new(),
             partial: Vec::new(),
+            scratch: Vec::new(),
             corners: Vec::new(),
             levels: vec![Vec::new(); n + 1],
             point_weights: Vec::new(),
@@ -115,7 +123,7 @@ impl CellBlend {
 
     /// The blend of the last [`CellBlend::blend`].
     pub(crate) fn values(&self) -> &[f64] {
-        &self.values
+        &self.values[..self.width]
     }
 
     /// Σ_r w_r(p) M_r of `data` (R rows of `width` values, the TP multi-index in C order), kept
@@ -156,46 +164,58 @@ impl CellBlend {
     /// every parameter's unchanged calls are counted with p.
     fn locate(&mut self, p: &[f64], counting: bool) -> bool {
         let mut valid = true;
-        for j in 0..self.fixed.len() {
-            let (k, bits) = self.fixed[j];
+        for &(k, bits) in &self.fixed {
             let now = p[k].to_bits();
-            valid &= now == bits;
-            if counting {
-                self.count(k, now);
+            if now != bits {
+                valid = false;
+                // A fixed parameter's run only matters once it breaks (while it holds, its count
+                // stays at FIXED_AFTER or more, all that is read of it).
+                if counting {
+                    (self.unchanged[k], self.last[k]) = (0, Some(now));
+                }
             }
         }
         let mut inside = self.fixed_inside;
-        for j in 0..self.cells.len() {
-            let c = self.cells[j];
+        for (c, t) in self.cells.iter().zip(self.coords.iter_mut()) {
             let x = p[c.param];
             let xc = x.clamp(c.first, c.last);
             inside &= xc == x;
             valid &= c.lo <= xc && xc <= c.hi;
-            self.coords[j] = ((xc - c.lo) * c.inverse_width).clamp(0.0, 1.0);
+            *t = ((xc - c.lo) * c.inverse_width).clamp(0.0, 1.0);
             // A parameter that has stopped moving is re-planned as fixed.
             if counting {
-                valid &= self.count(c.param, x.to_bits()) < FIXED_AFTER;
+                let (bits, last, run) = (x.to_bits(), &mut self.last[c.param], &mut self.unchanged[c.param]);
+                if *last == Some(bits) {
+                    *run = run.saturating_add(1);
+                    valid &= *run < FIXED_AFTER;
+                } else {
+                    (*run, *last) = (0, Some(bits));
+                }
             }
         }
         self.inside = inside;
         valid
     }
 
-    /// The value at the current coordinates by Horner's scheme over them, highest bit first.
+    /// The value at the current coordinates by Horner's scheme over them, highest bit first:
+    /// straight into [`CellBlend::values`] when every entry is evaluated (`dense`), else into
+    /// `partial` and from there to the varying entries.
     fn evaluate(&mut self) {
         let (pw, k) = (self.padded, self.moving.len());
         let t = &self.coords[..k];
-        let result = &mut self.partial[..pw];
+        let result = if self.dense { &mut self.values[..pw] } else { &mut self.partial[..pw] };
         match k {
             0 => result.copy_from_slice(&self.coeffs[..pw]),
-            1 => horner_fixed::<1, 2>(&self.coeffs, pw, t, result),
-            2 => horner_fixed::<2, 4>(&self.coeffs, pw, t, result),
-            3 => horner_fixed::<3, 8>(&self.coeffs, pw, t, result),
-            4 => horner_fixed::<4, 16>(&self.coeffs, pw, t, result),
-            _ => horner_levels(&self.coeffs, pw, t, &mut self.partial),
+            1 => horner_fixed::<1, 2>(&self.coeffs, t, result),
+            2 => horner_fixed::<2, 4>(&self.coeffs, t, result),
+            3 => horner_fixed::<3, 8>(&self.coeffs, t, result),
+            4 => horner_fixed::<4, 16>(&self.coeffs, t, result),
+            _ => horner_levels(&self.coeffs, t, &mut self.scratch, result),
         }
-        for (&c, v) in self.varying.iter().zip(&self.partial[..self.varying.len()]) {
-            self.values[c] = *v;
+        if !self.dense {
+            for (&c, v) in self.varying.iter().zip(&self.partial[..self.varying.len()]) {
+                self.values[c] = *v;
+            }
         }
     }
 
@@ -248,17 +268,33 @@ impl CellBlend {
                 self.varying.push(e);
             }
         }
+        // Every entry is evaluated (a constant one's higher coefficients are zeros, so its value
+        // is exact) unless that takes more than twice the chunks of the varying ones alone: the
+        // scatter of the varying entries costs about as much as the chunks it saves.
+        self.dense = w.div_ceil(LANES) <= 2 * self.varying.len().div_ceil(LANES);
+        if self.dense {
+            self.varying.clear();
+            self.varying.extend(0..w);
+            self.flat.clear();
+        }
         for &(e, v) in &self.flat {
             self.values[e] = v;
         }
         self.padded = self.varying.len().div_ceil(LANES) * LANES;
+        self.values.resize(self.padded.max(w), 0.0);
+        // Chunk-major: for each chunk of LANES entries its 2^k coefficient rows one after the other.
         self.coeffs.clear();
-        for c in 0..1usize << k {
-            self.coeffs.extend(self.varying.iter().map(|&e| self.corners[c * w + e]));
-            self.coeffs.resize((c + 1) * self.padded, 0.0);
+        for chunk in 0..self.padded / LANES {
+            for c in 0..1usize << k {
+                let entries = &self.varying[(chunk * LANES).min(self.varying.len())..((chunk + 1) * LANES).min(self.varying.len())];
+                self.coeffs.extend(entries.iter().map(|&e| self.corners[c * w + e]));
+                self.coeffs.resize(self.coeffs.len() + LANES - entries.len(), 0.0);
+            }
         }
         self.partial.clear();
-        self.partial.resize((1usize << k.saturating_sub(1)).max(1) * self.padded, 0.0);
+        self.partial.resize(self.padded, 0.0);
+        self.scratch.clear();
+        self.scratch.resize((1usize << k) * LANES, 0.0);
         self.valid = true;
     }
 
@@ -308,32 +344,32 @@ impl CellBlend {
 /// Entries evaluated together (the accumulators of one chunk stay in registers).
 const LANES: usize = 4;
 
-/// Horner's scheme for K moving coordinates (C = 2^K coefficients per entry), chunk by chunk of
-/// [`LANES`] entries with every partial sum in registers.
-fn horner_fixed<const K: usize, const C: usize>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
+/// Horner's scheme for K moving coordinates (C = 2^K coefficients per entry) over chunk-major
+/// coefficients (per chunk of [`LANES`] entries, C rows of LANES), every partial sum of a chunk
+/// in registers.
+fn horner_fixed<const K: usize, const C: usize>(coeffs: &[f64], t: &[f64], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU has the features the function is compiled for (checked just above).
-        return unsafe { horner_fixed_fma::<K, C>(coeffs, pw, t, out) };
+        return unsafe { horner_fixed_fma::<K, C>(coeffs, t, out) };
     }
-    horner_body::<K, C, false>(coeffs, pw, t, out);
+    horner_body::<K, C, false>(coeffs, t, out);
 }
 
 /// [`horner_fixed`] compiled with fused multiply-adds (one rounding per step instead of two).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn horner_fixed_fma<const K: usize, const C: usize>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
-    horner_body::<K, C, true>(coeffs, pw, t, out);
+fn horner_fixed_fma<const K: usize, const C: usize>(coeffs: &[f64], t: &[f64], out: &mut [f64]) {
+    horner_body::<K, C, true>(coeffs, t, out);
 }
 
 #[inline(always)]
-fn horner_body<const K: usize, const C: usize, const FMA: bool>(coeffs: &[f64], pw: usize, t: &[f64], out: &mut [f64]) {
+fn horner_body<const K: usize, const C: usize, const FMA: bool>(coeffs: &[f64], t: &[f64], out: &mut [f64]) {
     let t: [f64; K] = std::array::from_fn(|j| t[j]);
-    for (chunk, o) in out[..pw].chunks_exact_mut(LANES).enumerate() {
-        let mut v = [[0.0; LANES]; C];
-        for (c, vc) in v.iter_mut().enumerate() {
-            vc.copy_from_slice(&coeffs[c * pw + chunk * LANES..c * pw + (chunk + 1) * LANES]);
-        }
+    let (rows, _) = coeffs.as_chunks::<LANES>();
+    let (outs, _) = out.as_chunks_mut::<LANES>();
+    for (chunk, o) in rows.chunks_exact(C).zip(outs) {
+        let mut v: [[f64; LANES]; C] = std::array::from_fn(|c| chunk[c]);
         for j in (0..K).rev() {
             let half = 1 << j;
             for c in 0..half {
@@ -342,25 +378,23 @@ fn horner_body<const K: usize, const C: usize, const FMA: bool>(coeffs: &[f64], 
                 }
             }
         }
-        o.copy_from_slice(&v[0]);
+        *o = v[0];
     }
 }
 
-/// Horner's scheme for any number of coordinates, level by level through `partial` (2^(k−1)
-/// rows of `pw`); the result in its first row.
-fn horner_levels(coeffs: &[f64], pw: usize, t: &[f64], partial: &mut [f64]) {
+/// Horner's scheme for any number of coordinates over chunk-major coefficients, chunk by chunk
+/// through `scratch` (2^k rows of [`LANES`]).
+fn horner_levels(coeffs: &[f64], t: &[f64], scratch: &mut [f64], out: &mut [f64]) {
     let k = t.len();
-    let half = 1 << (k - 1);
-    let (lo, hi) = coeffs.split_at(half * pw);
-    for ((s, a), b) in partial[..half * pw].iter_mut().zip(lo).zip(&hi[..half * pw]) {
-        *s = a + t[k - 1] * b;
-    }
-    for j in (0..k - 1).rev() {
-        let half = 1 << j;
-        let (lo, hi) = partial[..2 * half * pw].split_at_mut(half * pw);
-        for (s, b) in lo.iter_mut().zip(hi.iter()) {
-            *s += t[j] * b;
+    let c = 1usize << k;
+    for (chunk, o) in coeffs.chunks_exact(c * LANES).zip(out.chunks_exact_mut(LANES)) {
+        scratch[..c * LANES].copy_from_slice(chunk);
+        for j in (0..k).rev() {
+            let half = 1 << j;
+            let (lo, hi) = scratch[..2 * half * LANES].split_at_mut(half * LANES);
+            lo.iter_mut().zip(hi.iter()).for_each(|(s, b)| *s += t[j] * b);
         }
+        o.copy_from_slice(&scratch[..LANES]);
     }
 }
 
@@ -377,8 +411,9 @@ mod tests {
     use tp_core::{Domain, FnModel, Grid, TransformSettings, tp_transform};
 
     /// A TP model of `np` parameters on a coarse grid (ranks 2–3 per mode) and random vertex data
-    /// of `width` values per vertex.
-    fn fixture(np: usize, width: usize) -> (tp_core::TpModel, Vec<f64>) {
+    /// of `width` values per vertex, the first `flat` of them zero at every vertex (constant in p
+    /// whatever the weights: these weights need not sum to one).
+    fn fixture(np: usize, width: usize, flat: usize) -> (tp_core::TpModel, Vec<f64>) {
         let f = FnModel::new(np, 1, 2, |p, s| {
             s[0] = 1.0 + p.iter().map(|x| x.sin()).sum::<f64>();
             s[1] = p.iter().enumerate().map(|(k, x)| (k as f64 + 1.0) * x * x).product::<f64>() + p[0];
@@ -387,7 +422,10 @@ mod tests {
         let grid = Grid::equidistant(&Domain::new(&bounds).unwrap(), &vec![9; np]).unwrap();
         let (tp, _) = tp_transform(&f, &grid, &TransformSettings::default()).unwrap();
         let mut rng = SplitMix64::new(7);
-        let data = (0..tp.vertex_count() * width).map(|_| rng.range(-2.0, 2.0)).collect();
+        let mut data: Vec<f64> = (0..tp.vertex_count() * width).map(|_| rng.range(-2.0, 2.0)).collect();
+        for e in 0..flat {
+            data.iter_mut().skip(e).step_by(width).for_each(|d| *d = 0.0);
+        }
         (tp, data)
     }
 
@@ -405,8 +443,13 @@ mod tests {
     /// A path through Ω with some parameters held constant and others moving (crossing cells,
     /// touching grid points, leaving the box), compared call by call with the direct blend.
     fn check_path(np: usize, constant: &[usize]) {
-        let width = 7;
-        let (tp, data) = fixture(np, width);
+        check_path_of(np, constant, 7, 0);
+    }
+
+    /// [`check_path`] for `width` values per vertex, `flat` of them constant; returns whether the
+    /// blend evaluated every entry (dense) at the end.
+    fn check_path_of(np: usize, constant: &[usize], width: usize, flat: usize) -> bool {
+        let (tp, data) = fixture(np, width, flat);
         let mut sched = TpScheduler::new(&tp);
         let mut reference = TpScheduler::new(&tp);
         let mut blend = CellBlend::new(&sched, width);
@@ -434,6 +477,7 @@ mod tests {
         if !constant.is_empty() {
             assert!(blend.fixed.iter().any(|(k, _)| constant.contains(k)), "{:?}", blend.fixed);
         }
+        blend.dense
     }
 
     #[test]
@@ -448,21 +492,32 @@ mod tests {
     }
 
     #[test]
+    fn few_varying_entries_are_evaluated_alone_and_many_with_the_constant_ones() {
+        // 3 of 20 entries vary: 1 chunk of them against 5 of all → the varying ones, scattered.
+        assert!(!check_path_of(3, &[], 20, 17));
+        assert!(!check_path_of(4, &[1], 20, 17));
+        // 12 of 20 vary: 3 chunks against 5 → every entry (the constant ones exactly).
+        assert!(check_path_of(3, &[], 20, 8));
+        assert!(check_path_of(5, &[], 20, 8));
+    }
+
+    #[test]
     fn horner_with_and_without_fused_multiply_adds_agree() {
         let mut rng = SplitMix64::new(3);
         let pw = 8;
         let coeffs: Vec<f64> = (0..8 * pw).map(|_| rng.range(-1.0, 1.0)).collect();
         let t = [0.3, 0.7, 0.1];
-        let (mut plain, mut fused, mut levels) = (vec![0.0; pw], vec![0.0; pw], vec![0.0; 4 * pw]);
-        horner_body::<3, 8, false>(&coeffs, pw, &t, &mut plain);
-        horner_fixed::<3, 8>(&coeffs, pw, &t, &mut fused);
-        horner_levels(&coeffs, pw, &t, &mut levels);
-        // The multilinear polynomial written out.
+        let (mut plain, mut fused, mut levels, mut scratch) = (vec![0.0; pw], vec![0.0; pw], vec![0.0; pw], vec![0.0; 8 * LANES]);
+        horner_body::<3, 8, false>(&coeffs, &t, &mut plain);
+        horner_fixed::<3, 8>(&coeffs, &t, &mut fused);
+        horner_levels(&coeffs, &t, &mut scratch, &mut levels);
+        // The multilinear polynomial written out (chunk-major: entry e's coefficient c at
+        // (e / LANES · 8 + c) · LANES + e % LANES).
         for e in 0..pw {
             let mut expect = 0.0;
             for c in 0..8 {
                 let m: f64 = (0..3).map(|j| if c & (1 << j) != 0 { t[j] } else { 1.0 }).product();
-                expect += coeffs[c * pw + e] * m;
+                expect += coeffs[(e / LANES * 8 + c) * LANES + e % LANES] * m;
             }
             for got in [plain[e], fused[e], levels[e]] {
                 assert!((got - expect).abs() <= 1e-15 * 8.0, "{got} vs {expect}");

@@ -13,7 +13,7 @@ use crate::control::{ModeBlend, Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{SMatrix, SMatrixView, SVector};
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Mul};
 use tp_core::TpModel;
@@ -221,9 +221,10 @@ impl Horizon {
     }
 }
 
-/// The loop's vertex matrices stacked per vertex — A, B, K, F and (when it varies) C, each
-/// column-major — blended in one pass per RK4 stage: cell by cell for the interpolated weights
-/// ([`CellBlend`]), mode by mode for another source ([`ModeBlend`]).
+/// The loop's vertex matrices stacked per vertex — A (A − K C when C is common to every
+/// vertex), B, K, F and (when it varies) C, each column-major — blended in one pass per RK4
+/// stage: cell by cell for the interpolated weights ([`CellBlend`]), mode by mode for another
+/// source ([`ModeBlend`]).
 struct StackedVertices {
     /// R × `width` values.
     data: Vec<f64>,
@@ -242,7 +243,12 @@ impl StackedVertices {
         let width = N * N + N * M + N * Q + M * N + if with_c { Q * N } else { 0 };
         let mut data = Vec::with_capacity(ctrl.a.len() * width);
         for r in 0..ctrl.a.len() {
-            data.extend_from_slice(ctrl.a[r].as_slice());
+            // With one C for every vertex the observer is (A − K C) x̂ + B u + K y, and
+            // K(p) C = Σ_r w_r(p) K_r C: A_r − K_r C is blended instead of A_r.
+            match ctrl.c_common {
+                Some(c) => data.extend_from_slice((ctrl.a[r] - ctrl.k[r] * c).as_slice()),
+                None => data.extend_from_slice(ctrl.a[r].as_slice()),
+            }
             data.extend_from_slice(ctrl.b[r].as_slice());
             data.extend_from_slice(ctrl.k[r].as_slice());
             data.extend_from_slice(ctrl.f[r].as_slice());
@@ -314,20 +320,25 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     let mut stack = StackedVertices::new(ctrl);
     let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
     let o_c = o_f + M * N;
-    // Control law and blended matrices at a state: (u, inside Ω, A, B, K, C) at p.
+    // Control law and observer at a state: (u, inside Ω, x̂') at p, the blended matrices read in
+    // place (no copies).
     let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>| {
         match s.scheduling {
             Scheduling::TrueState => plant.scheduling(&z.0, p),
             Scheduling::Estimated => plant.scheduling(&z.1, p),
         }
         let (blended, inside) = stack.blend(&mut ctrl.scheduler, p);
-        let f = SMatrix::<f64, M, N>::from_column_slice(&blended[o_f..o_f + M * N]);
-        let u = -(f * z.1);
-        let a = SMatrix::<f64, N, N>::from_column_slice(&blended[..o_b]);
-        let b = SMatrix::<f64, N, M>::from_column_slice(&blended[o_b..o_k]);
-        let k = SMatrix::<f64, N, Q>::from_column_slice(&blended[o_k..o_f]);
-        let c = ctrl.c_common.unwrap_or_else(|| SMatrix::<f64, Q, N>::from_column_slice(&blended[o_c..o_c + Q * N]));
-        (u, inside, (a, b, k, c))
+        let u = -(SMatrixView::<f64, M, N>::from_slice(&blended[o_f..o_f + M * N]) * z.1);
+        let a = SMatrixView::<f64, N, N>::from_slice(&blended[..o_b]);
+        let b = SMatrixView::<f64, N, M>::from_slice(&blended[o_b..o_k]);
+        let k = SMatrixView::<f64, N, Q>::from_slice(&blended[o_k..o_f]);
+        let y = plant.output(&z.0);
+        let dxh = match &ctrl.c_common {
+            // The stack's A block is A − K C ([`StackedVertices::new`]).
+            Some(_) => a * z.1 + b * u + k * y,
+            None => a * z.1 + b * u + k * (y - SMatrixView::<f64, Q, N>::from_slice(&blended[o_c..o_c + Q * N]) * z.1),
+        };
+        (u, inside, dxh)
     };
     let mut status = SimStatus::Completed;
     for step in 0..=steps {
@@ -365,12 +376,9 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
         // The first RK4 stage is evaluated at the step's start: its domain check is the step's.
         let mut first_inside: Option<bool> = None;
         let mut rhs = |tt: f64, zz: &Pair<N>| -> Pair<N> {
-            let (u, inside, (a, b, k, c)) = law(ctrl, &mut stack, &mut p, zz);
+            let (u, inside, dxh) = law(ctrl, &mut stack, &mut p, zz);
             first_inside.get_or_insert(inside);
-            let y = plant.output(&zz.0);
-            let dx = plant.rhs(tt, &zz.0, &u);
-            let dxh = a * zz.1 + b * u + k * (y - c * zz.1);
-            Pair(dx, dxh)
+            Pair(plant.rhs(tt, &zz.0, &u), dxh)
         };
         let next = rk4_step(&mut rhs, t, &z, horizon.step_size(step));
         if first_inside == Some(false) {

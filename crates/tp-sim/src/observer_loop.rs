@@ -216,32 +216,71 @@ const MAX_STEPS: f64 = 1e10;
 /// Bytes of recorded trajectory above which a run is refused.
 const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
+/// Rows of the observer's matrix handled together (one register of accumulators).
+const LANES: usize = 4;
+
 /// The vertex matrices of the loop, one row of values per vertex, for allocation-free
-/// blending: per vertex r the observer's rows [A_r B_r K_r] (n × (n + m + q), row-major), then
-/// −F_r (m × n, row-major). Blended, row i of the first block gives x̂'_i as one dot product with
-/// (x̂, u, y − C x̂), and the second gives u = (−F) x̂.
+/// blending: per vertex r first −F_r (m × n, row-major), then the observer's matrix
+/// [A_r − K_r C  B_r  K_r] (n × (n + m + q)) by chunks of [`LANES`] rows (n padded with zero
+/// rows to a multiple of LANES): per chunk its n + m + q columns of LANES values. Blended, the
+/// first block gives u = (−F) x̂ and the second x̂' = M v with v = (x̂, u, y) as a sum of
+/// columns times vᵢ, LANES rows at a time.
+///
+/// The observer x̂' = A x̂ + B u + K (y − C x̂) is (A − K C) x̂ + B u + K y, and since C is the
+/// same for every vertex, K(p) C = Σ_r w_r(p) K_r C: A − K C is blended from the vertices'
+/// A_r − K_r C like any vertex quantity (the same values up to rounding, and no separate
+/// innovation y − C x̂ per stage).
 struct Stack {
     data: Vec<f64>,
+    /// Where the observer's block starts in a vertex's row (m · n).
+    observer_at: usize,
 }
 
 impl Stack {
-    fn fused(verts: &[Mat<f64>], gains: &Gains, n: usize, m: usize, q: usize) -> Self {
+    fn fused(verts: &[Mat<f64>], gains: &Gains, c: &[f64], n: usize, m: usize, q: usize) -> Self {
         let mut data = Vec::new();
+        let chunks = n.div_ceil(LANES);
         for (r, v) in verts.iter().enumerate() {
             let (f, k) = (&gains.controller()[r], &gains.observer()[r]);
-            for i in 0..n {
-                data.extend((0..n + m).map(|j| v[(i, j)]));
-                data.extend((0..q).map(|j| k[(i, j)]));
-            }
             data.extend((0..m).flat_map(|i| (0..n).map(move |j| -f[(i, j)])));
+            let entry = |i: usize, j: usize| match j {
+                _ if i >= n => 0.0,
+                j if j < n => v[(i, j)] - (0..q).map(|l| k[(i, l)] * c[l * n + j]).sum::<f64>(),
+                j if j < n + m => v[(i, j)],
+                j => k[(i, j - n - m)],
+            };
+            for chunk in 0..chunks {
+                for j in 0..n + m + q {
+                    data.extend((chunk * LANES..(chunk + 1) * LANES).map(|i| entry(i, j)));
+                }
+            }
         }
-        Stack { data }
+        Stack { data, observer_at: m * n }
+    }
+    /// Values per vertex.
+    fn width(n: usize, m: usize, q: usize) -> usize {
+        m * n + n.div_ceil(LANES) * LANES * (n + m + q)
     }
 }
 
 /// Σᵢ aᵢ bᵢ.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).fold(0.0, |s, (x, y)| s + x * y)
+}
+
+/// x̂' = M v for the observer's blended block of [`Stack`] (chunks of [`LANES`] rows, each its
+/// columns one after the other).
+fn observer_product(block: &[f64], v: &[f64], dxh: &mut [f64]) {
+    let (columns, _) = block.as_chunks::<LANES>();
+    for (chunk, rows) in columns.chunks_exact(v.len()).zip(dxh.chunks_mut(LANES)) {
+        let mut acc = [0.0; LANES];
+        for (col, &vj) in chunk.iter().zip(v) {
+            for l in 0..LANES {
+                acc[l] += col[l] * vj;
+            }
+        }
+        rows.iter_mut().zip(acc).for_each(|(d, a)| *d = a);
+    }
 }
 
 /// Buffers of one evaluation of the loop's right-hand side (one per run).
@@ -251,9 +290,21 @@ struct Work {
     w: Vec<f64>,
     /// The run's blend state (the coefficients of the blend in p's grid cell).
     blend: CellBlend,
-    u: Vec<f64>,
-    y: Vec<f64>,
-    innov: Vec<f64>,
+    /// v = (x̂, u, y): the observer's right-hand side is one product with it ([`Stack`]).
+    v: Vec<f64>,
+    n: usize,
+    m: usize,
+}
+
+impl Work {
+    /// u of the last [`Shared::control`].
+    fn u(&self) -> &[f64] {
+        &self.v[self.n..self.n + self.m]
+    }
+    /// y of the last [`Shared::measure`] or [`Shared::observer`].
+    fn y(&self) -> &[f64] {
+        &self.v[self.n + self.m..]
+    }
 }
 
 /// What every run of a loop shares: the spec, the fused vertex stack, C and the sizes.
@@ -265,62 +316,48 @@ struct Shared<'s, 'a> {
     c: Vec<f64>,
     n: usize,
     m: usize,
-    q: usize,
 }
 
 impl Shared<'_, '_> {
-    /// u at (t, x, x̂) into `wk.u` (and the blend into `wk.blended`); returns whether p was
-    /// inside Ω.
+    /// u at (t, x, x̂) into `wk.v` (with x̂, and the blend into `wk.blend`); returns whether p
+    /// was inside Ω.
     fn control(&self, wk: &mut Work, sched: &mut TpScheduler, t: f64, z: &[f64]) -> Result<bool, ModelError> {
-        let (x, xh) = z.split_at(self.n);
+        let n = self.n;
+        let (x, xh) = z.split_at(n);
         self.spec.schedule.eval(t, x, xh, &mut wk.p)?;
         let inside = wk.blend.blend(sched, &wk.p, &self.fused.data);
-        let n = self.n;
-        let neg_f = &wk.blend.values()[n * (n + self.m + self.q)..];
-        for (u, row) in wk.u.iter_mut().zip(neg_f.chunks_exact(n)) {
+        let neg_f = &wk.blend.values()[..self.fused.observer_at];
+        let (vx, rest) = wk.v.split_at_mut(n);
+        vx.iter_mut().zip(xh).for_each(|(d, x)| *d = *x);
+        for (u, row) in rest[..self.m].iter_mut().zip(neg_f.chunks_exact(n)) {
             *u = dot(row, xh);
         }
         if let Some(sat) = &self.spec.saturation {
-            for (u, (lo, hi)) in wk.u.iter_mut().zip(sat) {
+            for (u, (lo, hi)) in rest[..self.m].iter_mut().zip(sat) {
                 *u = u.clamp(*lo, *hi);
             }
         }
         Ok(inside)
     }
-    /// y = h(x) + v into `wk.y`: h the plant's own output when it has one (`own`), else C x; v
-    /// the noise at this time, when there is noise.
+    /// y = h(x) + v into `wk.v`: h the plant's own output when it has one (`own`), else C x; v
+    /// the noise at this time, when there is noise (the same y, to the bit, whichever of the two
+    /// carries an offset).
     fn measure(&self, wk: &mut Work, x: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>) {
+        let y = &mut wk.v[self.n + self.m..];
         match own {
-            Some(y) => wk.y.iter_mut().zip(y).for_each(|(a, b)| *a = *b),
-            None => wk.y.iter_mut().zip(self.c.chunks_exact(self.n)).for_each(|(y, row)| *y = dot(row, x)),
+            Some(o) => y.iter_mut().zip(o).for_each(|(d, v)| *d = *v),
+            None => y.iter_mut().zip(self.c.chunks_exact(self.n)).for_each(|(y, row)| *y = dot(row, x)),
         }
         if let Some(v) = noise {
-            wk.y.iter_mut().zip(v).for_each(|(y, v)| *y += v);
+            y.iter_mut().zip(v).for_each(|(y, v)| *y += v);
         }
     }
-    /// x̂' = A x̂ + B u + K (y − C x̂) with the blend and u of the last [`Shared::control`]; y is
-    /// the plant's own output when it has one (`own`), else C x, plus the noise v when there is
-    /// noise (the same y, to the bit, whichever of the two carries an offset).
+    /// x̂' = (A − K C) x̂ + B u + K y ([`Stack`]) with the blend and u of the last
+    /// [`Shared::control`] and y as [`Shared::measure`] writes it.
     fn observer(&self, wk: &mut Work, z: &[f64], own: Option<&[f64]>, noise: Option<&[f64]>, dxh: &mut [f64]) {
-        let (n, m, q) = (self.n, self.m, self.q);
-        let (x, xh) = z.split_at(n);
-        for (j, (e, row)) in wk.innov.iter_mut().zip(self.c.chunks_exact(n)).enumerate() {
-            let y = match own {
-                Some(y) => y[j],
-                None => dot(row, x),
-            };
-            let y = match noise {
-                Some(v) => y + v[j],
-                None => y,
-            };
-            *e = y - dot(row, xh);
-        }
-        let rows = &wk.blend.values()[..n * (n + m + q)];
-        for (d, row) in dxh.iter_mut().zip(rows.chunks_exact(n + m + q)) {
-            let (a, rest) = row.split_at(n);
-            let (b, k) = rest.split_at(m);
-            *d = dot(a, xh) + dot(b, &wk.u) + dot(k, &wk.innov);
-        }
+        let n = self.n;
+        self.measure(wk, &z[..n], own, noise);
+        observer_product(&wk.blend.values()[self.fused.observer_at..], &wk.v, dxh);
     }
 }
 
@@ -493,9 +530,9 @@ fn record_point(
     shared.control(&mut r.work, &mut r.sched, t, &r.z).map_err(|e| model_error(t, e))?;
     let own = plant.output_batch(t, &r.z[..n], y).map_err(|e| model_error(t, e))?;
     shared.measure(&mut r.work, &r.z[..n], own.then_some(&*y), noise);
-    r.peaks.push(&r.z[..n], &r.work.u);
+    r.peaks.push(&r.z[..n], r.work.u());
     if let Some(resp) = &mut r.response {
-        resp.push(t, &r.z[..n], &r.z[n..], &r.work.u, &r.work.y);
+        resp.push(t, &r.z[..n], &r.z[n..], r.work.u(), r.work.y());
         resp.params.push(r.work.p.clone());
         r.sched.vertex_weights(&r.work.p, &mut r.work.w);
         resp.weights.push(r.work.w.clone());
@@ -548,14 +585,8 @@ pub(crate) fn run_lockstep(
             });
         }
     }
-    let shared = Shared {
-        spec,
-        fused: Stack::fused(&verts, spec.gains, n, m, q),
-        c: (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect(),
-        n,
-        m,
-        q,
-    };
+    let c: Vec<f64> = (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect();
+    let shared = Shared { spec, fused: Stack::fused(&verts, spec.gains, &c, n, m, q), c, n, m };
     let scheduler = TpScheduler::new(spec.model);
     let capacity = (steps / every + 2).min(1 << 16);
     let mut runs: Vec<Run> = zs
@@ -567,10 +598,10 @@ pub(crate) fn run_lockstep(
             work: Work {
                 p: vec![0.0; np],
                 w: vec![0.0; rv],
-                blend: CellBlend::new(&scheduler, n * n + 2 * n * m + n * q),
-                u: vec![0.0; m],
-                y: vec![0.0; q],
-                innov: vec![0.0; q],
+                blend: CellBlend::new(&scheduler, Stack::width(n, m, q)),
+                v: vec![0.0; n + m + q],
+                n,
+                m,
             },
             sched: scheduler.clone(),
             peaks: Peaks::default(),
@@ -632,10 +663,10 @@ pub(crate) fn run_lockstep(
                         // The plant's input: u, or u + d(t) with a disturbance.
                         let up: &[f64] = match d {
                             Some(d) => {
-                                us[..m].iter_mut().zip(&r.work.u).zip(d).for_each(|((o, u), v)| *o = u + v);
+                                us[..m].iter_mut().zip(r.work.u()).zip(d).for_each(|((o, u), v)| *o = u + v);
                                 &us[..m]
                             }
-                            None => &r.work.u,
+                            None => r.work.u(),
                         };
                         let zs = if stage == 0 { &r.z } else { &r.tmp };
                         let (dx, dxh) = r.stages[stage].split_at_mut(n);
@@ -655,7 +686,7 @@ pub(crate) fn run_lockstep(
                         let zs = if stage == 0 { &r.z } else { &r.tmp };
                         xs[slot * n..(slot + 1) * n].copy_from_slice(&zs[..n]);
                         let up = &mut us[slot * m..(slot + 1) * m];
-                        up.copy_from_slice(&r.work.u);
+                        up.copy_from_slice(r.work.u());
                         if let Some(d) = d {
                             up.iter_mut().zip(d).for_each(|(u, v)| *u += v);
                         }

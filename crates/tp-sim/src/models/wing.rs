@@ -195,9 +195,12 @@ impl AeroelasticWing {
         let p = &self.params;
         let [h, al, hd, ad] = *x;
         let (b, u2) = (p.b, speed * speed);
-        let eff = al + (hd + (0.5 - p.a) * b * ad) / speed;
-        let lift = p.rho * u2 * b * p.c_l_alpha * eff + p.rho * u2 * b * p.c_l_beta * beta;
-        let moment = p.rho * u2 * b * b * p.c_m_alpha * eff + p.rho * u2 * b * b * p.c_m_beta * beta;
+        // 1/U and the products of parameters do not depend on the state: off the step's chain
+        // of dependent operations.
+        let eff = al + (hd + (0.5 - p.a) * b * ad) * (1.0 / speed);
+        let (q_l, q_m) = (p.rho * u2 * b, p.rho * u2 * b * b);
+        let lift = q_l * (p.c_l_alpha * eff + p.c_l_beta * beta);
+        let moment = q_m * (p.c_m_alpha * eff + p.c_m_beta * beta);
         let sgn = |v: f64| match self.plant_sign {
             SignModel::Smooth => smooth_sign(v, p.sign_slope),
             SignModel::True => {
@@ -418,7 +421,8 @@ impl crate::Dynamics for WingPlant {
         1
     }
     fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tp_core::ModelError> {
-        dx[..4].copy_from_slice(&self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]));
+        let d = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
+        dx.iter_mut().zip(d).for_each(|(o, v)| *o = v);
         Ok(())
     }
 }

@@ -279,7 +279,11 @@ fn observer_product(block: &[f64], v: &[f64], dxh: &mut [f64]) {
                 acc[l] += col[l] * vj;
             }
         }
-        rows.iter_mut().zip(acc).for_each(|(d, a)| *d = a);
+        match <&mut [f64; LANES]>::try_from(&mut *rows) {
+            // A whole chunk as one register store (a copy of run-time length is a memcpy call).
+            Ok(whole) => *whole = acc,
+            Err(_) => rows.iter_mut().zip(acc).for_each(|(d, a)| *d = a),
+        }
     }
 }
 

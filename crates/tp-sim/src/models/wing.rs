@@ -421,8 +421,7 @@ impl crate::Dynamics for WingPlant {
         1
     }
     fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tp_core::ModelError> {
-        let d = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
-        dx.iter_mut().zip(d).for_each(|(o, v)| *o = v);
+        [dx[0], dx[1], dx[2], dx[3]] = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
         Ok(())
     }
 }

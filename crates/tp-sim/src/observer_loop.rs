@@ -183,9 +183,9 @@ impl Integrator {
     fn advance(self, z: &mut [f64], k: &[Vec<f64>], h: f64) {
         match self {
             Integrator::Rk4 => {
-                let (k1, k2, k3, k4) = (&k[0], &k[1], &k[2], &k[3]);
-                for i in 0..z.len() {
-                    z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                let stages = k[0].iter().zip(&k[1]).zip(k[2].iter().zip(&k[3]));
+                for (z, ((k1, k2), (k3, k4))) in z.iter_mut().zip(stages) {
+                    *z += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
                 }
             }
             Integrator::Midpoint => z.iter_mut().zip(&k[1]).for_each(|(z, k)| *z += h * k),

@@ -1,4 +1,5 @@
-//! The closed-loop wing simulation (5 s, dt = 1e-4, both scheduling modes) and the whole main job.
+//! The closed-loop wing simulation (5 s, dt = 1e-4, both scheduling modes; the plant alone as the
+//! floor) and the whole main job.
 //! `cargo bench --bench pipeline`
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -24,6 +25,20 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap()))
         });
     }
+    // The plant alone over the same 5 s (RK4 at dt = 1e-4, u = 0, no controller or observer):
+    // the floor under the loops above.
+    g.bench_function("wing_plant_alone_5s_dt1e-4", |b| {
+        use tpkit::sim::Plant;
+        b.iter(|| {
+            let mut x = nalgebra::Vector4::new(0.01, 0.1, 0.0, 0.0);
+            let u = nalgebra::Vector1::new(0.0);
+            let mut f = |t: f64, x: &nalgebra::Vector4<f64>| plant.rhs(t, x, &u);
+            for k in 0..50_000 {
+                x = tpkit::sim::rk4::rk4_step(&mut f, k as f64 * 1e-4, &x, 1e-4);
+            }
+            black_box(x)
+        })
+    });
     // The generic loop (runtime sizes) on the same run: what the fixed-size path buys.
     let gains = art.design.gains().unwrap();
     let cm = faer::Mat::from_fn(2, 4, |i, j| cr[i][j]);

@@ -71,7 +71,14 @@ def cvxpy_feasible(A, B, alpha):
         for q in range(r + 1, R):
             cons.append(-sym(G[r] + G[q] - B[r] @ M[q] - M[q].T @ B[r].T - B[q] @ M[r] - M[r].T @ B[q].T) >> 0)
     prob = cp.Problem(cp.Minimize(0), cons)
-    prob.solve(solver="CLARABEL")
+    try:
+        prob.solve(solver="CLARABEL")
+    except cp.error.SolverError:
+        # Clarabel (through cvxpy 1.9.4, clarabel 0.11.1) can stop without a verdict right at the
+        # boundary of feasibility (the wing's CNO vertices at alpha = 2.48681, inside tpkit's
+        # bracket): a rate it cannot show feasible counts as infeasible, as a rate it calls
+        # inaccurate-infeasible does.
+        return False
     return prob.status in ("optimal", "optimal_inaccurate")
 
 

@@ -85,6 +85,10 @@ pub(crate) struct CellBlend {
     /// The corner blends (2^k × width) while rebuilding, and the contraction levels.
     corners: Vec<f64>,
     levels: Vec<Vec<f64>>,
+    /// The values (bits) of the leading fixed parameters whose contractions `levels[1..]` hold,
+    /// and the data they were contracted from (address, length).
+    prefix: Vec<u64>,
+    prefix_data: Option<(usize, usize)>,
     point_weights: Vec<f64>,
     /// The blend at the last call (the constant entries written when the cell is entered);
     /// `width` values and, when dense, the padding.
@@ -116,6 +120,8 @@ impl CellBlend {
             scratch: Vec::new(),
             corners: Vec::new(),
             levels: vec![Vec::new(); n + 1],
+            prefix: Vec::with_capacity(n),
+            prefix_data: None,
             point_weights: Vec::new(),
             values: vec![0.0; width],
         }
@@ -221,6 +227,8 @@ impl CellBlend {
 
     /// New roles and coefficients for p: the blends at the cell's corners, contracted axis by
     /// axis, then differenced into monomial coefficients.
+    #[cold]
+    #[inline(never)]
     fn rebuild(&mut self, axes: &[WeightAxis], p: &[f64], data: &[f64]) {
         self.moving.clear();
         self.cells.clear();
@@ -246,9 +254,16 @@ impl CellBlend {
         let (w, k) = (self.width, self.moving.len());
         self.corners.clear();
         self.corners.resize((1 << k) * w, 0.0);
-        self.levels[0].clear();
-        self.levels[0].extend_from_slice(data);
-        self.contract(axes, p, 0, 0);
+        // The contractions over the leading fixed parameters (the wing's airspeed) depend on
+        // their values only: those of the last rebuild are kept while the values and the data are.
+        let lead = self.roles.iter().take_while(|r| matches!(r, Role::Fixed(_))).count();
+        let data_id = (data.as_ptr() as usize, data.len());
+        let same_data = self.prefix_data == Some(data_id);
+        let reuse = (0..lead.min(self.prefix.len())).take_while(|&j| same_data && self.prefix[j] == p[j].to_bits()).count();
+        self.contract(axes, p, data, 0, 0, reuse);
+        self.prefix.clear();
+        self.prefix.extend(p[..lead].iter().map(|x| x.to_bits()));
+        self.prefix_data = Some(data_id);
         // Finite differences along each moving axis: corner values → monomial coefficients.
         for j in 0..k {
             for c in (0..1usize << k).filter(|c| c & (1 << j) != 0) {
@@ -298,14 +313,20 @@ impl CellBlend {
         self.valid = true;
     }
 
-    /// Contracts `levels[level]` (the data over axes level.. in C order) along axis `level`:
-    /// with the weights at the fixed value, or with the grid weights at both ends of the cell
-    /// (two branches, corner bit set for the upper one); at the last axis the corner's blend.
-    fn contract(&mut self, axes: &[WeightAxis], p: &[f64], level: usize, corner: usize) {
+    /// Contracts `levels[level]` (the data over axes level.. in C order; `data` itself at level
+    /// 0) along axis `level`: with the weights at the fixed value, or with the grid weights at
+    /// both ends of the cell (two branches, corner bit set for the upper one); at the last axis
+    /// the corner's blend. The first `reuse` levels (fixed, one branch each) are kept from the
+    /// last rebuild.
+    fn contract(&mut self, axes: &[WeightAxis], p: &[f64], data: &[f64], level: usize, corner: usize, reuse: usize) {
         let w = self.width;
         if level == axes.len() {
-            self.corners[corner * w..(corner + 1) * w].copy_from_slice(&self.levels[level][..w]);
+            let src = if level == 0 { data } else { &self.levels[level] };
+            self.corners[corner * w..(corner + 1) * w].copy_from_slice(&src[..w]);
             return;
+        }
+        if level < reuse {
+            return self.contract(axes, p, data, level + 1, corner, reuse);
         }
         let axis = &axes[level];
         let r = axis.rank;
@@ -326,7 +347,7 @@ impl CellBlend {
                 Role::Cell(i) => self.point_weights.extend_from_slice(&axis.weights[(i + b) * r..(i + b + 1) * r]),
             }
             let (done, rest) = self.levels.split_at_mut(level + 1);
-            let (src, dst) = (&done[level], &mut rest[0]);
+            let (src, dst) = (if level == 0 { data } else { &done[level] }, &mut rest[0]);
             let block = src.len() / r;
             dst.clear();
             dst.resize(block, 0.0);
@@ -336,7 +357,7 @@ impl CellBlend {
                 }
             }
             let bit = self.moving.iter().position(|&m| m == level).map_or(0, |j| b << j);
-            self.contract(axes, p, level + 1, corner | bit);
+            self.contract(axes, p, data, level + 1, corner | bit, reuse);
         }
     }
 }
@@ -443,12 +464,13 @@ mod tests {
     /// A path through Ω with some parameters held constant and others moving (crossing cells,
     /// touching grid points, leaving the box), compared call by call with the direct blend.
     fn check_path(np: usize, constant: &[usize]) {
-        check_path_of(np, constant, 7, 0);
+        check_path_of(np, constant, 7, 0, false);
     }
 
-    /// [`check_path`] for `width` values per vertex, `flat` of them constant; returns whether the
+    /// [`check_path`] for `width` values per vertex, `flat` of them constant, and with `jump`
+    /// the constant parameters moved to another constant value halfway; returns whether the
     /// blend evaluated every entry (dense) at the end.
-    fn check_path_of(np: usize, constant: &[usize], width: usize, flat: usize) -> bool {
+    fn check_path_of(np: usize, constant: &[usize], width: usize, flat: usize, jump: bool) -> bool {
         let (tp, data) = fixture(np, width, flat);
         let mut sched = TpScheduler::new(&tp);
         let mut reference = TpScheduler::new(&tp);
@@ -459,6 +481,9 @@ mod tests {
         let mut worst = 0.0f64;
         for step in 0..400 {
             let mut p: Vec<f64> = (0..np).map(|k| start[k] + speed[k] * step as f64 * (1.0 + 0.3 * (0.1 * step as f64).sin())).collect();
+            if jump && step >= 200 {
+                constant.iter().for_each(|&k| p[k] += 0.37);
+            }
             if step == 50 {
                 p[np - 1] = tp.grid().axis(np - 1).points()[3]; // on a grid point
             }
@@ -494,11 +519,21 @@ mod tests {
     #[test]
     fn few_varying_entries_are_evaluated_alone_and_many_with_the_constant_ones() {
         // 3 of 20 entries vary: 1 chunk of them against 5 of all → the varying ones, scattered.
-        assert!(!check_path_of(3, &[], 20, 17));
-        assert!(!check_path_of(4, &[1], 20, 17));
+        assert!(!check_path_of(3, &[], 20, 17, false));
+        assert!(!check_path_of(4, &[1], 20, 17, false));
         // 12 of 20 vary: 3 chunks against 5 → every entry (the constant ones exactly).
-        assert!(check_path_of(3, &[], 20, 8));
-        assert!(check_path_of(5, &[], 20, 8));
+        assert!(check_path_of(3, &[], 20, 8, false));
+        assert!(check_path_of(5, &[], 20, 8, false));
+    }
+
+    #[test]
+    fn a_leading_constant_that_jumps_to_another_constant_is_contracted_anew() {
+        // The contraction over a leading fixed parameter is kept across cells while its value
+        // holds; after the jump it must be redone at the new value (once the parameter is fixed
+        // again).
+        check_path_of(2, &[0], 7, 0, true);
+        check_path_of(4, &[0, 1], 7, 0, true);
+        check_path_of(4, &[0, 2], 7, 0, true);
     }
 
     #[test]

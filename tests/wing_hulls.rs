@@ -126,3 +126,26 @@ fn every_objective_is_monotone_in_the_rate_on_the_wing() {
         assert!(v[..8].iter().all(|x| x.1), "observer {objective:?}: {v:?}");
     }
 }
+
+#[test]
+fn the_main_jobs_designs_are_the_same_with_their_final_attempts_in_turn() {
+    // The main job's minimal-input controller design fails in the probe's scaling and is solved
+    // in the default one: on two cores that attempt runs beside the first, and the observer's
+    // design beside the controller's. On a rayon worker (a pool of one thread) they run in turn:
+    // the same designs and search steps to the bit.
+    let s = WingStudySettings { t_final: 0.05, ..Default::default() };
+    let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let (rep1, art1) = pool.install(|| run_wing_study(&s, &mut |_, _| {}).unwrap());
+    let search = rep.lmi.search.as_ref().unwrap();
+    let key = |r: &tpkit::lmi::DecaySearchReport| {
+        r.steps.iter().map(|s| (s.part, s.kind, s.rule, s.rate, s.status, s.solves)).collect::<Vec<_>>()
+    };
+    assert_eq!(key(search), key(rep1.lmi.search.as_ref().unwrap()));
+    assert_eq!(art.design.controller.gains, art1.design.controller.gains);
+    assert_eq!(art.design.observer.gains, art1.design.observer.gains);
+    assert_eq!(art.design.controller.input_bound, art1.design.controller.input_bound);
+    // The attempt beside the first was the one used (two solves in the final design's step).
+    let last = search.steps.iter().rfind(|s| s.part == DesignPart::Controller && s.kind == StepKind::Design).unwrap();
+    assert_eq!(last.solves, 2, "{:#?}", search.steps);
+}

@@ -46,15 +46,17 @@ use crate::expr::{Expr, MatVar, ScalarVar, SymVar};
 use crate::problem::LmiProblem;
 use crate::relaxation::{PairConditions, Slack};
 use crate::scaling::{Scaling, StateScaling};
-use crate::solve::{LmiSettings, LmiStatus, solve};
+use crate::solve::{LmiSettings, LmiStatus, solve, with_cancel};
 use crate::system::PolytopicSystem;
 use crate::theorems::{
-    Candidate, ControllerDesign, ControllerSettings, DesignPart, ObserverDesign, ObserverSettings, OutputFeedbackDesign, combine,
-    controller_design, decay_core, decay_core_from, default_rate_margin, observer_design,
+    Candidate, ControllerDesign, ControllerObjective, ControllerSettings, DesignPart, ObserverDesign, ObserverSettings,
+    OutputFeedbackDesign, combine, controller_design, decay_core, decay_core_from, default_rate_margin, observer_design,
 };
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// The design whose largest decay rate is searched.
@@ -687,11 +689,22 @@ struct Finals<'a> {
 /// budget ([`LmiSettings::max_iter`]) before it fails verification.
 pub const FIRST_ATTEMPT_ITERATIONS: u32 = 60;
 
+/// Whether a final design's default-scaling attempt may run beside its first attempt: a second
+/// core is there and this is not a rayon worker (whose pool has the cores' work already).
+fn speculation_allowed() -> bool {
+    rayon::current_thread_index().is_none() && std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2)
+}
+
 /// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in
 /// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome — or a solve still
 /// running after [`FIRST_ATTEMPT_ITERATIONS`] — is solved once more with the default policy (the
 /// probe's scaling may not suit the design's objective), and a first attempt cut short gets its
 /// full iteration budget when that fails too.
+///
+/// A design with an objective or a bound (no probe point can be it) runs the default policy's
+/// attempt on a second core beside the first ([`speculation_allowed`]): it is used exactly when
+/// the sequential order would have solved it, and cancelled (not counted) when the first attempt
+/// is good — the same design either way, sooner when the first attempt fails.
 fn final_core(
     sys: &PolytopicSystem,
     settings: &ControllerSettings,
@@ -713,9 +726,31 @@ fn final_core(
     // the default scaling.
     let first_budget = if auto && cap.x.is_some() { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
     let first = ControllerSettings { lmi: LmiSettings { max_iter: first_budget, ..s.lmi.clone() }, ..s.clone() };
-    let mut core = decay_core_from(sys, &first, part, candidate)?;
+    let again_settings = ControllerSettings { scaling: Scaling::Auto, ..s.clone() };
+    let own_objective =
+        s.objective != ControllerObjective::Feasibility || s.input_bound.is_some() || s.output_bound.is_some() || !s.pole_region.is_empty();
+    let (first_core, beside) = if auto && cap.x.is_some() && own_objective && speculation_allowed() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        std::thread::scope(|scope| {
+            let flag = Arc::clone(&cancel);
+            let again = scope.spawn(|| with_cancel(flag, || decay_core(sys, &again_settings, part)));
+            let first_core = decay_core_from(sys, &first, part, candidate);
+            let needed = matches!(&first_core, Ok(c) if c.status.is_doubtful());
+            if !needed {
+                cancel.store(true, Ordering::Relaxed);
+            }
+            let again = again.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first_core, needed.then_some(again))
+        })
+    } else {
+        (decay_core_from(sys, &first, part, candidate), None)
+    };
+    let mut core = first_core?;
     if core.status.is_doubtful() && auto {
-        let again = decay_core(sys, &ControllerSettings { scaling: Scaling::Auto, ..s.clone() }, part)?;
+        let again = match beside {
+            Some(again) => again?,
+            None => decay_core(sys, &again_settings, part)?,
+        };
         let mut solves = core.solves + again.solves;
         let cut_short = first_budget < budget && core.solution.iterations >= first_budget;
         core = if again.status.is_feasible() {
@@ -732,7 +767,25 @@ fn final_core(
     Ok(core)
 }
 
+/// A part's final design core and the seconds it took.
+type Timed = (Result<crate::theorems::Core>, f64);
+
 impl Finals<'_> {
+    /// The controller's final design core at `alpha` (see [`final_core`]).
+    fn controller_core(&self, cs: &ControllerSettings, alpha: f64, p: &Probe) -> Timed {
+        let t0 = Instant::now();
+        (final_core(self.sys, cs, DesignPart::Controller, alpha, p), t0.elapsed().as_secs_f64())
+    }
+    /// The observer's final design core at k·`alpha`.
+    fn observer_core(&self, os: &ObserverSettings, k: f64, alpha: f64, p: &Probe) -> Timed {
+        let t0 = Instant::now();
+        (final_core(self.dual, &observer_as_dual(os), DesignPart::Observer, k * alpha, p), t0.elapsed().as_secs_f64())
+    }
+
+    /// Both parts' final designs at `alpha` (the observer's at k·α). The two are independent: with
+    /// a second core ([`speculation_allowed`]) the observer's is solved beside the controller's
+    /// (cancelled when the controller's fails with an error, which is then the result, as when
+    /// they run one after the other). The log has the controller's step first either way.
     fn solve_at(
         &self,
         alpha: f64,
@@ -740,22 +793,40 @@ impl Finals<'_> {
         rule: StepRule,
         log: &mut Log,
     ) -> Result<(Option<ControllerDesign>, Option<ObserverDesign>)> {
+        let parts = (self.controller.zip(feasible.0), self.observer.zip(feasible.1));
+        let (c, o) = match parts {
+            (Some((cs, pc)), Some(((os, k), po))) if speculation_allowed() => {
+                let cancel = Arc::new(AtomicBool::new(false));
+                std::thread::scope(|scope| {
+                    let flag = Arc::clone(&cancel);
+                    let observer = scope.spawn(move || with_cancel(flag, || self.observer_core(os, k, alpha, po)));
+                    let c = self.controller_core(cs, alpha, pc);
+                    if c.0.is_err() {
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                    let o = observer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                    (Some(c), Some(o))
+                })
+            }
+            (c, o) => {
+                let c = c.map(|(cs, pc)| self.controller_core(cs, alpha, pc));
+                if let Some((Err(_), _)) = &c { (c, None) } else { (c, o.map(|((os, k), po)| self.observer_core(os, k, alpha, po))) }
+            }
+        };
         let mut out = (None, None);
-        if let (Some(cs), Some(p)) = (self.controller, feasible.0) {
-            let t0 = Instant::now();
-            let core = final_core(self.sys, cs, DesignPart::Controller, alpha, p)?;
+        if let Some((core, seconds)) = c {
+            let (core, t0) = (core?, Instant::now());
             log.solves += core.solves;
             let d = controller_design(self.sys, alpha, core);
-            log.push(design_step(DesignPart::Controller, rule, alpha, d.status, d.solves, t0));
+            log.push(design_step(DesignPart::Controller, rule, alpha, d.status, d.solves, seconds + t0.elapsed().as_secs_f64()));
             out.0 = Some(d);
         }
-        if let (Some((os, k)), Some(p)) = (self.observer, feasible.1) {
-            let t0 = Instant::now();
+        if let (Some((core, seconds)), Some((_, k))) = (o, self.observer) {
+            let (core, t0) = (core?, Instant::now());
             let rate = k * alpha;
-            let core = final_core(self.dual, &observer_as_dual(os), DesignPart::Observer, rate, p)?;
             log.solves += core.solves;
             let d = observer_design(self.sys, rate, core);
-            log.push(design_step(DesignPart::Observer, rule, rate, d.status, d.solves, t0));
+            log.push(design_step(DesignPart::Observer, rule, rate, d.status, d.solves, seconds + t0.elapsed().as_secs_f64()));
             out.1 = Some(d);
         }
         Ok(out)
@@ -767,7 +838,7 @@ fn observer_as_dual(os: &ObserverSettings) -> ControllerSettings {
     crate::theorems::observer_dual_settings(os)
 }
 
-fn design_step(part: DesignPart, rule: StepRule, rate: f64, status: LmiStatus, solves: usize, t0: Instant) -> SearchStep {
+fn design_step(part: DesignPart, rule: StepRule, rate: f64, status: LmiStatus, solves: usize, seconds: f64) -> SearchStep {
     SearchStep {
         part,
         kind: StepKind::Design,
@@ -778,7 +849,7 @@ fn design_step(part: DesignPart, rule: StepRule, rate: f64, status: LmiStatus, s
         feasible: status.is_feasible(),
         status,
         solves,
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds,
     }
 }
 

@@ -7,7 +7,30 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use faer::Side;
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+thread_local! {
+    /// The cancel flag of the solves on this thread ([`with_cancel`]), if any.
+    static CANCEL: RefCell<Option<Arc<AtomicBool>>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with its solves stopped (as [`LmiError::Interrupted`]) once `flag` is set: checked
+/// after every interior-point iteration, like [`tp_core::interrupt`]. For a speculative solve
+/// whose result may turn out not to be needed.
+pub(crate) fn with_cancel<R>(flag: Arc<AtomicBool>, f: impl FnOnce() -> R) -> R {
+    let before = CANCEL.replace(Some(flag));
+    let out = f();
+    CANCEL.set(before);
+    out
+}
+
+/// Whether this thread's solves are cancelled ([`with_cancel`]).
+fn cancelled() -> bool {
+    CANCEL.with_borrow(|f| f.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)))
+}
 
 /// Solver and verification settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -268,10 +291,13 @@ pub fn solve(problem: &LmiProblem, settings: &LmiSettings) -> Result<LmiSolution
         ..DefaultSettings::default()
     };
     tp_core::interrupt::check().map_err(|_| LmiError::Interrupted)?;
+    if cancelled() {
+        return Err(LmiError::Interrupted);
+    }
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, cs).map_err(|e| LmiError::Solver(e.to_string()))?;
     let setup_time = t0.elapsed().as_secs_f64();
     // Checked after every interior-point iteration, so a request stops even one long solve.
-    solver.set_termination_callback(|_| tp_core::interrupt::requested());
+    solver.set_termination_callback(|_| tp_core::interrupt::requested() || cancelled());
     // A panic inside Clarabel (an `unwrap` on a dense kernel's error, say) is a failed solve of
     // this problem, reported as such, not an abort of the caller.
     let crashed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| solver.solve()))

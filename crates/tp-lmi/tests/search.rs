@@ -281,3 +281,36 @@ fn a_feasibility_design_reuses_the_searchs_point_and_it_passes_the_decay_blocks(
     let min_input = run(ControllerObjective::MinInputBound, Some(1.0)).controller.unwrap();
     assert!(min_input.status.is_feasible() && min_input.solution.iterations > 0 && min_input.solution.solver_status != CANDIDATE_STATUS);
 }
+
+#[test]
+fn the_final_designs_are_the_same_whether_their_attempts_run_beside_each_other_or_in_turn() {
+    // On two cores the final designs' default-scaling attempt runs beside the first, and the
+    // observer's design beside the controller's; on a rayon worker (a pool of one thread here)
+    // both run in turn. Same designs, solve counts and search steps, to the bit.
+    let in_turn = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut final_solves = Vec::new();
+    for sys in stabilisable(6, 3) {
+        for objective in [ControllerObjective::MinInputBound, ControllerObjective::Feasibility] {
+            let t = DecayTarget::OutputFeedback {
+                controller: ControllerSettings { objective, initial_state_bound: Some(1.0), ..Default::default() },
+                observer: ObserverSettings::default(),
+                observer_factor: 3.0,
+            };
+            let s = DecaySearchSettings { max_rate: 20.0, ..Default::default() };
+            let beside = max_decay_rate(&sys, &t, &s).unwrap();
+            let turn = in_turn.install(|| max_decay_rate(&sys, &t, &s).unwrap());
+            let (cb, ct) = (beside.controller.unwrap(), turn.controller.unwrap());
+            let (ob, ot) = (beside.observer.unwrap(), turn.observer.unwrap());
+            assert_eq!((cb.status, cb.decay_rate, cb.input_bound, cb.solves), (ct.status, ct.decay_rate, ct.input_bound, ct.solves));
+            assert_eq!(cb.gains, ct.gains);
+            assert_eq!((ob.status, ob.decay_rate, ob.gain_bound, ob.solves), (ot.status, ot.decay_rate, ot.gain_bound, ot.solves));
+            assert_eq!(ob.gains, ot.gains);
+            assert_eq!(beside.report.solves, turn.report.solves);
+            let key =
+                |r: &DecaySearchReport| r.steps.iter().map(|s| (s.part, s.kind, s.rule, s.rate, s.status, s.solves)).collect::<Vec<_>>();
+            assert_eq!(key(&beside.report), key(&turn.report));
+            final_solves.push(cb.solves);
+        }
+    }
+    println!("controller final design solves: {final_solves:?}");
+}

@@ -695,6 +695,24 @@ fn speculation_allowed() -> bool {
     rayon::current_thread_index().is_none() && std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2)
 }
 
+/// Runs `side` on another thread while `main` runs on this one; `side`'s result is returned when
+/// `needed` says so of `main`'s, else its solves are cancelled ([`with_cancel`]) and it is
+/// dropped. A panic on the other thread is resumed here.
+fn beside<A, B: Send>(side: impl FnOnce() -> B + Send, main: impl FnOnce() -> A, needed: impl FnOnce(&A) -> bool) -> (A, Option<B>) {
+    let cancel = Arc::new(AtomicBool::new(false));
+    std::thread::scope(|scope| {
+        let flag = Arc::clone(&cancel);
+        let other = scope.spawn(move || with_cancel(flag, side));
+        let a = main();
+        let keep = needed(&a);
+        if !keep {
+            cancel.store(true, Ordering::Relaxed);
+        }
+        let b = other.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (a, keep.then_some(b))
+    })
+}
+
 /// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in
 /// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome — or a solve still
 /// running after [`FIRST_ATTEMPT_ITERATIONS`] — is solved once more with the default policy (the
@@ -729,25 +747,18 @@ fn final_core(
     let again_settings = ControllerSettings { scaling: Scaling::Auto, ..s.clone() };
     let own_objective =
         s.objective != ControllerObjective::Feasibility || s.input_bound.is_some() || s.output_bound.is_some() || !s.pole_region.is_empty();
-    let (first_core, beside) = if auto && cap.x.is_some() && own_objective && speculation_allowed() {
-        let cancel = Arc::new(AtomicBool::new(false));
-        std::thread::scope(|scope| {
-            let flag = Arc::clone(&cancel);
-            let again = scope.spawn(|| with_cancel(flag, || decay_core(sys, &again_settings, part)));
-            let first_core = decay_core_from(sys, &first, part, candidate);
-            let needed = matches!(&first_core, Ok(c) if c.status.is_doubtful());
-            if !needed {
-                cancel.store(true, Ordering::Relaxed);
-            }
-            let again = again.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            (first_core, needed.then_some(again))
-        })
+    let (first_core, again) = if auto && cap.x.is_some() && own_objective && speculation_allowed() {
+        beside(
+            || decay_core(sys, &again_settings, part),
+            || decay_core_from(sys, &first, part, candidate),
+            |first| matches!(first, Ok(c) if c.status.is_doubtful()),
+        )
     } else {
         (decay_core_from(sys, &first, part, candidate), None)
     };
     let mut core = first_core?;
     if core.status.is_doubtful() && auto {
-        let again = match beside {
+        let again = match again {
             Some(again) => again?,
             None => decay_core(sys, &again_settings, part)?,
         };
@@ -796,17 +807,8 @@ impl Finals<'_> {
         let parts = (self.controller.zip(feasible.0), self.observer.zip(feasible.1));
         let (c, o) = match parts {
             (Some((cs, pc)), Some(((os, k), po))) if speculation_allowed() => {
-                let cancel = Arc::new(AtomicBool::new(false));
-                std::thread::scope(|scope| {
-                    let flag = Arc::clone(&cancel);
-                    let observer = scope.spawn(move || with_cancel(flag, || self.observer_core(os, k, alpha, po)));
-                    let c = self.controller_core(cs, alpha, pc);
-                    if c.0.is_err() {
-                        cancel.store(true, Ordering::Relaxed);
-                    }
-                    let o = observer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                    (Some(c), Some(o))
-                })
+                let (c, o) = beside(|| self.observer_core(os, k, alpha, po), || self.controller_core(cs, alpha, pc), |c| c.0.is_ok());
+                (Some(c), o)
             }
             (c, o) => {
                 let c = c.map(|(cs, pc)| self.controller_core(cs, alpha, pc));

@@ -128,12 +128,14 @@ impl CellBlend {
     }
 
     /// The blend of the last [`CellBlend::blend`].
+    #[inline]
     pub(crate) fn values(&self) -> &[f64] {
         &self.values[..self.width]
     }
 
     /// Σ_r w_r(p) M_r of `data` (R rows of `width` values, the TP multi-index in C order), kept
     /// as [`CellBlend::values`]; returns whether p was inside the grid's box (else it is clamped).
+    #[inline]
     pub(crate) fn blend(&mut self, sched: &TpScheduler, p: &[f64], data: &[f64]) -> bool {
         // With a plan, locating p counts every parameter's unchanged calls; without one, count here.
         let holds = self.valid && self.locate(p, true);
@@ -168,6 +170,7 @@ impl CellBlend {
     /// The cell coordinates of p and whether the current coefficients hold there: the fixed
     /// parameters unchanged, the moving ones inside their cells and still moving. With `counting`
     /// every parameter's unchanged calls are counted with p.
+    #[inline]
     fn locate(&mut self, p: &[f64], counting: bool) -> bool {
         let mut valid = true;
         for &(k, bits) in &self.fixed {
@@ -206,6 +209,7 @@ impl CellBlend {
     /// The value at the current coordinates by Horner's scheme over them, highest bit first:
     /// straight into [`CellBlend::values`] when every entry is evaluated (`dense`), else into
     /// `partial` and from there to the varying entries.
+    #[inline]
     fn evaluate(&mut self) {
         let (pw, k) = (self.padded, self.moving.len());
         let t = &self.coords[..k];

@@ -264,6 +264,7 @@ impl StackedVertices {
     }
 
     /// Σ_r w_r(p) M_r (`width` values) and whether p was inside Ω.
+    #[inline]
     fn blend(&mut self, weights: &mut Weights<'_>, p: &[f64]) -> (&[f64], bool) {
         match (&mut self.cache, weights) {
             (Blend::Cell(c), Weights::Interpolated(s)) => {

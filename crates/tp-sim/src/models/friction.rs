@@ -17,11 +17,13 @@ pub const DEFAULT_SIGN_SLOPE: f64 = 1000.0;
 
 /// The smoothed sign of paper eq. (11): 2/(1 + e^(−k v)) − 1, computed as tanh(k v / 2) (no
 /// overflow of e^(−k v)).
+#[inline]
 pub fn smooth_sign(v: f64, slope: f64) -> f64 {
     (0.5 * slope * v).tanh()
 }
 
 /// σ(v) = sign(v)/v with the smoothed sign, continuous at 0 with σ(0) = k/2.
+#[inline]
 pub fn sign_over_v(v: f64, slope: f64) -> f64 {
     let x = 0.5 * slope * v;
     if x.abs() < 1e-4 {

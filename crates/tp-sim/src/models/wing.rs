@@ -124,6 +124,7 @@ impl WingParams {
         self
     }
     /// Pitch stiffness k_α(α).
+    #[inline]
     pub fn k_alpha_at(&self, alpha: f64) -> f64 {
         self.k_alpha.iter().rev().fold(0.0, |acc, &c| acc * alpha + c)
     }
@@ -191,6 +192,7 @@ impl AeroelasticWing {
     }
 
     /// ẋ of the nonlinear equations of motion at free-stream speed `speed` (m/s) and flap `beta`.
+    #[inline]
     pub fn rhs(&self, speed: f64, x: &[f64; 4], beta: f64) -> [f64; 4] {
         let p = &self.params;
         let [h, al, hd, ad] = *x;
@@ -420,6 +422,7 @@ impl crate::Dynamics for WingPlant {
     fn n_inputs(&self) -> usize {
         1
     }
+    #[inline]
     fn rhs(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), tp_core::ModelError> {
         [dx[0], dx[1], dx[2], dx[3]] = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
         Ok(())
@@ -427,13 +430,16 @@ impl crate::Dynamics for WingPlant {
 }
 
 impl crate::closed_loop::Plant<4, 1, 2> for WingPlant {
+    #[inline]
     fn rhs(&self, _t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>) -> nalgebra::Vector4<f64> {
         let d = self.wing.rhs(self.speed, &[x[0], x[1], x[2], x[3]], u[0]);
         nalgebra::Vector4::new(d[0], d[1], d[2], d[3])
     }
+    #[inline]
     fn output(&self, x: &nalgebra::Vector4<f64>) -> nalgebra::Vector2<f64> {
         nalgebra::Vector2::new(x[0], x[1])
     }
+    #[inline]
     fn scheduling(&self, x: &nalgebra::Vector4<f64>, p: &mut [f64]) {
         p[0] = self.speed;
         p[1] = x[1];

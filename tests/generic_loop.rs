@@ -334,9 +334,10 @@ fn both_loops_equal_a_plain_rk4_of_the_full_vertex_blend_over_the_5_s() {
     let generic = simulate_loop(&plant, &spec, &x0, &settings).unwrap();
     let fixed =
         common::simulate_wing_loop(&art, &SimSettings { t_final: steps as f64 * dt, dt, record_every: 1, ..Default::default() }).unwrap();
+    let fixed_spec = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&wing_rhs(&plant), &spec, &x0, &settings).unwrap();
     // Relative to each signal's peak over the run (the signals pass through zero).
     let peak: Vec<f64> = (0..8).map(|i| plain.iter().map(|z| z[i].abs()).fold(0.0, f64::max)).collect();
-    for (name, fast) in [("generic", &generic), ("fixed-size", &fixed)] {
+    for (name, fast) in [("generic", &generic), ("fixed-size", &fixed), ("fixed-size on the spec", &fixed_spec)] {
         assert_eq!(fast.status, SimStatus::Completed);
         assert_eq!(fast.states.len(), plain.len());
         let mut worst = 0.0f64;
@@ -349,4 +350,124 @@ fn both_loops_equal_a_plain_rk4_of_the_full_vertex_blend_over_the_5_s() {
         println!("{name} loop: largest deviation from the plain loop over 5 s {worst:.2e} of the signal's peak");
         assert!(worst <= 1e-9, "{name} loop: largest deviation from the plain loop: {worst:.2e} of the signal's peak");
     }
+}
+
+/// The wing's ẋ at compile-time sizes, for [`tpkit::sim::simulate_loop_fixed`].
+fn wing_rhs(plant: &WingPlant) -> impl Fn(f64, &nalgebra::Vector4<f64>, &nalgebra::Vector1<f64>) -> nalgebra::Vector4<f64> + '_ {
+    |t, x, u| tpkit::sim::Plant::<4, 1, 2>::rhs(plant, t, x, u)
+}
+
+/// Entry-wise |a − b| ≤ tol (1 + |b|) over two records of the same shape.
+fn close(what: &str, a: &[Vec<f64>], b: &[Vec<f64>], tol: f64) {
+    assert_eq!(a.len(), b.len(), "{what}: number of points");
+    for (k, (ra, rb)) in a.iter().zip(b).enumerate() {
+        assert_eq!(ra.len(), rb.len(), "{what}[{k}]");
+        for (x, y) in ra.iter().zip(rb) {
+            assert!((x - y).abs() <= tol * (1.0 + y.abs()), "{what}[{k}]: {x} vs {y}");
+        }
+    }
+}
+
+#[test]
+fn the_fixed_size_run_of_a_spec_is_the_generic_run_in_every_record_and_status() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let rhs = wing_rhs(&plant);
+    let spec = |sched: Schedule<'static>, sat: Option<Vec<(f64, f64)>>| LoopSpec {
+        model: &art.model,
+        c: wing_c(),
+        gains: &gains,
+        schedule: sched,
+        saturation: sat,
+        disturbance: None,
+        noise: None,
+    };
+    let base = LoopSettings { t_final: 0.5, dt: 1e-3, record_every: 7, ..Default::default() };
+    let cases: Vec<(&str, LoopSpec<'_>, [f64; 4], LoopSettings)> = vec![
+        ("true state", spec(Schedule::TrueState(plant.schedule()), None), [0.01, 0.1, 0.0, 0.0], base.clone()),
+        (
+            "estimate, from an estimate",
+            spec(Schedule::Estimated(plant.schedule()), None),
+            [0.01, 0.1, 0.0, 0.0],
+            LoopSettings { initial_estimate: Some(vec![0.0, 0.05, 0.0, 0.0]), ..base.clone() },
+        ),
+        ("saturated", spec(Schedule::TrueState(plant.schedule()), Some(vec![(-0.02, 0.02)])), [0.01, 0.1, 0.0, 0.0], base.clone()),
+        // α̇(0) = 2.4 drives α out of Ω: saturated weights (time outside), or a stop.
+        ("leaves Ω", spec(Schedule::TrueState(plant.schedule()), None), [0.0, 0.09, 0.0, 2.4], base.clone()),
+        (
+            "stops outside Ω",
+            spec(Schedule::TrueState(plant.schedule()), None),
+            [0.0, 0.09, 0.0, 2.4],
+            LoopSettings { stop_outside_domain: true, ..base.clone() },
+        ),
+        // Beyond a small divergence bound after a while, at a step that is not recorded.
+        (
+            "diverges",
+            spec(Schedule::TrueState(plant.schedule()), None),
+            [0.01, 0.1, 0.0, 0.0],
+            LoopSettings { divergence_bound: 0.5, record_every: 5, ..base.clone() },
+        ),
+    ];
+    for (name, sp, x0, s) in &cases {
+        let g = simulate_loop(&plant, sp, x0, s).unwrap();
+        let f = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, sp, x0, s).unwrap();
+        assert_eq!(f.status, g.status, "{name}");
+        assert_eq!(f.time, g.time, "{name}");
+        for (what, a, b) in [
+            ("states", &f.states, &g.states),
+            ("estimates", &f.estimates, &g.estimates),
+            ("inputs", &f.inputs, &g.inputs),
+            ("outputs", &f.outputs, &g.outputs),
+            ("params", &f.params, &g.params),
+            ("weights", &f.weights, &g.weights),
+        ] {
+            close(&format!("{name}: {what}"), a, b, 1e-12);
+        }
+        assert!((f.time_outside_domain - g.time_outside_domain).abs() < 1e-12, "{name}");
+    }
+    // The cases do what their names say.
+    let status = |i: usize| tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &cases[i].1, &cases[i].2, &cases[i].3).unwrap();
+    assert!(status(2).inputs.iter().any(|u| (u[0].abs() - 0.02).abs() < 1e-15), "the saturation is reached");
+    assert!(status(3).time_outside_domain > 0.0);
+    assert_eq!(status(4).status.name(), "LeftDomain");
+    let d = status(5);
+    assert_eq!(d.status.name(), "Diverged");
+    let stop = d.status.stopped_at().unwrap();
+    assert!(stop > 0.0 && !((stop / 1e-3).round() as usize).is_multiple_of(5), "stopped at {stop}");
+    assert_eq!(d.time.iter().filter(|&&t| t == stop).count(), 1, "the stop is recorded once");
+}
+
+#[test]
+fn what_the_fixed_size_loop_cannot_run_is_an_error_that_names_it() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let rhs = wing_rhs(&plant);
+    let x0 = [0.01, 0.1, 0.0, 0.0];
+    let s = LoopSettings { t_final: 0.01, ..Default::default() };
+    let mut noisy = wing_spec(&art.model, &gains, &plant);
+    noisy.noise = Some(Box::new(|_t, out: &mut [f64]| {
+        out.fill(0.0);
+        Ok(())
+    }));
+    let err = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &noisy, &x0, &s).unwrap_err();
+    assert!(matches!(&err, SimError::Settings(m) if m.contains("noise")), "{err}");
+    let midpoint = LoopSettings { integrator: tpkit::sim::Integrator::Midpoint, ..s.clone() };
+    let plain = wing_spec(&art.model, &gains, &plant);
+    assert!(tpkit::sim::fixed_size_obstacle(&plain, &s).is_none());
+    assert!(tpkit::sim::fixed_size_obstacle(&plain, &midpoint).unwrap().contains("RK4"));
+    // Sizes: three outputs for gains with two, a schedule state beyond the plant's.
+    let wrong_q = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(&plant, t, x, u);
+    assert!(matches!(tpkit::sim::simulate_loop_fixed::<4, 1, 3>(&wrong_q, &plain, &x0, &s), Err(SimError::Shape { .. })));
+    let far = LoopSpec {
+        schedule: Schedule::TrueState(vec![
+            ParamSource::Constant(20.0),
+            ParamSource::State(7),
+            ParamSource::State(2),
+            ParamSource::State(3),
+        ]),
+        ..wing_spec(&art.model, &gains, &plant)
+    };
+    assert!(matches!(tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &far, &x0, &s), Err(SimError::Shape { .. })));
 }

@@ -354,12 +354,19 @@ pub struct LoopArgs<'py> {
     output: Option<Bound<'py, PyAny>>,
 }
 
+/// The plant of a loop as the native code runs it.
+struct Native<'a> {
+    plant: tpkit::sim::LoopPlant<'a>,
+    /// The built-in wing, when the plant is it (the fixed-size loop can run it).
+    wing: Option<&'a WingPlant>,
+}
+
 /// Builds the plant, the loop and its settings from `args` and runs `body` on them natively.
 fn with_loop<R: Send>(
     py: Python<'_>,
     tp: &PyTpModel,
     args: LoopArgs<'_>,
-    body: impl FnOnce(tpkit::sim::LoopPlant<'_>, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> tpkit::Result<R> + Send,
+    body: impl FnOnce(Native<'_>, &tpkit::sim::LoopSpec<'_>, &tpkit::sim::LoopSettings) -> tpkit::Result<R> + Send,
 ) -> PyResult<R> {
     use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule};
     let gains = tpkit::core::Gains::from_rows(&nested(&args.f), &nested(&args.k)).map_err(|e| to_py(py, e.into()))?;
@@ -419,7 +426,7 @@ fn with_loop<R: Send>(
     };
     if let Ok(p) = plant.cast::<PyPlant>() {
         let w = p.get().wing.clone();
-        native(py, || body(tpkit::sim::LoopPlant::PointWise(&w), &spec, &settings))
+        native(py, || body(Native { plant: tpkit::sim::LoopPlant::PointWise(&w), wing: Some(&w) }, &spec, &settings))
     } else if plant.extract::<String>().is_ok_and(|s| s == "qlpv") {
         let handle = tp.model.as_ref().ok_or_else(|| {
             tpkit_error(
@@ -430,10 +437,10 @@ fn with_loop<R: Send>(
         })?;
         let model = handle.as_model();
         let qp = QlpvPlant::new(model.as_ref(), n, sources).map_err(|e| to_py(py, e.into()))?;
-        native(py, || body(tpkit::sim::LoopPlant::PointWise(&qp), &spec, &settings))
+        native(py, || body(Native { plant: tpkit::sim::LoopPlant::PointWise(&qp), wing: None }, &spec, &settings))
     } else if plant.is_callable() {
         let dynamics = PyDynamics { func: plant.unbind(), output, vectorized: args.vectorized, n, m, q };
-        native(py, || body(tpkit::sim::LoopPlant::Vectorized(&dynamics), &spec, &settings))
+        native(py, || body(Native { plant: tpkit::sim::LoopPlant::Vectorized(&dynamics), wing: None }, &spec, &settings))
     } else {
         Err(tpkit_error(py, "InvalidInputError", "plant must be a callable f(t, x, u) -> dx, a tpkit plant, or 'qlpv'"))
     }
@@ -442,7 +449,19 @@ fn with_loop<R: Send>(
 /// The generic closed loop (see `tpkit.simulate`).
 #[pyfunction]
 pub fn simulate(py: Python<'_>, tp: PyRef<'_, PyTpModel>, x0: Vec<f64>, args: LoopArgs<'_>) -> PyResult<PyResponse> {
-    with_loop(py, &tp, args, |plant, spec, settings| Ok(plant.simulate(spec, &x0, settings)?)).map(PyResponse)
+    with_loop(py, &tp, args, |native, spec, settings| {
+        // The built-in wing in the loop of compile-time sizes when it can run the spec: the
+        // same records to rounding (tests/generic_loop.rs), about 1.5× faster.
+        let fixed = native.wing.filter(|_| spec.gains.sizes() == (4, 1, 2) && tpkit::sim::fixed_size_obstacle(spec, settings).is_none());
+        match fixed {
+            Some(w) => {
+                let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(w, t, x, u);
+                Ok(tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, spec, &x0, settings)?)
+            }
+            None => Ok(native.plant.simulate(spec, &x0, settings)?),
+        }
+    })
+    .map(PyResponse)
 }
 
 /// One run of a batch: (status, stopped at, final state, peak |x| per state, peak |u| per input,
@@ -460,7 +479,7 @@ pub fn simulate_batch(
     args: LoopArgs<'_>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Vec<BatchTuple>> {
-    let runs = with_loop(py, &tp, args, |plant, spec, settings| {
+    let runs = with_loop(py, &tp, args, |Native { plant, .. }, spec, settings| {
         crate::core::with_reporter(progress, || Ok(plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?))
     })?;
     Ok(runs
@@ -574,5 +593,5 @@ pub fn stability_region(
         convergence,
         invariant: tpkit::lmi::InvariantSettings { decay_rate, input_bound, ..Default::default() },
     };
-    with_loop(py, &tp, args, |plant, spec, ls| stability_region(plant, spec, ls, &settings)).map(PyRegionMap)
+    with_loop(py, &tp, args, |Native { plant, .. }, spec, ls| stability_region(plant, spec, ls, &settings)).map(PyRegionMap)
 }

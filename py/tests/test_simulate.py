@@ -225,3 +225,24 @@ def test_a_plants_own_output_is_what_the_observer_measures(scalar):
     np.testing.assert_allclose(vb.responses[0].states, biased.states, rtol=0, atol=1e-15)
     with pytest.raises(tpkit.InvalidInputError, match="output"):
         tpkit.simulate("qlpv", tp, d, x0=[0.5], t_final=0.01, output=lambda t, x: x)
+
+
+def test_the_wing_runs_the_same_in_the_fixed_size_loop_as_in_the_generic_one(wing_cno, wing_design):
+    """The built-in wing runs in the loop of compile-time sizes unless the run needs the generic
+    loop (here: a noise signal, identically zero): every record agrees to 1e-12."""
+    design = wing_design[3]
+    opts = dict(x0=[0.01, 0.1, 0.0, 0.0], t_final=0.5, dt=1e-3, record_every=3, schedule_states=(1, 2, 3),
+                fixed_params={0: 20.0}, C=np.eye(2, 4))
+    for extra in [{}, {"scheduling": "estimated", "x0_estimate": [0.0, 0.05, 0.0, 0.0]}, {"saturation": [(-0.02, 0.02)]}]:
+        fast = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts, **extra)
+        generic = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts, **extra,
+                                 noise=lambda t: np.zeros(2))
+        assert fast.status is generic.status is tpkit.SimStatus.COMPLETED
+        np.testing.assert_array_equal(fast.time, generic.time)
+        for what in ["states", "estimates", "inputs", "outputs", "params", "weights"]:
+            np.testing.assert_allclose(getattr(fast, what), getattr(generic, what), rtol=1e-12, atol=1e-12, err_msg=what)
+        # The two loops sum in another order: equal to rounding (over 5 s at dt = 1e-4 the states
+        # differ by about 5e-16; on this short run they may agree to the bit).
+    wing = tpkit.simulate_wing(wing_cno, design, t_final=0.5, dt=1e-3, record_every=3)
+    np.testing.assert_allclose(wing.states, tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts,
+                                                           noise=lambda t: np.zeros(2)).states, rtol=1e-12, atol=1e-12)

@@ -21,7 +21,7 @@ pub mod response;
 pub mod rk4;
 
 pub use batch::{BatchDynamics, BatchRun, LoopPlant, simulate_batch, simulate_vectorized};
-pub use closed_loop::{ObserverController, Plant, SimSettings, simulate};
+pub use closed_loop::{ObserverController, Plant, SimSettings, fixed_size_obstacle, simulate, simulate_loop_fixed};
 pub use control::{ExactScheduler, Scheduling, TpScheduler, VertexWeights};
 pub use error::SimError;
 pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};

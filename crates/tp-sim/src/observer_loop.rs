@@ -545,7 +545,7 @@ fn record_point(
 }
 
 /// The status of a run whose (x, x̂) entry i is non-finite or beyond the bound.
-fn diverged(z: &[f64], i: usize, n: usize, t: f64, bound: f64) -> SimStatus {
+pub(crate) fn diverged(z: &[f64], i: usize, n: usize, t: f64, bound: f64) -> SimStatus {
     let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
     SimStatus::Diverged { time: t, reason: format!("{what} beyond the divergence bound {bound:.1e}") }
 }

@@ -16,10 +16,49 @@ use tp_core::{DependencyMask, ModelError, QlpvModel};
 pub const DEFAULT_SIGN_SLOPE: f64 = 1000.0;
 
 /// The smoothed sign of paper eq. (11): 2/(1 + e^(−k v)) − 1, computed as tanh(k v / 2) (no
-/// overflow of e^(−k v)).
+/// overflow of e^(−k v)) by [`tanh`].
 #[inline]
 pub fn smooth_sign(v: f64, slope: f64) -> f64 {
-    (0.5 * slope * v).tanh()
+    tanh(0.5 * slope * v)
+}
+
+/// Below this |x| [`tanh`] is the rational approximation, above it the exponential form.
+const TANH_RATIONAL_BELOW: f64 = 0.625;
+/// Above this |x|, tanh(x) rounds to ±1 (1 − tanh(x) ≈ 2e^(−2|x|) < 2⁻⁵⁴ from |x| ≈ 19.1 on).
+const TANH_ONE_ABOVE: f64 = 20.0;
+/// The 7th convergent x P(y)/Q(y) (y = x²) of Lambert's continued fraction of tanh, written
+/// x − x y S(y)/Q(y) with S = (Q − P)/y: the coefficients of y⁰, y¹, … of S and Q (derived again
+/// in the test).
+const TANH_S: [f64; 4] = [675675.0, 45045.0, 594.0, 1.0];
+const TANH_Q: [f64; 5] = [2027025.0, 945945.0, 51975.0, 630.0, 1.0];
+
+/// tanh(x) within 2 ulp of the platform's `f64::tanh` (the test sweeps it), in about half the
+/// time of glibc's, which goes through expm1:
+///
+/// - |x| < 0.625: x P(x²)/Q(x²), the 7th convergent of Lambert's continued fraction
+///   tanh x = x/(1 + x²/(3 + x²/(5 + …))) (Wall, *Analytic Theory of Continued Fractions*,
+///   1948, §91), whose truncation error is below 6·10⁻¹⁸ relative there, evaluated as
+///   x − x y S(y)/Q(y): S and Q have positive coefficients (no cancellation) and the rounding
+///   of the correction, at most 0.13 x, weighs a seventh of the value's;
+/// - up to 20: 1 − 2/(e^(2|x|) + 1) with the sign of x (tanh ≥ 0.55 there: no cancellation);
+/// - beyond: ±1; NaN stays NaN.
+#[inline]
+pub fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    if a < TANH_RATIONAL_BELOW {
+        let y = x * x;
+        if y == 0.0 {
+            return x; // ±0 and |x| < 1e-162 (x − 0 would turn −0 into +0)
+        }
+        let horner = |c: &[f64]| c.iter().rev().fold(0.0, |acc, &k| acc * y + k);
+        x - x * y * horner(&TANH_S) / horner(&TANH_Q)
+    } else if a <= TANH_ONE_ABOVE {
+        (1.0 - 2.0 / ((2.0 * a).exp() + 1.0)).copysign(x)
+    } else if a.is_nan() {
+        x
+    } else {
+        1.0f64.copysign(x)
+    }
 }
 
 /// σ(v) = sign(v)/v with the smoothed sign, continuous at 0 with σ(0) = k/2.
@@ -213,6 +252,59 @@ impl QlpvModel for LuGreStatic {
 
 #[cfg(test)]
 mod tests {
+
+    /// Distance in units in the last place between two finite doubles of the same sign.
+    fn ulps(a: f64, b: f64) -> u64 {
+        if a == b {
+            return 0;
+        }
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} vs {b}");
+        (a.abs().to_bits() as i64 - b.abs().to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn tanhs_coefficients_are_the_7th_convergent_of_lamberts_continued_fraction() {
+        // tanh x = x/K₀ with K_k = (2k + 1) + y/K_{k+1} (y = x²), truncated at K₇ = 15: as
+        // K_k = N_k(y)/M_k(y), N_k = (2k + 1) N_{k+1} + y M_{k+1} and M_k = N_{k+1}, so
+        // tanh ≈ x M₀/N₀ (integer coefficients, exact in f64).
+        let (mut n, mut m): (Vec<i64>, Vec<i64>) = (vec![15], vec![1]);
+        for k in (0..7).rev() {
+            let mut next = vec![0; n.len().max(m.len() + 1)];
+            n.iter().enumerate().for_each(|(i, c)| next[i] += (2 * k + 1) * c);
+            m.iter().enumerate().for_each(|(i, c)| next[i + 1] += c);
+            (n, m) = (next, n);
+        }
+        assert_eq!(n.iter().map(|&c| c as f64).collect::<Vec<_>>(), TANH_Q);
+        // S = (Q − P)/y: Q and P share their constant term.
+        assert_eq!(n[0], m[0]);
+        let s: Vec<f64> = (1..n.len()).map(|i| (n[i] - m.get(i).copied().unwrap_or(0)) as f64).collect();
+        assert_eq!(s, TANH_S);
+    }
+
+    #[test]
+    fn tanh_is_within_two_ulp_of_the_platforms_everywhere() {
+        let mut rng = tp_core::rng::SplitMix64::new(11);
+        let mut worst = 0;
+        // Log-uniform magnitudes from 1e-300 to 1e3 (every branch and both boundaries), both
+        // signs, a uniform sweep of [0, 25] and a dense one around the two switch points.
+        let sweep = (0..2_000_000).map(|_| {
+            let x = 10f64.powf(rng.range(-300.0, 3.0));
+            if rng.uniform() < 0.5 { -x } else { x }
+        });
+        let uniform = (0..1_000_000).map(|i| 25.0 * f64::from(i) / 1e6);
+        let edges = (-20_000..=20_000).flat_map(|i| {
+            let d = f64::from(i) * 1e-7;
+            [TANH_RATIONAL_BELOW + d, TANH_ONE_ABOVE + d * 100.0, -(TANH_RATIONAL_BELOW + d)]
+        });
+        for x in sweep.chain(uniform).chain(edges) {
+            worst = worst.max(ulps(tanh(x), x.tanh()));
+        }
+        assert!(worst <= 2, "largest distance from f64::tanh: {worst} ulp");
+        for x in [0.0, -0.0, 1e-310, f64::INFINITY, f64::NEG_INFINITY, 20.0, 1e300] {
+            assert_eq!(tanh(x).to_bits(), x.tanh().to_bits(), "{x}");
+        }
+        assert!(tanh(f64::NAN).is_nan());
+    }
     use super::*;
     use crate::rk4::rk4_integrate;
     use nalgebra::Vector1;

@@ -38,7 +38,10 @@ enum Role {
     Cell(usize),
 }
 
-/// A moving parameter's grid cell [lo, hi] and its axis's interval [first, last].
+/// A moving parameter's grid cell [lo, hi], its axis's interval [first, last], and its value
+/// at the previous call (bits) with how many calls in a row it has kept it (kept here while the
+/// plan holds, beside the other per-call values; written back to the per-parameter counts when
+/// the plan is rebuilt).
 #[derive(Clone, Copy, Debug)]
 struct CellAxis {
     param: usize,
@@ -47,6 +50,8 @@ struct CellAxis {
     inverse_width: f64,
     first: f64,
     last: f64,
+    previous: u64,
+    run: u32,
 }
 
 /// Per-run state of a cell-wise blend of `width` values per vertex.
@@ -140,7 +145,11 @@ impl CellBlend {
         // With a plan, locating p counts every parameter's unchanged calls; without one, count here.
         let holds = self.valid && self.locate(p, true);
         if !holds {
-            if !self.valid {
+            if self.valid {
+                for c in &self.cells {
+                    (self.last[c.param], self.unchanged[c.param]) = (Some(c.previous), c.run);
+                }
+            } else {
                 self.count_all(p);
             }
             self.rebuild(sched.axes(), p, data);
@@ -170,7 +179,7 @@ impl CellBlend {
     /// The cell coordinates of p and whether the current coefficients hold there: the fixed
     /// parameters unchanged, the moving ones inside their cells and still moving. With `counting`
     /// every parameter's unchanged calls are counted with p.
-    #[inline]
+    #[inline(always)]
     fn locate(&mut self, p: &[f64], counting: bool) -> bool {
         let mut valid = true;
         for &(k, bits) in &self.fixed {
@@ -185,7 +194,7 @@ impl CellBlend {
             }
         }
         let mut inside = self.fixed_inside;
-        for (c, t) in self.cells.iter().zip(self.coords.iter_mut()) {
+        for (c, t) in self.cells.iter_mut().zip(self.coords.iter_mut()) {
             let x = p[c.param];
             let xc = x.clamp(c.first, c.last);
             inside &= xc == x;
@@ -193,12 +202,12 @@ impl CellBlend {
             *t = ((xc - c.lo) * c.inverse_width).clamp(0.0, 1.0);
             // A parameter that has stopped moving is re-planned as fixed.
             if counting {
-                let (bits, last, run) = (x.to_bits(), &mut self.last[c.param], &mut self.unchanged[c.param]);
-                if *last == Some(bits) {
-                    *run = run.saturating_add(1);
-                    valid &= *run < FIXED_AFTER;
+                let bits = x.to_bits();
+                if c.previous == bits {
+                    c.run = c.run.saturating_add(1);
+                    valid &= c.run < FIXED_AFTER;
                 } else {
-                    (*run, *last) = (0, Some(bits));
+                    (c.previous, c.run) = (bits, 0);
                 }
             }
         }
@@ -249,7 +258,9 @@ impl CellBlend {
                 self.moving.push(k);
                 let (first, last) = (axis.points[0], axis.points[axis.points.len() - 1]);
                 let (lo, hi, inverse_width) = (axis.points[i], axis.points[i + 1], axis.inverse_widths[i]);
-                self.cells.push(CellAxis { param: k, lo, hi, inverse_width, first, last });
+                // The counts are p's: counted just before the rebuild.
+                let (previous, run) = (p[k].to_bits(), self.unchanged[k]);
+                self.cells.push(CellAxis { param: k, lo, hi, inverse_width, first, last, previous, run });
                 Role::Cell(i)
             };
         }
@@ -372,6 +383,7 @@ const LANES: usize = 4;
 /// Horner's scheme for K moving coordinates (C = 2^K coefficients per entry) over chunk-major
 /// coefficients (per chunk of [`LANES`] entries, C rows of LANES), every partial sum of a chunk
 /// in registers.
+#[inline(always)]
 fn horner_fixed<const K: usize, const C: usize>(coeffs: &[f64], t: &[f64], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("fma") {

@@ -330,14 +330,14 @@ struct PlantRules<'p, P> {
 }
 
 impl<const N: usize, const M: usize, const Q: usize, P: Plant<N, M, Q>> Rules<N, M, Q> for PlantRules<'_, P> {
-    #[inline]
+    #[inline(always)]
     fn schedule(&self, z: &Pair<N>, p: &mut [f64]) {
         match self.scheduling {
             Scheduling::TrueState => self.plant.scheduling(&z.0, p),
             Scheduling::Estimated => self.plant.scheduling(&z.1, p),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn output(&self, x: &SVector<f64, N>) -> SVector<f64, Q> {
         self.plant.output(x)
     }
@@ -351,7 +351,7 @@ struct SpecRules<'s, const N: usize, const Q: usize> {
 }
 
 impl<const N: usize, const M: usize, const Q: usize> Rules<N, M, Q> for SpecRules<'_, N, Q> {
-    #[inline]
+    #[inline(always)]
     fn schedule(&self, z: &Pair<N>, p: &mut [f64]) {
         let from = if self.estimated { &z.1 } else { &z.0 };
         for (pk, src) in p.iter_mut().zip(self.sources) {
@@ -361,7 +361,7 @@ impl<const N: usize, const M: usize, const Q: usize> Rules<N, M, Q> for SpecRule
             };
         }
     }
-    #[inline]
+    #[inline(always)]
     fn output(&self, x: &SVector<f64, N>) -> SVector<f64, Q> {
         self.c * x
     }
@@ -472,6 +472,37 @@ pub fn simulate_loop_fixed<const N: usize, const M: usize, const Q: usize>(
     run(rhs, &rules, &mut ctrl, x0, &sim, &extras)
 }
 
+/// The control law and the observer at the loop's state z = (x, x̂): (u, whether p was inside
+/// Ω, x̂'), the blended matrices read in place (no copies).
+#[inline(always)]
+fn control_law<const N: usize, const M: usize, const Q: usize>(
+    rules: &impl Rules<N, M, Q>,
+    extras: &Extras<'_>,
+    ctrl: &mut ObserverController<'_, N, M, Q>,
+    stack: &mut StackedVertices,
+    p: &mut [f64],
+    z: &Pair<N>,
+) -> (SVector<f64, M>, bool, SVector<f64, N>) {
+    let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
+    let o_c = o_f + M * N;
+    rules.schedule(z, p);
+    let (blended, inside) = stack.blend(&mut ctrl.scheduler, p);
+    let mut u = -(SMatrixView::<f64, M, N>::from_slice(&blended[o_f..o_f + M * N]) * z.1);
+    if let Some(sat) = extras.saturation {
+        u.iter_mut().zip(sat).for_each(|(u, (lo, hi))| *u = u.clamp(*lo, *hi));
+    }
+    let a = SMatrixView::<f64, N, N>::from_slice(&blended[..o_b]);
+    let b = SMatrixView::<f64, N, M>::from_slice(&blended[o_b..o_k]);
+    let k = SMatrixView::<f64, N, Q>::from_slice(&blended[o_k..o_f]);
+    let y = rules.output(&z.0);
+    let dxh = match &ctrl.c_common {
+        // The stack's A block is A − K C ([`StackedVertices::new`]).
+        Some(_) => a * z.1 + b * u + k * y,
+        None => a * z.1 + b * u + k * (y - SMatrixView::<f64, Q, N>::from_slice(&blended[o_c..o_c + Q * N]) * z.1),
+    };
+    (u, inside, dxh)
+}
+
 /// The index (x first, then x̂) of the first entry of the loop's state that is non-finite or
 /// beyond `bound`.
 fn first_bad<const N: usize>(z: &Pair<N>, bound: f64) -> Option<usize> {
@@ -518,27 +549,8 @@ fn run<const N: usize, const M: usize, const Q: usize>(
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
     let mut stack = StackedVertices::new(ctrl);
-    let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
-    let o_c = o_f + M * N;
-    // Control law and observer at a state: (u, inside Ω, x̂') at p, the blended matrices read in
-    // place (no copies).
     let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>| {
-        rules.schedule(z, p);
-        let (blended, inside) = stack.blend(&mut ctrl.scheduler, p);
-        let mut u = -(SMatrixView::<f64, M, N>::from_slice(&blended[o_f..o_f + M * N]) * z.1);
-        if let Some(sat) = extras.saturation {
-            u.iter_mut().zip(sat).for_each(|(u, (lo, hi))| *u = u.clamp(*lo, *hi));
-        }
-        let a = SMatrixView::<f64, N, N>::from_slice(&blended[..o_b]);
-        let b = SMatrixView::<f64, N, M>::from_slice(&blended[o_b..o_k]);
-        let k = SMatrixView::<f64, N, Q>::from_slice(&blended[o_k..o_f]);
-        let y = rules.output(&z.0);
-        let dxh = match &ctrl.c_common {
-            // The stack's A block is A − K C ([`StackedVertices::new`]).
-            Some(_) => a * z.1 + b * u + k * y,
-            None => a * z.1 + b * u + k * (y - SMatrixView::<f64, Q, N>::from_slice(&blended[o_c..o_c + Q * N]) * z.1),
-        };
-        (u, inside, dxh)
+        control_law(rules, extras, ctrl, stack, p, z)
     };
     let mut record = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>, t: f64| {
         let (u, _, _) = law(ctrl, stack, p, z);

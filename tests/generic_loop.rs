@@ -337,7 +337,7 @@ fn both_loops_equal_a_plain_rk4_of_the_full_vertex_blend_over_the_5_s() {
     let fixed_spec = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&wing_rhs(&plant), &spec, &x0, &settings).unwrap();
     // Relative to each signal's peak over the run (the signals pass through zero).
     let peak: Vec<f64> = (0..8).map(|i| plain.iter().map(|z| z[i].abs()).fold(0.0, f64::max)).collect();
-    for (name, fast) in [("generic", &generic), ("fixed-size", &fixed), ("fixed-size on the spec", &fixed_spec)] {
+    for (name, fast) in [("generic", &generic), ("fixed-size", &fixed), ("fixed-size (LoopSpec)", &fixed_spec)] {
         assert_eq!(fast.status, SimStatus::Completed);
         assert_eq!(fast.states.len(), plain.len());
         let mut worst = 0.0f64;

@@ -179,7 +179,7 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         ``f(t, x, u) -> dx`` (numpy arrays; called with the GIL four times per step, about 15 us
         per call on the development machine, ``py/examples/plant_call_cost.py``), a built-in plant
         (:func:`wing_plant`; it runs in a loop of compile-time sizes, the same records to
-        rounding and about 1.3x faster, unless the run needs the generic loop: a noise or
+        rounding and about 1.5x faster, unless the run needs the generic loop: a noise or
         disturbance signal, a custom schedule, a method other than RK4), or ``"qlpv"``:
         the model's own qLPV form ``dx = S(p)[x; u]`` with p from the true state. With
         ``vectorized=True``: ``f(t, X, U) -> dX`` with one column per run (X of shape (n, k),

@@ -471,3 +471,17 @@ fn what_the_fixed_size_loop_cannot_run_is_an_error_that_names_it() {
     };
     assert!(matches!(tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &far, &x0, &s), Err(SimError::Shape { .. })));
 }
+
+#[test]
+fn a_divergence_at_the_last_step_is_recorded_once() {
+    // The coarse design's run passes |α̇| = 0.5 at t = 0.021 (step 21 at dt = 1e-3): with the
+    // horizon ending there and points every 5 steps, the last point is both the horizon's and
+    // the divergence's (the fixed-size loop recorded it twice before 21f6e09).
+    let art = common::coarse_wing_design();
+    let s = SimSettings { t_final: 0.021, dt: 1e-3, record_every: 5, divergence_bound: 0.5, ..Default::default() };
+    let r = common::simulate_wing_loop(&art, &s).unwrap();
+    assert_eq!(r.status.name(), "Diverged", "{:?}", r.status);
+    assert_eq!(r.status.stopped_at(), Some(0.021));
+    assert_eq!(r.time.iter().filter(|&&t| t == 0.021).count(), 1, "{:?}", r.time);
+    assert_eq!(r.time.len(), r.states.len());
+}

@@ -429,33 +429,9 @@ pub fn simulate_loop_fixed<const N: usize, const M: usize, const Q: usize>(
         Schedule::TrueState(s) | Schedule::Estimated(s) => s,
         Schedule::Custom { .. } => unreachable!("refused by fixed_size_obstacle"),
     };
+    // The generic loop's checks of the spec and settings (sizes, schedule, saturation, x̂(0)).
+    crate::observer_loop::check_loop(N, M, spec, settings)?;
     let mut ctrl = ObserverController::<N, M, Q>::from_spec(spec)?;
-    let np = spec.model.grid().dim();
-    if sources.len() != np {
-        return Err(shape("scheduling parameters (the TP model's N)", np, sources.len()));
-    }
-    if let Some((k, i)) = sources.iter().enumerate().find_map(|(k, s)| match s {
-        ParamSource::State(i) if *i >= N => Some((k, *i)),
-        _ => None,
-    }) {
-        return Err(shape(format!("state index of scheduling parameter {k}"), format!("< {N}"), i));
-    }
-    if let Some(k) = sources.iter().position(|s| matches!(s, ParamSource::Constant(c) if !c.is_finite())) {
-        return Err(SimError::Settings(format!("scheduling parameter {k} is not a finite constant")));
-    }
-    if let Some(sat) = &spec.saturation {
-        if sat.len() != M {
-            return Err(shape("input saturation bounds (one per input)", M, sat.len()));
-        }
-        if let Some(i) = sat.iter().position(|(lo, hi)| !(lo <= hi) || lo.is_nan() || hi.is_nan()) {
-            return Err(SimError::Settings(format!("saturation of input {i}: [{}, {}] is not an interval", sat[i].0, sat[i].1)));
-        }
-    }
-    if let Some(e) = &settings.initial_estimate
-        && e.iter().any(|v| !v.is_finite())
-    {
-        return Err(SimError::Settings(format!("the initial estimate {e:?} is not finite")));
-    }
     let estimated = matches!(spec.schedule, Schedule::Estimated(_));
     let c = SMatrix::<f64, Q, N>::from_fn(|i, j| spec.c[(i, j)]);
     let rules = SpecRules { sources, estimated, c };

@@ -432,7 +432,7 @@ fn model_error(t: f64, e: ModelError) -> SimError {
 }
 
 /// Checks the loop against the plant's sizes and the settings; returns (n, m, q, N).
-fn check_loop(n: usize, m: usize, spec: &LoopSpec<'_>, s: &LoopSettings) -> Result<(usize, usize, usize, usize), SimError> {
+pub(crate) fn check_loop(n: usize, m: usize, spec: &LoopSpec<'_>, s: &LoopSettings) -> Result<(usize, usize, usize, usize), SimError> {
     if n == 0 || m == 0 {
         return Err(shape("plant sizes (states, inputs)", "at least one state and one input", format!("({n}, {m})")));
     }

@@ -4,8 +4,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tpkit::sim::{
-    AeroelasticWing, LoopSettings, LoopSpec, ObserverController, Schedule, Scheduling, SimSettings, WingPlant, simulate, simulate_batch,
-    simulate_loop,
+    AeroelasticWing, LoopSettings, LoopSpec, ObserverController, Schedule, Scheduling, SimSettings, WeightUpdate, WingPlant, simulate,
+    simulate_batch, simulate_loop,
 };
 use tpkit::study::{DecayChoice, WingStudySettings, run_wing_study};
 
@@ -23,6 +23,11 @@ fn bench(c: &mut Criterion) {
         let ss = SimSettings { scheduling: sched, record_every: 100, ..Default::default() };
         g.bench_function(format!("simulate_5s_dt1e-4_{name}"), |b| {
             b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &ss).unwrap()))
+        });
+        // The zero-order hold of the weights (an option: a different trajectory, O(dt)).
+        let held = SimSettings { weight_update: WeightUpdate::PerStep, ..ss };
+        g.bench_function(format!("simulate_5s_dt1e-4_{name}_weights_held"), |b| {
+            b.iter(|| black_box(simulate(&plant, &mut ctrl, &[0.01, 0.1, 0.0, 0.0], &held).unwrap()))
         });
     }
     // The plant alone over the same 5 s (RK4 at dt = 1e-4, u = 0, no controller or observer):

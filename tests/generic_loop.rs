@@ -4,7 +4,7 @@
 mod common;
 
 use faer::Mat;
-use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, Schedule, SimError, SimSettings, SimStatus, WingPlant, simulate_loop};
+use tpkit::sim::{LoopSettings, LoopSpec, ParamSource, Schedule, SimError, SimSettings, SimStatus, WeightUpdate, WingPlant, simulate_loop};
 
 fn wing_c() -> Mat<f64> {
     let c = tpkit::sim::AeroelasticWing::c_matrix();
@@ -408,6 +408,19 @@ fn the_fixed_size_run_of_a_spec_is_the_generic_run_in_every_record_and_status() 
             [0.01, 0.1, 0.0, 0.0],
             LoopSettings { divergence_bound: 0.5, record_every: 5, ..base.clone() },
         ),
+        // The zero-order hold of the weights, on the estimate and out of Ω.
+        (
+            "weights held, estimate",
+            spec(Schedule::Estimated(plant.schedule()), None),
+            [0.01, 0.1, 0.0, 0.0],
+            LoopSettings { weight_update: WeightUpdate::PerStep, initial_estimate: Some(vec![0.0, 0.05, 0.0, 0.0]), ..base.clone() },
+        ),
+        (
+            "weights held, leaves Ω",
+            spec(Schedule::TrueState(plant.schedule()), None),
+            [0.0, 0.09, 0.0, 2.4],
+            LoopSettings { weight_update: WeightUpdate::PerStep, ..base.clone() },
+        ),
     ];
     for (name, sp, x0, s) in &cases {
         let g = simulate_loop(&plant, sp, x0, s).unwrap();
@@ -436,6 +449,55 @@ fn the_fixed_size_run_of_a_spec_is_the_generic_run_in_every_record_and_status() 
     let stop = d.status.stopped_at().unwrap();
     assert!(stop > 0.0 && !((stop / 1e-3).round() as usize).is_multiple_of(5), "stopped at {stop}");
     assert_eq!(d.time.iter().filter(|&&t| t == stop).count(), 1, "the stop is recorded once");
+    assert!(status(7).time_outside_domain > 0.0);
+    // The hold changes the run (it is not the every-stage run under another name).
+    let every = |i: usize| LoopSettings { weight_update: WeightUpdate::EveryStage, ..cases[i].3.clone() };
+    let stage = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &cases[6].1, &cases[6].2, &every(6)).unwrap();
+    let gap = stage.states.iter().zip(&status(6).states).flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
+    assert!(gap > 1e-9, "the held run equals the every-stage run ({gap:e})");
+}
+
+/// The largest |a − b| over a run's states and estimates, relative to the peak |b| of each
+/// signal (the two runs on the same record grid).
+fn deviation_of_peak(a: &tpkit::sim::Response, b: &tpkit::sim::Response) -> f64 {
+    let mut worst = 0.0f64;
+    for (ra, rb) in [(&a.states, &b.states), (&a.estimates, &b.estimates)] {
+        assert_eq!(ra.len(), rb.len());
+        for i in 0..rb[0].len() {
+            let peak = rb.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+            let gap = ra.iter().zip(rb.iter()).map(|(x, y)| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+            if peak > 0.0 {
+                worst = worst.max(gap / peak);
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_zero_order_hold_of_the_weights_is_first_order_in_the_step() {
+    // Held over a step, the weights are off by O(h) within it: a local error O(h²) and a global
+    // error O(h) against the every-stage run, whose own error is O(h⁴). So halving h halves the
+    // gap between the two runs.
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let rhs = wing_rhs(&plant);
+    let x0 = [0.01, 0.1, 0.0, 0.0];
+    let spec = wing_spec(&art.model, &gains, &plant);
+    let gap = |dt: f64, every: usize| {
+        let s = LoopSettings { t_final: 1.0, dt, record_every: every, ..Default::default() };
+        let held = LoopSettings { weight_update: WeightUpdate::PerStep, ..s.clone() };
+        let a = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &spec, &x0, &held).unwrap();
+        let b = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &spec, &x0, &s).unwrap();
+        assert_eq!((a.status.name(), b.status.name()), ("Completed", "Completed"));
+        deviation_of_peak(&a, &b)
+    };
+    let (g1, g2, g3) = (gap(4e-4, 5), gap(2e-4, 10), gap(1e-4, 20));
+    let (r1, r2) = (g1 / g2, g2 / g3);
+    println!("zero-order hold against every stage, 1 s: {g1:.3e} (dt 4e-4), {g2:.3e} (2e-4), {g3:.3e} (1e-4); ratios {r1:.3}, {r2:.3}");
+    assert!((1.7..2.3).contains(&r1) && (1.7..2.3).contains(&r2), "ratios {r1}, {r2}: not first order");
+    assert!(g3 < 3e-3, "{g3}");
 }
 
 #[test]

@@ -76,6 +76,7 @@ pub fn option_names(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("method", SearchMethod::NAMES.to_vec())?;
     d.set_item("scheduling", Scheduling::NAMES.to_vec())?;
     d.set_item("integrator", tpkit::sim::Integrator::NAMES.to_vec())?;
+    d.set_item("weight_update", tpkit::sim::WeightUpdate::NAMES.to_vec())?;
     d.set_item("sign", SignModel::NAMES.to_vec())?;
     d.set_item("part", DesignPart::NAMES.to_vec())?;
     d.set_item("lmi_status", LmiStatus::NAMES.to_vec())?;

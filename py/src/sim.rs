@@ -351,6 +351,7 @@ pub struct LoopArgs<'py> {
     divergence_bound: f64,
     vectorized: bool,
     method: String,
+    weight_update: String,
     output: Option<Bound<'py, PyAny>>,
 }
 
@@ -412,6 +413,7 @@ fn with_loop<R: Send>(
         stop_outside_domain: args.stop_outside_domain,
         initial_estimate: args.x0_estimate,
         integrator: option::<tpkit::sim::Integrator>(py, &args.method)?,
+        weight_update: option::<tpkit::sim::WeightUpdate>(py, &args.weight_update)?,
     };
     let plant = args.plant;
     if args.vectorized && !plant.is_callable() {

@@ -16,7 +16,7 @@ WING_OMEGA = [(14, 25), (-0.1, 0.1), (-2.5, 2.5), (-2.5, 2.5)]
 LITERALS = {
     "hull": options.HullKind, "mask": options.MaskSource, "objective": options.Objective,
     "observer_objective": options.ObserverObjective, "design": options.DesignKind, "method": options.SearchMethod,
-    "scheduling": options.Scheduling, "sign": options.SignModel, "integrator": options.Integrator,
+    "scheduling": options.Scheduling, "sign": options.SignModel, "integrator": options.Integrator, "weight_update": options.WeightUpdate,
     "relaxation": options.Relaxation,
 }
 ENUMS = {"lmi_status": tpkit.LmiStatus, "search_outcome": tpkit.SearchOutcome, "sim_status": tpkit.SimStatus,

@@ -233,7 +233,8 @@ def test_the_wing_runs_the_same_in_the_fixed_size_loop_as_in_the_generic_one(win
     design = wing_design[3]
     opts = dict(x0=[0.01, 0.1, 0.0, 0.0], t_final=0.5, dt=1e-3, record_every=3, schedule_states=(1, 2, 3),
                 fixed_params={0: 20.0}, C=np.eye(2, 4))
-    for extra in [{}, {"scheduling": "estimated", "x0_estimate": [0.0, 0.05, 0.0, 0.0]}, {"saturation": [(-0.02, 0.02)]}]:
+    for extra in [{}, {"scheduling": "estimated", "x0_estimate": [0.0, 0.05, 0.0, 0.0]}, {"saturation": [(-0.02, 0.02)]},
+                  {"weight_update": "step"}]:
         fast = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts, **extra)
         generic = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts, **extra,
                                  noise=lambda t: np.zeros(2))
@@ -246,3 +247,26 @@ def test_the_wing_runs_the_same_in_the_fixed_size_loop_as_in_the_generic_one(win
     wing = tpkit.simulate_wing(wing_cno, design, t_final=0.5, dt=1e-3, record_every=3)
     np.testing.assert_allclose(wing.states, tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, **opts,
                                                            noise=lambda t: np.zeros(2)).states, rtol=1e-12, atol=1e-12)
+
+
+def test_holding_the_weights_over_a_step_is_an_option_of_first_order_in_dt(wing_cno, wing_design):
+    """weight_update="step" holds p and the weights of each step's first stage through its other
+    stages: the gap to the every-stage run halves with dt (first order), in the fixed-size loop
+    (the built-in wing) and in the generic one (the model's own qLPV form)."""
+    design = wing_design[3]
+    opts = dict(x0=[0.01, 0.1, 0.0, 0.0], t_final=0.5, schedule_states=(1, 2, 3), fixed_params={0: 20.0}, C=np.eye(2, 4))
+
+    def gap(plant, dt):
+        every = round(2e-3 / dt)
+        held = tpkit.simulate(plant, wing_cno, design, dt=dt, record_every=every, weight_update="step", **opts)
+        stage = tpkit.simulate(plant, wing_cno, design, dt=dt, record_every=every, **opts)
+        assert held.success and stage.success
+        peak = np.abs(stage.states).max(axis=0)
+        return float((np.abs(held.states - stage.states).max(axis=0) / peak).max())
+
+    for plant in [tpkit.wing_plant(20.0, model=wing_cno), "qlpv"]:
+        g = [gap(plant, dt) for dt in (4e-4, 2e-4, 1e-4)]
+        ratios = [g[0] / g[1], g[1] / g[2]]
+        assert all(1.7 < r < 2.3 for r in ratios), (plant, g, ratios)
+    with pytest.raises(tpkit.InvalidInputError, match="weight_update"):
+        tpkit.simulate("qlpv", wing_cno, design, dt=1e-3, weight_update="sometimes", **opts)

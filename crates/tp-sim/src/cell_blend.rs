@@ -140,7 +140,7 @@ impl CellBlend {
 
     /// Σ_r w_r(p) M_r of `data` (R rows of `width` values, the TP multi-index in C order), kept
     /// as [`CellBlend::values`]; returns whether p was inside the grid's box (else it is clamped).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn blend(&mut self, sched: &TpScheduler, p: &[f64], data: &[f64]) -> bool {
         // With a plan, locating p counts every parameter's unchanged calls; without one, count here.
         let holds = self.valid && self.locate(p, true);
@@ -218,7 +218,7 @@ impl CellBlend {
     /// The value at the current coordinates by Horner's scheme over them, highest bit first:
     /// straight into [`CellBlend::values`] when every entry is evaluated (`dense`), else into
     /// `partial` and from there to the varying entries.
-    #[inline]
+    #[inline(always)]
     fn evaluate(&mut self) {
         let (pw, k) = (self.padded, self.moving.len());
         let t = &self.coords[..k];

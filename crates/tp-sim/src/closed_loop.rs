@@ -11,7 +11,7 @@
 use crate::cell_blend::CellBlend;
 use crate::control::{ModeBlend, Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
-use crate::observer_loop::{Integrator, LoopSettings, LoopSpec, ParamSource, Schedule};
+use crate::observer_loop::{Integrator, LoopSettings, LoopSpec, ParamSource, Schedule, WeightUpdate};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
 use nalgebra::{SMatrix, SMatrixView, SVector};
@@ -168,6 +168,10 @@ pub struct SimSettings {
     pub stop_outside_domain: bool,
     /// Observer initial state x̂(0); `None` = 0.
     pub initial_estimate: Option<Vec<f64>>,
+    /// When the weights are evaluated: at every RK4 stage (default) or once per step, held
+    /// through it (a zero-order hold, first order in dt: [`WeightUpdate`]).
+    #[serde(default)]
+    pub weight_update: WeightUpdate,
 }
 
 impl Default for SimSettings {
@@ -180,6 +184,7 @@ impl Default for SimSettings {
             divergence_bound: 1e3,
             stop_outside_domain: false,
             initial_estimate: None,
+            weight_update: WeightUpdate::EveryStage,
         }
     }
 }
@@ -299,7 +304,7 @@ impl StackedVertices {
     }
 
     /// Σ_r w_r(p) M_r (`width` values) and whether p was inside Ω.
-    #[inline]
+    #[inline(always)]
     fn blend(&mut self, weights: &mut Weights<'_>, p: &[f64]) -> (&[f64], bool) {
         match (&mut self.cache, weights) {
             (Blend::Cell(c), Weights::Interpolated(s)) => {
@@ -311,6 +316,15 @@ impl StackedVertices {
                 (out, inside)
             }
             (Blend::Cell(_), Weights::Other(_)) => unreachable!("the blend is planned for the controller's weights"),
+        }
+    }
+
+    /// The last [`StackedVertices::blend`]'s values (what a zero-order hold keeps).
+    #[inline]
+    fn held(&self) -> &[f64] {
+        match &self.cache {
+            Blend::Cell(c) => c.values(),
+            Blend::Mode(_, out) => out,
         }
     }
 }
@@ -379,7 +393,7 @@ pub fn simulate<const N: usize, const M: usize, const Q: usize>(
     settings: &SimSettings,
 ) -> Result<Response, SimError> {
     let rules = PlantRules { plant, scheduling: settings.scheduling };
-    run(&|t, x, u| plant.rhs(t, x, u), &rules, ctrl, x0, settings, &Extras::default())
+    run_with(&|t, x, u| plant.rhs(t, x, u), &rules, ctrl, x0, settings, &Extras::default())
 }
 
 /// What a run does beyond [`simulate`]'s: saturate u, record p and the vertex weights.
@@ -443,13 +457,15 @@ pub fn simulate_loop_fixed<const N: usize, const M: usize, const Q: usize>(
         divergence_bound: settings.divergence_bound,
         stop_outside_domain: settings.stop_outside_domain,
         initial_estimate: settings.initial_estimate.clone(),
+        weight_update: settings.weight_update,
     };
     let extras = Extras { saturation: spec.saturation.as_deref(), record_schedule: true };
-    run(rhs, &rules, &mut ctrl, x0, &sim, &extras)
+    run_with(rhs, &rules, &mut ctrl, x0, &sim, &extras)
 }
 
 /// The control law and the observer at the loop's state z = (x, x̂): (u, whether p was inside
-/// Ω, x̂'), the blended matrices read in place (no copies).
+/// Ω, x̂'), the blended matrices read in place (no copies). With `held` the last blend is used
+/// as it is (p not re-evaluated, "inside" true: a zero-order hold's later stages).
 #[inline(always)]
 fn control_law<const N: usize, const M: usize, const Q: usize>(
     rules: &impl Rules<N, M, Q>,
@@ -458,11 +474,16 @@ fn control_law<const N: usize, const M: usize, const Q: usize>(
     stack: &mut StackedVertices,
     p: &mut [f64],
     z: &Pair<N>,
+    held: bool,
 ) -> (SVector<f64, M>, bool, SVector<f64, N>) {
     let (o_b, o_k, o_f) = (N * N, N * N + N * M, N * N + N * M + N * Q);
     let o_c = o_f + M * N;
-    rules.schedule(z, p);
-    let (blended, inside) = stack.blend(&mut ctrl.scheduler, p);
+    let (blended, inside) = if held {
+        (stack.held(), true)
+    } else {
+        rules.schedule(z, p);
+        stack.blend(&mut ctrl.scheduler, p)
+    };
     let mut u = -(SMatrixView::<f64, M, N>::from_slice(&blended[o_f..o_f + M * N]) * z.1);
     if let Some(sat) = extras.saturation {
         u.iter_mut().zip(sat).for_each(|(u, (lo, hi))| *u = u.clamp(*lo, *hi));
@@ -486,8 +507,26 @@ fn first_bad<const N: usize>(z: &Pair<N>, bound: f64) -> Option<usize> {
     (0..N).find(|&i| bad(z.0[i])).or_else(|| (0..N).find(|&i| bad(z.1[i])).map(|i| N + i))
 }
 
-/// The fixed-size loop: RK4 of (x, x̂) with the blended controller and observer (eqs. 25–26).
-fn run<const N: usize, const M: usize, const Q: usize>(
+/// [`run`] for the settings' weight update (a loop compiled for each, so that the default's has
+/// no test of the hold in its stages).
+fn run_with<const N: usize, const M: usize, const Q: usize>(
+    rhs: &impl Fn(f64, &SVector<f64, N>, &SVector<f64, M>) -> SVector<f64, N>,
+    rules: &impl Rules<N, M, Q>,
+    ctrl: &mut ObserverController<'_, N, M, Q>,
+    x0: &[f64],
+    settings: &SimSettings,
+    extras: &Extras<'_>,
+) -> Result<Response, SimError> {
+    match settings.weight_update {
+        WeightUpdate::EveryStage => run::<N, M, Q, false>(rhs, rules, ctrl, x0, settings, extras),
+        WeightUpdate::PerStep => run::<N, M, Q, true>(rhs, rules, ctrl, x0, settings, extras),
+    }
+}
+
+/// The fixed-size loop: RK4 of (x, x̂) with the blended controller and observer (eqs. 25–26);
+/// with `HOLD` the weights of each step's first stage are held through its others
+/// ([`WeightUpdate::PerStep`]).
+fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
     rhs: &impl Fn(f64, &SVector<f64, N>, &SVector<f64, M>) -> SVector<f64, N>,
     rules: &impl Rules<N, M, Q>,
     ctrl: &mut ObserverController<'_, N, M, Q>,
@@ -525,11 +564,11 @@ fn run<const N: usize, const M: usize, const Q: usize>(
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
     let mut stack = StackedVertices::new(ctrl);
-    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>| {
-        control_law(rules, extras, ctrl, stack, p, z)
+    let law = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>, held: bool| {
+        control_law(rules, extras, ctrl, stack, p, z, held)
     };
     let mut record = |ctrl: &mut ObserverController<'_, N, M, Q>, stack: &mut StackedVertices, p: &mut [f64], z: &Pair<N>, t: f64| {
-        let (u, _, _) = law(ctrl, stack, p, z);
+        let (u, _, _) = law(ctrl, stack, p, z, false);
         resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), rules.output(&z.0).as_slice());
         if extras.record_schedule {
             resp.params.push(p.to_vec());
@@ -561,9 +600,12 @@ fn run<const N: usize, const M: usize, const Q: usize>(
             break;
         }
         // The first RK4 stage is evaluated at the step's start: its domain check is the step's.
+        // Under the zero-order hold ([`WeightUpdate::PerStep`]) the later stages keep the first's
+        // blend.
         let mut first_inside: Option<bool> = None;
         let mut stage = |tt: f64, zz: &Pair<N>| -> Pair<N> {
-            let (u, inside, dxh) = law(ctrl, &mut stack, &mut p, zz);
+            let held = HOLD && first_inside.is_some();
+            let (u, inside, dxh) = law(ctrl, &mut stack, &mut p, zz, held);
             first_inside.get_or_insert(inside);
             Pair(rhs(tt, &zz.0, &u), dxh)
         };

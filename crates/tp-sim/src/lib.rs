@@ -28,6 +28,6 @@ pub use metrics::{MetricSettings, SignalMetrics, signal_metrics};
 pub use models::friction::{Friction, LuGre, LuGreStatic};
 pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, WingPlant, WingQlpv};
 pub use observer_loop::{
-    Dynamics, Integrator, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, simulate_loop,
+    Dynamics, Integrator, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, WeightUpdate, simulate_loop,
 };
 pub use response::{Response, SimStatus};

@@ -150,7 +150,31 @@ pub struct LoopSettings {
     pub initial_estimate: Option<Vec<f64>>,
     /// The fixed-step method. Default RK4.
     pub integrator: Integrator,
+    /// When the weights are evaluated: at every stage (default) or held over each step.
+    pub weight_update: WeightUpdate,
 }
+
+/// When the loop evaluates the scheduling parameters and the vertex weights of the controller
+/// and observer.
+///
+/// [`WeightUpdate::EveryStage`] evaluates them at each stage's state, so the method integrates
+/// the loop's own right-hand side (for RK4, fourth order when the weights are smooth along
+/// the path). [`WeightUpdate::PerStep`] is a zero-order hold: p, the weights and the blended
+/// F(p), A(p), B(p), K(p) of the step's first stage are held through its other stages, while
+/// x, x̂ and u = −F x̂ still move with every stage. Each step then integrates a linear observer
+/// with frozen matrices; the weights' change over a step, O(h), makes the scheme first order in
+/// h in the weights' part (global error O(h) against the every-stage run, which the tests check
+/// by halving h). Fewer blends per step, a different trajectory: an option, never the default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum WeightUpdate {
+    /// At every stage of the method. (Default.)
+    #[default]
+    EveryStage,
+    /// Once per step, at its start, held through the step (a zero-order hold).
+    PerStep,
+}
+
+tp_core::option_names!(WeightUpdate, "weight_update", { "stage" => EveryStage, "step" => PerStep });
 
 /// A fixed-step explicit Runge–Kutta method whose stages each use only the previous one
 /// (Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, §II.1).
@@ -205,6 +229,7 @@ impl Default for LoopSettings {
             stop_outside_domain: false,
             initial_estimate: None,
             integrator: Integrator::Rk4,
+            weight_update: WeightUpdate::EveryStage,
         }
     }
 }
@@ -326,10 +351,17 @@ impl Shared<'_, '_> {
     /// u at (t, x, x̂) into `wk.v` (with x̂, and the blend into `wk.blend`); returns whether p
     /// was inside Ω.
     fn control(&self, wk: &mut Work, sched: &mut TpScheduler, t: f64, z: &[f64]) -> Result<bool, ModelError> {
-        let n = self.n;
-        let (x, xh) = z.split_at(n);
+        let (x, xh) = z.split_at(self.n);
         self.spec.schedule.eval(t, x, xh, &mut wk.p)?;
         let inside = wk.blend.blend(sched, &wk.p, &self.fused.data);
+        self.control_held(wk, z);
+        Ok(inside)
+    }
+    /// u at x̂ = z's second half into `wk.v` (with x̂) from the blend already in `wk.blend` (the
+    /// zero-order hold's later stages, [`WeightUpdate::PerStep`]).
+    fn control_held(&self, wk: &mut Work, z: &[f64]) {
+        let n = self.n;
+        let xh = &z[n..];
         let neg_f = &wk.blend.values()[..self.fused.observer_at];
         let (vx, rest) = wk.v.split_at_mut(n);
         vx.iter_mut().zip(xh).for_each(|(d, x)| *d = *x);
@@ -341,7 +373,6 @@ impl Shared<'_, '_> {
                 *u = u.clamp(*lo, *hi);
             }
         }
-        Ok(inside)
     }
     /// y = h(x) + v into `wk.v`: h the plant's own output when it has one (`own`), else C x; v
     /// the noise at this time, when there is noise (the same y, to the bit, whichever of the two
@@ -409,9 +440,15 @@ impl Run {
             self.tmp.iter_mut().zip(&self.z).zip(prev).for_each(|((t, z), k)| *t = z + step * k);
         }
     }
-    /// The control at the stage's state (see [`Shared::control`]).
-    fn control_at_stage(&mut self, shared: &Shared<'_, '_>, stage: usize, ts: f64) -> Result<bool, ModelError> {
+    /// The control at the stage's state (see [`Shared::control`]); with `hold` a later stage keeps
+    /// the first stage's p and blend ([`WeightUpdate::PerStep`]; its "inside" is the first
+    /// stage's, which is the one the loop looks at).
+    fn control_at_stage(&mut self, shared: &Shared<'_, '_>, stage: usize, ts: f64, hold: bool) -> Result<bool, ModelError> {
         let zs = if stage == 0 { &self.z } else { &self.tmp };
+        if hold && stage > 0 {
+            shared.control_held(&mut self.work, zs);
+            return Ok(true);
+        }
         shared.control(&mut self.work, &mut self.sched, ts, zs)
     }
     /// At a step's first stage: a p outside Ω stops the run (when asked) or counts as time
@@ -650,6 +687,7 @@ pub(crate) fn run_lockstep(
             break;
         }
         let h = time(step + 1) - t;
+        let hold = s.weight_update == WeightUpdate::PerStep;
         for (stage, &(c_t, c_z)) in s.integrator.stages().iter().enumerate() {
             let ts = t + c_t * h;
             let d = signal(spec.disturbance.as_deref(), ts, &mut dist)?;
@@ -660,7 +698,7 @@ pub(crate) fn run_lockstep(
                     for &j in &active {
                         let r = &mut runs[j];
                         r.prepare_stage(stage, c_z * h);
-                        let inside = r.control_at_stage(&shared, stage, ts).map_err(|e| model_error(t, e))?;
+                        let inside = r.control_at_stage(&shared, stage, ts, hold).map_err(|e| model_error(t, e))?;
                         if stage == 0 {
                             r.note_domain(inside, s.stop_outside_domain, t, h);
                         }
@@ -683,7 +721,7 @@ pub(crate) fn run_lockstep(
                     for (slot, &j) in active.iter().enumerate() {
                         let r = &mut runs[j];
                         r.prepare_stage(stage, c_z * h);
-                        let inside = r.control_at_stage(&shared, stage, ts).map_err(|e| model_error(t, e))?;
+                        let inside = r.control_at_stage(&shared, stage, ts, hold).map_err(|e| model_error(t, e))?;
                         if stage == 0 {
                             r.note_domain(inside, s.stop_outside_domain, t, h);
                         }

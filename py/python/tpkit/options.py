@@ -27,6 +27,8 @@ Scheduling = Literal["true_state", "estimated"]
 """Which state schedules the controller and observer."""
 Integrator = Literal["rk4", "midpoint", "heun", "euler"]
 """The fixed-step method of a closed-loop simulation."""
+WeightUpdate = Literal["stage", "step"]
+"""When a closed-loop simulation evaluates the vertex weights: every stage, or once per step held through it."""
 SignModel = Literal["smooth", "true"]
 """The sign function of the plant's friction."""
 Relaxation = Literal["plain", "tuan", "slack"]
@@ -112,5 +114,5 @@ class Observed(str, enum.Enum):
 
 __all__ = [
     "HullKind", "MaskSource", "Objective", "ObserverObjective", "DesignKind", "SearchMethod", "Scheduling", "SignModel",
-    "Integrator", "Relaxation", "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
+    "Integrator", "WeightUpdate", "Relaxation", "LmiStatus", "SearchOutcome", "SimStatus", "Observed",
 ]

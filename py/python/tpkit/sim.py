@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _tpkit
 from .exceptions import DomainError, InvalidInputError, ShapeError, SimulationError
-from .options import Integrator, LmiStatus, Observed, Scheduling, SignModel, SimStatus
+from .options import Integrator, LmiStatus, Observed, Scheduling, SignModel, SimStatus, WeightUpdate
 
 SignalMetrics = _tpkit.SignalMetrics
 
@@ -166,7 +166,7 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
              schedule_states=None, fixed_params=None, C=None, x0_estimate=None, saturation=None, disturbance=None,
              noise=None, stop_outside_domain: bool = False, record_every: int = 10,
              divergence_bound: float = 1e3, vectorized: bool = False, method: Integrator = "rk4",
-             output=None) -> ClosedLoopResponse:
+             weight_update: WeightUpdate = "stage", output=None) -> ClosedLoopResponse:
     """RK4 simulation of a nonlinear plant under the observer-based TP controller of a design.
 
     ``u = sat(-F(p) x_hat)``, ``x_hat' = A(p) x_hat + B(p) u + K(p) (y - C x_hat)``,
@@ -216,6 +216,14 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         Stop as diverged when any |x_i| or |x_hat_i| exceeds it.
     method : {"rk4", "midpoint", "heun", "euler"}
         The fixed-step method (orders 4, 2, 2, 1).
+    weight_update : {"stage", "step"}
+        When p and the vertex weights are evaluated: at every stage of the method (default), or
+        once per step at its start and held through its stages (a zero-order hold of the
+        weights; x, x_hat and u still move with every stage). ``"step"`` blends once per step
+        instead of four times and changes the trajectory by O(dt): first order in dt however
+        high the method's order. On the wing's 5 s run at dt = 1e-4 it differs from the default
+        by up to 8e-4 of a signal's peak, and the built-in wing's loop takes about 0.7x the time
+        (README, "The zero-order hold of the weights").
     output : callable, optional
         The plant's own measurement ``h(t, x) -> y`` (q entries; with ``vectorized=True``
         ``h(t, X) -> Y`` with one column per run), e.g. a nonlinear sensor; the observer still
@@ -250,12 +258,14 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
     args = _loop_args(plant, model, design, C=C, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=schedule_states,
                       fixed_params=fixed_params, x0_estimate=x0_estimate, saturation=saturation, disturbance=disturbance,
                       noise=noise, stop_outside_domain=stop_outside_domain, record_every=record_every,
-                      divergence_bound=divergence_bound, vectorized=vectorized, method=method, output=output)
+                      divergence_bound=divergence_bound, vectorized=vectorized, method=method,
+                      weight_update=weight_update, output=output)
     return ClosedLoopResponse._of(_tpkit.simulate(model._native, [float(v) for v in np.asarray(x0, dtype=float).ravel()], args))
 
 
 def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_states, fixed_params, x0_estimate, saturation,
-               disturbance, noise, stop_outside_domain, record_every, divergence_bound, vectorized, method, output) -> dict:
+               disturbance, noise, stop_outside_domain, record_every, divergence_bound, vectorized, method, weight_update,
+               output) -> dict:
     """The native loop's arguments, checked (the design against the model by fingerprint)."""
     bound = design.bind(model, C=C)
     F, K = bound.controller_gains, bound.observer_gains
@@ -278,7 +288,7 @@ def _loop_args(plant, model, design, *, C, t_final, dt, scheduling, schedule_sta
         saturation=None if saturation is None else [(float(a), float(b)) for a, b in saturation],
         disturbance=disturbance, noise=noise, stop_outside_domain=bool(stop_outside_domain),
         record_every=int(record_every), divergence_bound=float(divergence_bound), vectorized=bool(vectorized),
-        method=str(method), output=output)
+        method=str(method), weight_update=str(weight_update), output=output)
 
 
 @dataclass

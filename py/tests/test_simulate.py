@@ -270,3 +270,7 @@ def test_holding_the_weights_over_a_step_is_an_option_of_first_order_in_dt(wing_
         assert all(1.7 < r < 2.3 for r in ratios), (plant, g, ratios)
     with pytest.raises(tpkit.InvalidInputError, match="weight_update"):
         tpkit.simulate("qlpv", wing_cno, design, dt=1e-3, weight_update="sometimes", **opts)
+    # simulate_wing passes it on.
+    held = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, dt=1e-3, weight_update="step", **opts)
+    wing = tpkit.simulate_wing(wing_cno, design, t_final=0.5, dt=1e-3, weight_update="step")
+    np.testing.assert_allclose(wing.states, held.states, rtol=1e-12, atol=1e-12)

@@ -528,7 +528,7 @@ def stability_region(plant, model, design, *, states=(0, 1), ranges, points=21, 
 def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 0.0), t_final: float = 5.0,
                   dt: float = 1e-4, scheduling: Scheduling = "true_state", plant_sign: SignModel = "smooth",
                   x0_estimate=None, record_every: int = 10, params: dict | None = None,
-                  set: str | None = None) -> ClosedLoopResponse:
+                  set: str | None = None, weight_update: WeightUpdate = "stage") -> ClosedLoopResponse:
     """RK4 simulation of the nonlinear wing with the observer-based TP controller of ``synthesis``.
 
     A thin wrapper over :func:`simulate` with :func:`wing_plant`: p = (U, alpha, hdot, alphadot)
@@ -559,6 +559,9 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
     set : {"a", "b"}, optional
         The plant's parameter set. Default: the parameters ``model`` was built from (an error
         when they cannot be known).
+    weight_update : {"stage", "step"}
+        The weights at every RK4 stage (default) or held over each step, as in :func:`simulate`
+        (``"step"``: about 0.7x the time, the trajectory O(dt) away).
 
     Returns
     -------
@@ -593,7 +596,8 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
     synthesis.bind(model, C=_WING_C)  # the design's vertices first: the clearer error
     plant = wing_plant(speed, model=model, set=set, params=params, plant_sign=plant_sign)
     return simulate(plant, model, synthesis, x0=x0, t_final=t_final, dt=dt, scheduling=scheduling, schedule_states=(1, 2, 3),
-                    fixed_params={0: float(speed)}, C=_WING_C, x0_estimate=x0_estimate, record_every=record_every)
+                    fixed_params={0: float(speed)}, C=_WING_C, x0_estimate=x0_estimate, record_every=record_every,
+                    weight_update=weight_update)
 
 
 def signal_metrics(t, y, *, settling_band: float = 0.02) -> SignalMetrics:

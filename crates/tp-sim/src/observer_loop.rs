@@ -659,6 +659,8 @@ pub(crate) fn run_lockstep(
     let time = |j: usize| if j >= steps { s.t_final } else { j as f64 * s.dt };
     let mut ys = vec![0.0; k * q];
     let mut bad: Vec<Option<usize>> = Vec::with_capacity(k);
+    // The zero-order hold of the weights: later stages keep the first's p and blend.
+    let hold = s.weight_update == WeightUpdate::PerStep;
     for step in 0..=steps {
         let t = time(step);
         if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
@@ -687,7 +689,6 @@ pub(crate) fn run_lockstep(
             break;
         }
         let h = time(step + 1) - t;
-        let hold = s.weight_update == WeightUpdate::PerStep;
         for (stage, &(c_t, c_z)) in s.integrator.stages().iter().enumerate() {
             let ts = t + c_t * h;
             let d = signal(spec.disturbance.as_deref(), ts, &mut dist)?;

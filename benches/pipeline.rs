@@ -65,6 +65,11 @@ fn bench(c: &mut Criterion) {
         (0..1000).map(|k| vec![0.02 * ((k % 40) as f64 / 39.0 - 0.5), 0.2 * ((k / 40) as f64 / 24.0 - 0.5), 0.0, 0.0]).collect();
     let ls_batch = LoopSettings { record_every: 1000, ..Default::default() };
     g.bench_function("simulate_batch_1000x5s", |b| b.iter(|| black_box(simulate_batch(&plant, &spec, &x0s, &ls_batch, false).unwrap())));
+    // The same batch in the loop of compile-time sizes (what Python runs for the built-in wing).
+    let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(&plant, t, x, u);
+    g.bench_function("simulate_batch_fixed_1000x5s", |b| {
+        b.iter(|| black_box(tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &spec, &x0s, &ls_batch, false).unwrap()))
+    });
     g.bench_function("main_job_default", |b| b.iter(|| black_box(run_wing_study(&WingStudySettings::default(), &mut |_, _| {}).unwrap())));
     g.finish();
 }

@@ -501,6 +501,64 @@ fn the_zero_order_hold_of_the_weights_is_first_order_in_the_step() {
 }
 
 #[test]
+fn the_fixed_size_batch_is_the_generic_batch_in_every_summary_and_trajectory() {
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let rhs = wing_rhs(&plant);
+    let spec = wing_spec(&art.model, &gains, &plant);
+    // Runs that complete, one that leaves Ω (saturated weights), and under a small bound runs
+    // that diverge; with and without the hold of the weights.
+    let mut x0s: Vec<Vec<f64>> = (0..5).map(|k| vec![0.002 * k as f64, 0.1 - 0.03 * k as f64, 0.0, 0.0]).collect();
+    x0s.push(vec![0.0, 0.09, 0.0, 2.4]);
+    let base = LoopSettings { t_final: 0.4, dt: 1e-3, record_every: 3, ..Default::default() };
+    for s in [
+        base.clone(),
+        LoopSettings { divergence_bound: 0.5, ..base.clone() },
+        LoopSettings { weight_update: WeightUpdate::PerStep, ..base.clone() },
+    ] {
+        for keep in [true, false] {
+            let g = tpkit::sim::simulate_batch(&plant, &spec, &x0s, &s, keep).unwrap();
+            let f = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &spec, &x0s, &s, keep).unwrap();
+            assert_eq!(f.len(), g.len());
+            for (k, (a, b)) in f.iter().zip(&g).enumerate() {
+                let what = format!("run {k}, bound {}, {:?}, keep {keep}", s.divergence_bound, s.weight_update);
+                assert_eq!(a.status, b.status, "{what}");
+                for (name, x, y) in [
+                    ("final state", &a.final_state, &b.final_state),
+                    ("peak state", &a.peak_state, &b.peak_state),
+                    ("peak input", &a.peak_input, &b.peak_input),
+                ] {
+                    close(&format!("{what}: {name}"), std::slice::from_ref(x), std::slice::from_ref(y), 1e-12);
+                }
+                assert!((a.time_outside_domain - b.time_outside_domain).abs() < 1e-12, "{what}");
+                match (&a.response, &b.response) {
+                    (Some(ra), Some(rb)) => {
+                        assert_eq!(ra.time, rb.time, "{what}");
+                        close(&format!("{what}: states"), &ra.states, &rb.states, 1e-12);
+                        close(&format!("{what}: weights"), &ra.weights, &rb.weights, 1e-12);
+                    }
+                    (None, None) => assert!(!keep),
+                    _ => panic!("{what}: one batch kept the trajectory and the other did not"),
+                }
+            }
+            if s.divergence_bound < 1.0 {
+                assert!(f.iter().any(|b| b.status.name() == "Diverged"), "the small bound stops a run");
+            } else {
+                assert!(f[5].time_outside_domain > 0.0 && f.iter().all(|b| b.status.name() == "Completed"));
+            }
+        }
+    }
+    let mut noisy = wing_spec(&art.model, &gains, &plant);
+    noisy.noise = Some(Box::new(|_t, out: &mut [f64]| {
+        out.fill(0.0);
+        Ok(())
+    }));
+    let err = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &noisy, &x0s, &base, false).unwrap_err();
+    assert!(matches!(&err, SimError::Settings(m) if m.contains("noise")), "{err}");
+}
+
+#[test]
 fn what_the_fixed_size_loop_cannot_run_is_an_error_that_names_it() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().unwrap();

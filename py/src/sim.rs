@@ -448,20 +448,21 @@ fn with_loop<R: Send>(
     }
 }
 
+/// The built-in wing, when the loop of compile-time sizes can run `spec` with it: the same
+/// records to rounding (tests/generic_loop.rs), about 1.5× faster.
+fn fixed_wing<'a>(native: &Native<'a>, spec: &tpkit::sim::LoopSpec<'_>, settings: &tpkit::sim::LoopSettings) -> Option<&'a WingPlant> {
+    native.wing.filter(|_| spec.gains.sizes() == (4, 1, 2) && tpkit::sim::fixed_size_obstacle(spec, settings).is_none())
+}
+
 /// The generic closed loop (see `tpkit.simulate`).
 #[pyfunction]
 pub fn simulate(py: Python<'_>, tp: PyRef<'_, PyTpModel>, x0: Vec<f64>, args: LoopArgs<'_>) -> PyResult<PyResponse> {
-    with_loop(py, &tp, args, |native, spec, settings| {
-        // The built-in wing in the loop of compile-time sizes when it can run the spec: the
-        // same records to rounding (tests/generic_loop.rs), about 1.5× faster.
-        let fixed = native.wing.filter(|_| spec.gains.sizes() == (4, 1, 2) && tpkit::sim::fixed_size_obstacle(spec, settings).is_none());
-        match fixed {
-            Some(w) => {
-                let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(w, t, x, u);
-                Ok(tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, spec, &x0, settings)?)
-            }
-            None => Ok(native.plant.simulate(spec, &x0, settings)?),
+    with_loop(py, &tp, args, |native, spec, settings| match fixed_wing(&native, spec, settings) {
+        Some(w) => {
+            let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(w, t, x, u);
+            Ok(tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, spec, &x0, settings)?)
         }
+        None => Ok(native.plant.simulate(spec, &x0, settings)?),
     })
     .map(PyResponse)
 }
@@ -481,8 +482,14 @@ pub fn simulate_batch(
     args: LoopArgs<'_>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Vec<BatchTuple>> {
-    let runs = with_loop(py, &tp, args, |Native { plant, .. }, spec, settings| {
-        crate::core::with_reporter(progress, || Ok(plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?))
+    let runs = with_loop(py, &tp, args, |native, spec, settings| {
+        crate::core::with_reporter(progress, || match fixed_wing(&native, spec, settings) {
+            Some(w) => {
+                let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(w, t, x, u);
+                Ok(tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, spec, &x0s, settings, keep_trajectories)?)
+            }
+            None => Ok(native.plant.simulate_batch(spec, &x0s, settings, keep_trajectories)?),
+        })
     })?;
     Ok(runs
         .into_iter()

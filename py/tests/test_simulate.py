@@ -274,3 +274,26 @@ def test_holding_the_weights_over_a_step_is_an_option_of_first_order_in_dt(wing_
     held = tpkit.simulate(tpkit.wing_plant(20.0, model=wing_cno), wing_cno, design, dt=1e-3, weight_update="step", **opts)
     wing = tpkit.simulate_wing(wing_cno, design, t_final=0.5, dt=1e-3, weight_update="step")
     np.testing.assert_allclose(wing.states, held.states, rtol=1e-12, atol=1e-12)
+
+
+def test_a_batch_of_the_wing_runs_the_same_in_the_fixed_size_loop_as_in_the_generic_one(wing_cno, wing_design):
+    """A built-in wing's batch runs in the loop of compile-time sizes unless it needs the generic
+    loop (here forced by a noise signal that is identically zero): the same statuses, summaries and
+    trajectories to 1e-12, with a run that leaves Omega and, under a small bound, runs that diverge."""
+    design = wing_design[3]
+    x0s = [[0.002 * k, 0.1 - 0.03 * k, 0.0, 0.0] for k in range(4)] + [[0.0, 0.09, 0.0, 2.4]]
+    opts = dict(t_final=0.4, dt=1e-3, record_every=3, schedule_states=(1, 2, 3), fixed_params={0: 20.0}, C=np.eye(2, 4),
+                keep_trajectories=True)
+    plant = tpkit.wing_plant(20.0, model=wing_cno)
+    for extra in [{}, {"divergence_bound": 0.5}, {"weight_update": "step"}]:
+        fast = tpkit.simulate_batch(plant, wing_cno, design, x0s, **opts, **extra)
+        generic = tpkit.simulate_batch(plant, wing_cno, design, x0s, **opts, **extra, noise=lambda t: np.zeros(2))
+        assert fast.status == generic.status, extra
+        for what in ["final_states", "peak_states", "peak_inputs", "time_outside_domain"]:
+            np.testing.assert_allclose(getattr(fast, what), getattr(generic, what), rtol=1e-12, atol=1e-12, err_msg=what)
+        for a, b in zip(fast.responses, generic.responses):
+            np.testing.assert_allclose(a.states, b.states, rtol=1e-12, atol=1e-12)
+        if "divergence_bound" in extra:
+            assert tpkit.SimStatus.DIVERGED in fast.status
+        else:
+            assert fast.success.all() and fast.time_outside_domain[-1] > 0

@@ -106,6 +106,58 @@ pub fn simulate_batch(
     Ok(runs.into_iter().flatten().collect())
 }
 
+/// [`simulate_batch`] in the loop of compile-time sizes ([`crate::simulate_loop_fixed`]): every
+/// run of `x0s` in parallel (rayon), in order, with the same summaries — status, the last
+/// recorded state, the peaks over the recorded points, the time outside Ω — and, when kept,
+/// the same trajectories (tests/generic_loop.rs compares the two batches).
+///
+/// # Errors
+/// What [`crate::simulate_loop_fixed`] refuses (noise, a disturbance, a custom schedule, a
+/// method other than RK4: [`crate::fixed_size_obstacle`]) and the first error of any run.
+pub fn simulate_batch_fixed<const N: usize, const M: usize, const Q: usize>(
+    rhs: &(impl Fn(f64, &nalgebra::SVector<f64, N>, &nalgebra::SVector<f64, M>) -> nalgebra::SVector<f64, N> + Sync),
+    spec: &LoopSpec<'_>,
+    x0s: &[Vec<f64>],
+    settings: &LoopSettings,
+    keep_trajectories: bool,
+) -> Result<Vec<BatchRun>, SimError> {
+    use rayon::prelude::*;
+    if let Some(what) = crate::fixed_size_obstacle(spec, settings) {
+        return Err(SimError::Settings(format!("the fixed-size loop does not run {what}: use simulate_batch")));
+    }
+    let counter = tp_core::progress::Counter::new("simulating", "runs", Some(x0s.len() as u64));
+    let runs: Vec<BatchRun> = x0s
+        .par_iter()
+        .map(|x0| {
+            let r = crate::simulate_loop_fixed::<N, M, Q>(rhs, spec, x0, settings).map(|r| summary(r, keep_trajectories));
+            counter.add(1);
+            r
+        })
+        .collect::<Result<_, _>>()?;
+    counter.finish();
+    Ok(runs)
+}
+
+/// A run's [`BatchRun`] from its response (the peaks over its recorded points, as a batch keeps
+/// them).
+fn summary(r: Response, keep: bool) -> BatchRun {
+    let peaks = |rows: &[Vec<f64>]| {
+        let mut peak = vec![0.0f64; rows.first().map_or(0, Vec::len)];
+        for row in rows {
+            peak.iter_mut().zip(row).for_each(|(p, v)| *p = p.max(v.abs()));
+        }
+        peak
+    };
+    BatchRun {
+        status: r.status.clone(),
+        final_state: r.states.last().cloned().unwrap_or_default(),
+        peak_state: peaks(&r.states),
+        peak_input: peaks(&r.inputs),
+        time_outside_domain: r.time_outside_domain,
+        response: keep.then_some(r),
+    }
+}
+
 /// The runs from every initial state of `x0s` in lock step on one thread: at each RK4 stage
 /// `plant` is called once with the states of all runs still going (those that diverged or left
 /// Ω drop out). The results equal [`simulate_batch`]'s for the same plant evaluated point-wise.

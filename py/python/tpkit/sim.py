@@ -332,7 +332,8 @@ class BatchResult:
 
 def simulate_batch(plant, model, design, x0s, *, keep_trajectories: bool = False, progress: bool = False,
                    **options) -> BatchResult:
-    """:func:`simulate` from many initial states (a built-in plant's runs in parallel).
+    """:func:`simulate` from many initial states (a built-in plant's runs in parallel, the wing's
+    in the loop of compile-time sizes when :func:`simulate` would run it there).
 
     The GIL is released; with a Python plant the runs advance in lock step on one thread (they
     would only queue for the GIL), the GIL taken once per RK4 stage and the plant called per run.

@@ -222,7 +222,7 @@ def simulate(plant, model, design, *, x0, t_final: float = 5.0, dt: float = 1e-4
         weights; x, x_hat and u still move with every stage). ``"step"`` blends once per step
         instead of four times and changes the trajectory by O(dt): first order in dt however
         high the method's order. On the wing's 5 s run at dt = 1e-4 it differs from the default
-        by up to 8e-4 of a signal's peak, and the built-in wing's loop takes about 0.7x the time
+        by up to 8e-4 of a signal's peak, and the built-in wing's loop takes 0.7-0.8x the time
         (README, "The zero-order hold of the weights").
     output : callable, optional
         The plant's own measurement ``h(t, x) -> y`` (q entries; with ``vectorized=True``
@@ -562,7 +562,7 @@ def simulate_wing(model, synthesis, *, speed: float = 20.0, x0=(0.01, 0.1, 0.0, 
         when they cannot be known).
     weight_update : {"stage", "step"}
         The weights at every RK4 stage (default) or held over each step, as in :func:`simulate`
-        (``"step"``: about 0.7x the time, the trajectory O(dt) away).
+        (``"step"``: 0.7-0.8x the time, the trajectory O(dt) away).
 
     Returns
     -------

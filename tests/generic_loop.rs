@@ -556,6 +556,21 @@ fn the_fixed_size_batch_is_the_generic_batch_in_every_summary_and_trajectory() {
     }));
     let err = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &noisy, &x0s, &base, false).unwrap_err();
     assert!(matches!(&err, SimError::Settings(m) if m.contains("noise")), "{err}");
+    // Every point of 6.9·10⁶ steps (2.2 GB a run): a lean batch is left to the generic loop
+    // (which records nothing); two kept runs (4.4 GB) are refused before any run, by both.
+    let long = LoopSettings { t_final: 690.0, record_every: 1, ..Default::default() };
+    let x0s = &x0s[..2];
+    let what = tpkit::sim::fixed_batch_obstacle(&spec, &long, false).unwrap();
+    assert!(what.contains("without trajectories"), "{what}");
+    let err = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &spec, x0s, &long, false).unwrap_err();
+    assert!(matches!(&err, SimError::Settings(m) if m.contains("without trajectories")), "{err}");
+    assert!(tpkit::sim::fixed_batch_obstacle(&spec, &long, true).is_none());
+    let kept_fixed = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &spec, x0s, &long, true).unwrap_err();
+    // (Before this check the generic batch ran them, each under the limit alone, and held both.)
+    let kept_generic = tpkit::sim::simulate_batch(&plant, &spec, x0s, &long, true).unwrap_err();
+    assert!(matches!(kept_fixed, SimError::TooLarge { .. }), "{kept_fixed}");
+    assert_eq!(kept_fixed.to_string(), kept_generic.to_string());
+    assert!(tpkit::sim::fixed_batch_obstacle(&spec, &base, false).is_none());
 }
 
 #[test]

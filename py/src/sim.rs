@@ -483,7 +483,9 @@ pub fn simulate_batch(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Vec<BatchTuple>> {
     let runs = with_loop(py, &tp, args, |native, spec, settings| {
-        crate::core::with_reporter(progress, || match fixed_wing(&native, spec, settings) {
+        let fixed =
+            fixed_wing(&native, spec, settings).filter(|_| tpkit::sim::fixed_batch_obstacle(spec, settings, keep_trajectories).is_none());
+        crate::core::with_reporter(progress, || match fixed {
             Some(w) => {
                 let rhs = |t: f64, x: &nalgebra::Vector4<f64>, u: &nalgebra::Vector1<f64>| tpkit::sim::Plant::<4, 1, 2>::rhs(w, t, x, u);
                 Ok(tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, spec, &x0s, settings, keep_trajectories)?)

@@ -84,7 +84,8 @@ pub struct BatchRun {
 /// Without `keep_trajectories` a run keeps only its summary (no trajectory is stored).
 ///
 /// # Errors
-/// The first error of any run (set-up errors are the same for every run).
+/// Kept trajectories of all the runs beyond the memory limit ([`SimError::TooLarge`], before any
+/// run), and the first error of any run (set-up errors are the same for every run).
 pub fn simulate_batch(
     plant: &dyn Dynamics,
     spec: &LoopSpec<'_>,
@@ -93,6 +94,11 @@ pub fn simulate_batch(
     keep_trajectories: bool,
 ) -> Result<Vec<BatchRun>, SimError> {
     use rayon::prelude::*;
+    // Each run below is a batch of one: the limit is the whole batch's.
+    if keep_trajectories {
+        crate::observer_loop::check_loop(plant.n_states(), plant.n_inputs(), spec, settings)?;
+        crate::observer_loop::check_kept_batch(spec, settings, plant.n_states(), x0s.len())?;
+    }
     let counter = tp_core::progress::Counter::new("simulating", "runs", Some(x0s.len() as u64));
     let runs: Vec<Vec<BatchRun>> = x0s
         .par_iter()
@@ -111,9 +117,15 @@ pub fn simulate_batch(
 /// recorded state, the peaks over the recorded points, the time outside Ω — and, when kept,
 /// the same trajectories (tests/generic_loop.rs compares the two batches).
 ///
+/// Each run records its trajectory while it runs (a summary is taken from it and, without
+/// `keep_trajectories`, the record dropped), so a batch without trajectories whose runs would
+/// each record more than [`LEAN_RUN_BYTES`] is left to [`simulate_batch`], which then records
+/// nothing ([`fixed_batch_obstacle`]).
+///
 /// # Errors
-/// What [`crate::simulate_loop_fixed`] refuses (noise, a disturbance, a custom schedule, a
-/// method other than RK4: [`crate::fixed_size_obstacle`]) and the first error of any run.
+/// What [`fixed_batch_obstacle`] names (noise, a disturbance, a custom schedule, a method other
+/// than RK4, runs that record too much), kept trajectories beyond the memory limit (as
+/// [`simulate_batch`]), and the first error of any run.
 pub fn simulate_batch_fixed<const N: usize, const M: usize, const Q: usize>(
     rhs: &(impl Fn(f64, &nalgebra::SVector<f64, N>, &nalgebra::SVector<f64, M>) -> nalgebra::SVector<f64, N> + Sync),
     spec: &LoopSpec<'_>,
@@ -122,8 +134,12 @@ pub fn simulate_batch_fixed<const N: usize, const M: usize, const Q: usize>(
     keep_trajectories: bool,
 ) -> Result<Vec<BatchRun>, SimError> {
     use rayon::prelude::*;
-    if let Some(what) = crate::fixed_size_obstacle(spec, settings) {
+    if let Some(what) = fixed_batch_obstacle(spec, settings, keep_trajectories) {
         return Err(SimError::Settings(format!("the fixed-size loop does not run {what}: use simulate_batch")));
+    }
+    crate::observer_loop::check_loop(N, M, spec, settings)?;
+    if keep_trajectories {
+        crate::observer_loop::check_kept_batch(spec, settings, N, x0s.len())?;
     }
     let counter = tp_core::progress::Counter::new("simulating", "runs", Some(x0s.len() as u64));
     let runs: Vec<BatchRun> = x0s
@@ -136,6 +152,23 @@ pub fn simulate_batch_fixed<const N: usize, const M: usize, const Q: usize>(
         .collect::<Result<_, _>>()?;
     counter.finish();
     Ok(runs)
+}
+
+/// Bytes of trajectory above which a run of a batch without trajectories is not run in the
+/// fixed-size loop (which records every run while it runs): 64 MiB.
+pub const LEAN_RUN_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+
+/// What keeps [`simulate_batch_fixed`] from running a batch of `spec` (`keep`: with the
+/// trajectories): what the fixed-size loop cannot run ([`crate::fixed_size_obstacle`]), or, without
+/// trajectories, runs that would each record more than [`LEAN_RUN_BYTES`]; `None` when it can.
+pub fn fixed_batch_obstacle(spec: &LoopSpec<'_>, settings: &LoopSettings, keep: bool) -> Option<String> {
+    if let Some(what) = crate::fixed_size_obstacle(spec, settings) {
+        return Some(what.to_string());
+    }
+    let (bytes, points) = crate::observer_loop::run_record(spec, settings, spec.gains.sizes().0);
+    (!keep && bytes > LEAN_RUN_BYTES).then(|| {
+        format!("a batch without trajectories whose runs each record {points} points ({bytes:.3e} bytes, above {LEAN_RUN_BYTES:.3e})")
+    })
 }
 
 /// A run's [`BatchRun`] from its response (the peaks over its recorded points, as a batch keeps

@@ -20,7 +20,9 @@ pub mod observer_loop;
 pub mod response;
 pub mod rk4;
 
-pub use batch::{BatchDynamics, BatchRun, LoopPlant, simulate_batch, simulate_batch_fixed, simulate_vectorized};
+pub use batch::{
+    BatchDynamics, BatchRun, LEAN_RUN_BYTES, LoopPlant, fixed_batch_obstacle, simulate_batch, simulate_batch_fixed, simulate_vectorized,
+};
 pub use closed_loop::{ObserverController, Plant, SimSettings, fixed_size_obstacle, simulate, simulate_loop_fixed};
 pub use control::{ExactScheduler, Scheduling, TpScheduler, VertexWeights};
 pub use error::SimError;

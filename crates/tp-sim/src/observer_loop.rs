@@ -581,6 +581,35 @@ fn record_point(
     Ok(())
 }
 
+/// The loop's steps over the horizon (the last one shorter when dt does not divide it).
+fn step_count(s: &LoopSettings) -> usize {
+    let full = (s.t_final / s.dt + 1e-9).floor();
+    if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize }
+}
+
+/// The bytes one run of the loop records (t, x, x̂, u, y, p, w per point) and its points.
+pub(crate) fn run_record(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize) -> (f64, f64) {
+    let (_, m, q) = spec.gains.sizes();
+    let per_point = 1 + 2 * n + m + q + spec.model.grid().dim() + spec.model.vertex_count();
+    let points = (step_count(s) / s.record_every.max(1) + 2) as f64;
+    (points * per_point as f64 * std::mem::size_of::<f64>() as f64, points)
+}
+
+/// Refuses a batch of `runs` whose kept trajectories would exceed [`MAX_RECORDED_BYTES`].
+pub(crate) fn check_kept_batch(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize, runs: usize) -> Result<(), SimError> {
+    let (per_run, points) = run_record(spec, s, n);
+    let bytes = per_run * runs as f64;
+    if bytes > MAX_RECORDED_BYTES {
+        return Err(SimError::TooLarge {
+            needed: bytes,
+            unit: "bytes",
+            limit: MAX_RECORDED_BYTES,
+            hint: format!("{runs} runs of {points} recorded points; record fewer with record_every (now {})", s.record_every.max(1)),
+        });
+    }
+    Ok(())
+}
+
 /// The status of a run whose (x, x̂) entry i is non-finite or beyond the bound.
 pub(crate) fn diverged(z: &[f64], i: usize, n: usize, t: f64, bound: f64) -> SimStatus {
     let what = if i < n { format!("|state {i}| = {:.3e}", z[i]) } else { format!("|estimate {}| = {:.3e}", i - n, z[i]) };
@@ -608,23 +637,11 @@ pub(crate) fn run_lockstep(
     let (n, m, q, np) = check_loop(batch.n_states(), batch.n_inputs(), spec, s)?;
     let zs = x0s.iter().map(|x0| initial(x0, n, s)).collect::<Result<Vec<_>, _>>()?;
     let every = s.record_every.max(1);
-    let full = (s.t_final / s.dt + 1e-9).floor();
-    let steps = if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize };
+    let steps = step_count(s);
     let verts = spec.model.vertices();
     let rv = verts.len();
     if keep {
-        // What is recorded per point: t, x, x̂, u, y, p, w.
-        let per_point = 1 + 2 * n + m + q + np + rv;
-        let points = (steps / every + 2) as f64;
-        let bytes = points * per_point as f64 * std::mem::size_of::<f64>() as f64 * zs.len() as f64;
-        if bytes > MAX_RECORDED_BYTES {
-            return Err(SimError::TooLarge {
-                needed: bytes,
-                unit: "bytes",
-                limit: MAX_RECORDED_BYTES,
-                hint: format!("{} runs of {points} recorded points; record fewer with record_every (now {every})", zs.len()),
-            });
-        }
+        check_kept_batch(spec, s, n, zs.len())?;
     }
     let c: Vec<f64> = (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect();
     let shared = Shared { spec, fused: Stack::fused(&verts, spec.gains, &c, n, m, q), c, n, m };

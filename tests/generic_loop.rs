@@ -556,9 +556,11 @@ fn the_fixed_size_batch_is_the_generic_batch_in_every_summary_and_trajectory() {
     }));
     let err = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &noisy, &x0s, &base, false).unwrap_err();
     assert!(matches!(&err, SimError::Settings(m) if m.contains("noise")), "{err}");
-    // Every point of 6.9·10⁶ steps (2.2 GB a run): a lean batch is left to the generic loop
-    // (which records nothing); two kept runs (4.4 GB) are refused before any run, by both.
-    let long = LoopSettings { t_final: 690.0, record_every: 1, ..Default::default() };
+    // Every point of 3.06·10⁶ steps (720 bytes a point, 2.2 GB a run): a lean batch is left to
+    // the generic loop (which records nothing); two kept runs (4.4 GB) are refused before any
+    // run, by both.
+    let long = LoopSettings { t_final: 306.0, record_every: 1, ..Default::default() };
+    assert_eq!(tpkit::sim::Response::point_bytes(&[4, 4, 1, 2, 4, 24]), 720.0);
     let x0s = &x0s[..2];
     let what = tpkit::sim::fixed_batch_obstacle(&spec, &long, false).unwrap();
     assert!(what.contains("without trajectories"), "{what}");

@@ -227,7 +227,7 @@ struct Horizon {
 const LAST_STEP_TOL: f64 = 1e-9;
 
 impl Horizon {
-    fn new(t_final: f64, dt: f64, every: usize, values_per_point: usize) -> Result<Self, SimError> {
+    fn new(t_final: f64, dt: f64, every: usize, point_bytes: f64) -> Result<Self, SimError> {
         let ratio = t_final / dt;
         if !(ratio <= MAX_STEPS) {
             return Err(SimError::TooLarge {
@@ -240,7 +240,7 @@ impl Horizon {
         let full = (ratio + LAST_STEP_TOL).floor();
         let steps = if t_final - full * dt > LAST_STEP_TOL * dt { full as usize + 1 } else { full as usize };
         let recorded = steps / every + 2;
-        let bytes = recorded as f64 * values_per_point as f64 * std::mem::size_of::<f64>() as f64;
+        let bytes = recorded as f64 * point_bytes;
         if bytes > MAX_RECORDED_BYTES {
             return Err(SimError::TooLarge {
                 needed: bytes,
@@ -556,8 +556,9 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
     let mut p = vec![0.0; np];
     let mut w = if extras.record_schedule { vec![0.0; ctrl.vertex_count()] } else { Vec::new() };
     let every = s.record_every.max(1);
-    let recorded_values = 3 * N + M + Q + 1 + if extras.record_schedule { np + ctrl.vertex_count() } else { 0 };
-    let horizon = Horizon::new(s.t_final, s.dt, every, recorded_values)?;
+    let schedule_rows = if extras.record_schedule { [np, ctrl.vertex_count()] } else { [0, 0] };
+    let point_bytes = Response::point_bytes(&[N, N, M, Q, schedule_rows[0], schedule_rows[1]]);
+    let horizon = Horizon::new(s.t_final, s.dt, every, point_bytes)?;
     let steps = horizon.steps;
     let mut resp = Response::with_capacity(horizon.recorded.min(RESERVE_POINTS));
     let mut outside_time = 0.0;

@@ -587,12 +587,13 @@ fn step_count(s: &LoopSettings) -> usize {
     if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize }
 }
 
-/// The bytes one run of the loop records (t, x, x̂, u, y, p, w per point) and its points.
+/// The bytes one run of the loop records (t, x, x̂, u, y, p, w per point:
+/// [`Response::point_bytes`]) and its points.
 pub(crate) fn run_record(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize) -> (f64, f64) {
     let (_, m, q) = spec.gains.sizes();
-    let per_point = 1 + 2 * n + m + q + spec.model.grid().dim() + spec.model.vertex_count();
+    let per_point = Response::point_bytes(&[n, n, m, q, spec.model.grid().dim(), spec.model.vertex_count()]);
     let points = (step_count(s) / s.record_every.max(1) + 2) as f64;
-    (points * per_point as f64 * std::mem::size_of::<f64>() as f64, points)
+    (points * per_point, points)
 }
 
 /// Refuses a batch of `runs` whose kept trajectories would exceed [`MAX_RECORDED_BYTES`].

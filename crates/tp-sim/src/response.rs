@@ -74,6 +74,19 @@ pub struct Response {
 }
 
 impl Response {
+    /// The heap bytes one recorded point takes: its time and one row per recorded signal of the
+    /// given lengths. A row is a `Vec` of its own: its header in the signal's outer vector, which
+    /// may hold up to twice its length while it grows, and its allocation as glibc's malloc
+    /// rounds it (payload + 8 up to a multiple of 16, at least 32). The memory limits of the
+    /// loops count this, not the values alone (2.25× them for the wing's record). It is an
+    /// estimate from below: the allocator's own bookkeeping and the outer vectors' reallocations
+    /// can take more.
+    pub fn point_bytes(rows: &[usize]) -> f64 {
+        let header = std::mem::size_of::<Vec<f64>>() as f64;
+        let alloc = |k: usize| if k == 0 { 0 } else { (8 * k + 8).div_ceil(16) * 16 }.max(32) as f64;
+        2.0 * std::mem::size_of::<f64>() as f64 + rows.iter().map(|&k| 2.0 * header + alloc(k)).sum::<f64>()
+    }
+
     pub(crate) fn with_capacity(n: usize) -> Self {
         Response {
             time: Vec::with_capacity(n),

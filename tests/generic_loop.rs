@@ -121,6 +121,36 @@ fn sizes_that_disagree_are_errors_not_panics() {
 }
 
 #[test]
+fn the_record_holds_what_the_memory_limit_counts() {
+    // The limit counts Response::point_bytes for each point the horizon may record (every
+    // `record_every`-th step, the first, the last and one at a divergence); the loops reserve
+    // exactly that, so the record's buffers hold it to the byte.
+    let art = common::coarse_wing_design();
+    let gains = art.design.gains().unwrap();
+    let plant = WingPlant { wing: tpkit::sim::AeroelasticWing::default(), speed: 20.0 };
+    let spec = wing_spec(&art.model, &gains, &plant);
+    let rhs = wing_rhs(&plant);
+    let x0 = [0.01, 0.1, 0.0, 0.0];
+    let (np, nv) = (art.model.grid().dim(), art.model.vertex_count());
+    for every in [1, 7] {
+        let s = LoopSettings { t_final: 0.05, record_every: every, ..Default::default() };
+        let possible = (500 / every + 2) as f64;
+        let g = simulate_loop(&plant, &spec, &x0, &s).unwrap();
+        let f = tpkit::sim::simulate_loop_fixed::<4, 1, 2>(&rhs, &spec, &x0, &s).unwrap();
+        for (what, r) in [("generic", &g), ("fixed-size", &f)] {
+            assert_eq!(r.time.len(), 500 / every + 1 + usize::from(500 % every != 0), "{what}, every {every}");
+            assert_eq!(r.heap_bytes() as f64, possible * tpkit::sim::Response::point_bytes(&[4, 4, 1, 2, np, nv]), "{what}, every {every}");
+        }
+        let (Some(fr), Some(kr)) = (&art.design.controller.gains, &art.design.observer.gains) else { panic!("no gains") };
+        let cr: Vec<Vec<f64>> = tpkit::sim::AeroelasticWing::c_matrix().iter().map(|r| r.to_vec()).collect();
+        let mut ctrl = tpkit::sim::ObserverController::<4, 1, 2>::new(&art.model, Some(&cr), fr, kr).unwrap();
+        let ss = SimSettings { t_final: 0.05, record_every: every, ..Default::default() };
+        let r = tpkit::sim::simulate(&plant, &mut ctrl, &x0, &ss).unwrap();
+        assert_eq!(r.heap_bytes() as f64, possible * tpkit::sim::Response::point_bytes(&[4, 4, 1, 2]), "simulate, every {every}");
+    }
+}
+
+#[test]
 fn a_recording_beyond_memory_is_refused_before_it_starts() {
     let art = common::coarse_wing_design();
     let gains = art.design.gains().unwrap();
@@ -358,8 +388,9 @@ fn wing_rhs(plant: &WingPlant) -> impl Fn(f64, &nalgebra::Vector4<f64>, &nalgebr
 }
 
 /// Entry-wise |a − b| ≤ tol (1 + |b|) over two records of the same shape.
-fn close(what: &str, a: &[Vec<f64>], b: &[Vec<f64>], tol: f64) {
+fn close(what: &str, a: &tpkit::sim::Samples, b: &tpkit::sim::Samples, tol: f64) {
     assert_eq!(a.len(), b.len(), "{what}: number of points");
+    assert_eq!(a.width(), b.width(), "{what}: width");
     for (k, (ra, rb)) in a.iter().zip(b).enumerate() {
         assert_eq!(ra.len(), rb.len(), "{what}[{k}]");
         for (x, y) in ra.iter().zip(rb) {
@@ -529,7 +560,8 @@ fn the_fixed_size_batch_is_the_generic_batch_in_every_summary_and_trajectory() {
                     ("peak state", &a.peak_state, &b.peak_state),
                     ("peak input", &a.peak_input, &b.peak_input),
                 ] {
-                    close(&format!("{what}: {name}"), std::slice::from_ref(x), std::slice::from_ref(y), 1e-12);
+                    let one = |v: &Vec<f64>| tpkit::sim::Samples::from_rows(std::slice::from_ref(v)).unwrap();
+                    close(&format!("{what}: {name}"), &one(x), &one(y), 1e-12);
                 }
                 assert!((a.time_outside_domain - b.time_outside_domain).abs() < 1e-12, "{what}");
                 match (&a.response, &b.response) {
@@ -556,11 +588,11 @@ fn the_fixed_size_batch_is_the_generic_batch_in_every_summary_and_trajectory() {
     }));
     let err = tpkit::sim::simulate_batch_fixed::<4, 1, 2>(&rhs, &noisy, &x0s, &base, false).unwrap_err();
     assert!(matches!(&err, SimError::Settings(m) if m.contains("noise")), "{err}");
-    // Every point of 3.06·10⁶ steps (720 bytes a point, 2.2 GB a run): a lean batch is left to
+    // Every point of 6.9·10⁶ steps (320 bytes a point, 2.2 GB a run): a lean batch is left to
     // the generic loop (which records nothing); two kept runs (4.4 GB) are refused before any
     // run, by both.
-    let long = LoopSettings { t_final: 306.0, record_every: 1, ..Default::default() };
-    assert_eq!(tpkit::sim::Response::point_bytes(&[4, 4, 1, 2, 4, 24]), 720.0);
+    let long = LoopSettings { t_final: 690.0, record_every: 1, ..Default::default() };
+    assert_eq!(tpkit::sim::Response::point_bytes(&[4, 4, 1, 2, 4, 24]), 320.0);
     let x0s = &x0s[..2];
     let what = tpkit::sim::fixed_batch_obstacle(&spec, &long, false).unwrap();
     assert!(what.contains("without trajectories"), "{what}");

@@ -21,6 +21,15 @@ pub fn rows<'py>(py: Python<'py>, r: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((r.len(), cols), |(i, j)| r[i][j]).into_pyarray(py)
 }
 
+/// A recorded signal as a (time points, width) array: one copy of its row-major buffer.
+pub fn samples<'py>(py: Python<'py>, s: &tpkit::sim::Samples) -> Bound<'py, PyArray2<f64>> {
+    match Array2::from_shape_vec((s.len(), s.width()), s.as_flat().to_vec()) {
+        Ok(a) => a.into_pyarray(py),
+        // Unreachable: a Samples holds len × width values.
+        Err(_) => Array2::from_shape_fn((s.len(), s.width()), |(i, j)| s[i][j]).into_pyarray(py),
+    }
+}
+
 /// A 1-D array.
 pub fn vector<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     Array1::from_vec(v.to_vec()).into_pyarray(py)

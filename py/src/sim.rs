@@ -1,7 +1,7 @@
 //! Simulation across the boundary: the wing's closed loop, typed responses (NaN stays NaN) and
 //! response metrics.
 
-use crate::convert::{nested, option, patched, rows, vector};
+use crate::convert::{nested, option, patched, samples, vector};
 use crate::core::PyTpModel;
 use crate::errors::{native, to_py, tpkit_error};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray3};
@@ -23,22 +23,22 @@ impl PyResponse {
     /// Plant states (n, states).
     #[getter]
     fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.states)
+        samples(py, &self.0.states)
     }
     /// Observer estimates (n, states).
     #[getter]
     fn estimates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.estimates)
+        samples(py, &self.0.estimates)
     }
     /// Inputs (n, inputs).
     #[getter]
     fn inputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.inputs)
+        samples(py, &self.0.inputs)
     }
     /// Measured outputs (n, outputs).
     #[getter]
     fn outputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.outputs)
+        samples(py, &self.0.outputs)
     }
     /// The status name (see `tpkit.SimStatus`).
     #[getter]
@@ -74,12 +74,12 @@ impl PyResponse {
     /// The scheduling parameters per time point (k, N); empty for the wing's fixed-size loop.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.params)
+        samples(py, &self.0.params)
     }
     /// The vertex weights per time point (k, R); empty for the wing's fixed-size loop.
     #[getter]
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows(py, &self.0.weights)
+        samples(py, &self.0.weights)
     }
 }
 

@@ -5,7 +5,7 @@
 
 use crate::error::SimError;
 use crate::observer_loop::{Dynamics, LoopSettings, LoopSpec, run_lockstep};
-use crate::response::{Response, SimStatus};
+use crate::response::{Response, Samples, SimStatus};
 use tp_core::ModelError;
 
 /// A plant evaluated for many runs at once: ẋ_j = f(t, x_j, u_j) for j = 1..k in one call.
@@ -174,8 +174,8 @@ pub fn fixed_batch_obstacle(spec: &LoopSpec<'_>, settings: &LoopSettings, keep: 
 /// A run's [`BatchRun`] from its response (the peaks over its recorded points, as a batch keeps
 /// them).
 fn summary(r: Response, keep: bool) -> BatchRun {
-    let peaks = |rows: &[Vec<f64>]| {
-        let mut peak = vec![0.0f64; rows.first().map_or(0, Vec::len)];
+    let peaks = |rows: &Samples| {
+        let mut peak = vec![0.0f64; rows.first().map_or(0, <[f64]>::len)];
         for row in rows {
             peak.iter_mut().zip(row).for_each(|(p, v)| *p = p.max(v.abs()));
         }
@@ -183,7 +183,7 @@ fn summary(r: Response, keep: bool) -> BatchRun {
     };
     BatchRun {
         status: r.status.clone(),
-        final_state: r.states.last().cloned().unwrap_or_default(),
+        final_state: r.states.last().map(<[f64]>::to_vec).unwrap_or_default(),
         peak_state: peaks(&r.states),
         peak_input: peaks(&r.inputs),
         time_outside_domain: r.time_outside_domain,

@@ -208,8 +208,6 @@ impl<const N: usize> Mul<f64> for Pair<N> {
 const MAX_STEPS: f64 = 1e10;
 /// Bytes of recorded trajectory above which a run is refused.
 const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
-/// Points reserved up front at most; the trajectory grows beyond as it is recorded.
-const RESERVE_POINTS: usize = 1 << 16;
 
 /// The fixed-step time grid 0, dt, 2dt, …, t_final: full steps, then one shortened step so that
 /// the run ends exactly at t_final.
@@ -560,7 +558,7 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
     let point_bytes = Response::point_bytes(&[N, N, M, Q, schedule_rows[0], schedule_rows[1]]);
     let horizon = Horizon::new(s.t_final, s.dt, every, point_bytes)?;
     let steps = horizon.steps;
-    let mut resp = Response::with_capacity(horizon.recorded.min(RESERVE_POINTS));
+    let mut resp = Response::with_capacity(horizon.recorded, (N, M, Q), extras.record_schedule.then(|| (np, ctrl.vertex_count())));
     let mut outside_time = 0.0;
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
@@ -572,9 +570,8 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
         let (u, _, _) = law(ctrl, stack, p, z, false);
         resp.push(t, z.0.as_slice(), z.1.as_slice(), u.as_slice(), rules.output(&z.0).as_slice());
         if extras.record_schedule {
-            resp.params.push(p.to_vec());
             ctrl.scheduler.source().vertex_weights(p, &mut w);
-            resp.weights.push(w.clone());
+            resp.push_schedule(p, &w);
         }
     };
     let mut status = SimStatus::Completed;

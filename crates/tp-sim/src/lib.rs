@@ -32,4 +32,4 @@ pub use models::wing::{AeroelasticWing, SignModel, WingConstants, WingParams, Wi
 pub use observer_loop::{
     Dynamics, Integrator, LoopSettings, LoopSpec, ParamSource, QlpvPlant, Schedule, ScheduleFn, SignalFn, WeightUpdate, simulate_loop,
 };
-pub use response::{Response, SimStatus};
+pub use response::{Response, Rows, Samples, SimStatus};

@@ -574,9 +574,8 @@ fn record_point(
     r.peaks.push(&r.z[..n], r.work.u());
     if let Some(resp) = &mut r.response {
         resp.push(t, &r.z[..n], &r.z[n..], r.work.u(), r.work.y());
-        resp.params.push(r.work.p.clone());
         r.sched.vertex_weights(&r.work.p, &mut r.work.w);
-        resp.weights.push(r.work.w.clone());
+        resp.push_schedule(&r.work.p, &r.work.w);
     }
     Ok(())
 }
@@ -647,7 +646,7 @@ pub(crate) fn run_lockstep(
     let c: Vec<f64> = (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect();
     let shared = Shared { spec, fused: Stack::fused(&verts, spec.gains, &c, n, m, q), c, n, m };
     let scheduler = TpScheduler::new(spec.model);
-    let capacity = (steps / every + 2).min(1 << 16);
+    let points = steps / every + 2;
     let mut runs: Vec<Run> = zs
         .into_iter()
         .map(|z| Run {
@@ -664,7 +663,7 @@ pub(crate) fn run_lockstep(
             },
             sched: scheduler.clone(),
             peaks: Peaks::default(),
-            response: keep.then(|| Response::with_capacity(capacity)),
+            response: keep.then(|| Response::with_capacity(points, (n, m, q), Some((np, rv)))),
             outside: 0.0,
             status: None,
         })

@@ -69,6 +69,34 @@ fn wing_command_writes_report_and_figures() {
 }
 
 #[test]
+fn the_weights_can_be_held_over_each_step_of_the_simulated_loop() {
+    // The same design simulated with the weights at every RK4 stage and held per step: the
+    // report says which, and the held run is near the other (first order in dt) but not it.
+    let mut peaks = Vec::new();
+    for (flag, name) in [("stage", "EveryStage"), ("step", "PerStep")] {
+        let dir = std::env::temp_dir().join(format!("tpkit-cli-hold-{flag}-{}", std::process::id()));
+        let out = tpkit()
+            .args(["wing", "--grid", "14", "--decay", "1.5", "--t-final", "1", "--no-guarantee", "--weight-update", flag, "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(stdout.contains("weights held over each step"), flag == "step", "{stdout}");
+        let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+        assert_eq!(report["settings"]["weight_update"], name);
+        let m = report["metrics"].as_array().unwrap();
+        assert!(m.iter().all(|r| r["status"] == "Completed"), "{m:?}");
+        peaks.push(m.iter().map(|r| r["peak_control"].as_f64().unwrap()).collect::<Vec<_>>());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    for (every, held) in peaks[0].iter().zip(&peaks[1]) {
+        let gap = (every - held).abs() / every.abs();
+        assert!(gap > 0.0 && gap < 1e-2, "peak |u|: every stage {every}, held {held}");
+    }
+}
+
+#[test]
 fn bad_flags_get_clear_messages() {
     for (args, needle) in [
         (vec!["wing", "--decay", "fast"], "expected `max` or a non-negative number"),
@@ -77,6 +105,7 @@ fn bad_flags_get_clear_messages() {
         (vec!["wing", "--grid", "1"], "--grid"),
         (vec!["wing", "--dt", "-1"], "expected a positive number"),
         (vec!["wing", "--speed", "40", "--grid", "6"], "outside"),
+        (vec!["wing", "--weight-update", "sometimes"], "unknown weight_update `sometimes`; expected one of: stage, step"),
     ] {
         let out = tpkit().args(&args).output().unwrap();
         assert!(!out.status.success(), "{args:?} should fail");

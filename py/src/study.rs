@@ -19,6 +19,7 @@ fn respell_study<'py>(py: Python<'py>, key: &str, v: Bound<'py, PyAny>) -> PyRes
         "plant_sign" => to_object(py, &option::<tpkit::sim::SignModel>(py, &name)?),
         "controller_objective" => to_object(py, &option::<tpkit::lmi::ControllerObjective>(py, &name)?),
         "relaxation" => to_object(py, &option::<tpkit::lmi::Relaxation>(py, &name)?),
+        "weight_update" => to_object(py, &option::<tpkit::sim::WeightUpdate>(py, &name)?),
         _ => Ok(v),
     }
 }

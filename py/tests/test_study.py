@@ -29,6 +29,19 @@ def test_wing_study_with_tuans_pairs_is_never_below_the_plain_rate():
     assert rates[1] >= rates[0] - 2e-3, rates
 
 
+def test_wing_study_can_hold_the_weights_over_each_step():
+    kw = dict(grid_points=14, t_final=1.0, decay=1.5, guarantee=False)
+    every = tpkit.wing_study(**kw)
+    held = tpkit.wing_study(weight_update="step", **kw)
+    assert every["settings"]["weight_update"] == "EveryStage" and held["settings"]["weight_update"] == "PerStep"
+    for a, b in zip(every["metrics"], held["metrics"]):
+        assert a["status"] == b["status"] == "Completed"
+        gap = abs(a["peak_control"] - b["peak_control"]) / abs(a["peak_control"])
+        assert 0 < gap < 1e-2, (a["peak_control"], b["peak_control"])
+    with pytest.raises(tpkit.InvalidInputError, match="weight_update"):
+        tpkit.wing_study(weight_update="sometimes", **kw)
+
+
 def test_to_control(wing_cno):
     control = pytest.importorskip("control")
     systems = tpkit.to_control(wing_cno, 4, 1, C=np.eye(2, 4))

@@ -83,6 +83,10 @@ enum ObserverStartArg {
     Output,
 }
 
+fn parse_weight_update(s: &str) -> Result<tpkit::sim::WeightUpdate, String> {
+    s.parse::<tpkit::sim::WeightUpdate>().map_err(|e| e.to_string())
+}
+
 fn parse_relaxation(s: &str) -> Result<tpkit::lmi::Relaxation, String> {
     s.parse::<tpkit::lmi::Relaxation>().map_err(|e| e.to_string())
 }
@@ -174,6 +178,10 @@ enum Command {
         /// The observer's initial state: zero, or built from the measured y(0).
         #[arg(long, value_enum, default_value = "zero")]
         observer_start: ObserverStartArg,
+        /// The simulated loop's weights: `stage` re-evaluates them at every RK4 stage (the loop as
+        /// designed); `step` holds each step's first (first order in dt, about 0.7× the time).
+        #[arg(long, default_value = "stage", value_parser = parse_weight_update)]
+        weight_update: tpkit::sim::WeightUpdate,
         /// `paper`: search the project's design levers for the paper's closed-loop figures (pitch
         /// settling ≤ 0.2 s without overshoot, plunge settling ≤ 0.75 s, plunge overshoot ≤ 110 %,
         /// max |u| ≤ 52) and report the frontier; the study's report is then the closest design's.
@@ -244,6 +252,7 @@ fn main() -> ExitCode {
             no_scaling,
             no_guarantee,
             observer_start,
+            weight_update,
             design,
             design_hulls,
             out,
@@ -272,6 +281,7 @@ fn main() -> ExitCode {
                     ObserverStartArg::Zero => ObserverStart::Zero,
                     ObserverStartArg::Output => ObserverStart::FromOutput,
                 },
+                weight_update,
                 ..Default::default()
             };
             if design == DesignArg::Default && design_hulls.is_some() {
@@ -720,7 +730,7 @@ fn print_summary(rep: &StudyReport) {
         return;
     }
     println!(
-        "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {}, {} ({:.3} s)",
+        "\nClosed loop at U = {} m/s, a = {}, h(0) = {}, α(0) = {}, {}{} ({:.3} s)",
         rep.settings.speed,
         rep.settings.params.a,
         rep.settings.initial_state[0],
@@ -728,6 +738,10 @@ fn print_summary(rep: &StudyReport) {
         match rep.settings.observer_start {
             ObserverStart::Zero => "observer from 0",
             ObserverStart::FromOutput => "observer from y(0)",
+        },
+        match rep.settings.weight_update {
+            tpkit::sim::WeightUpdate::EveryStage => "",
+            tpkit::sim::WeightUpdate::PerStep => ", weights held over each step",
         },
         rep.timings.simulate
     );

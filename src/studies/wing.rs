@@ -93,6 +93,11 @@ pub struct WingStudySettings {
     /// about 1 s). Default true.
     #[serde(default = "yes")]
     pub guarantee: bool,
+    /// How the simulated controller's and observer's weights follow p inside an RK4 step
+    /// ([`tp_sim::WeightUpdate`]): at every stage (default, the loop as designed) or held from
+    /// each step's first stage (an option: first order in dt, about 0.7× the loop's time).
+    #[serde(default)]
+    pub weight_update: tp_sim::WeightUpdate,
 }
 
 impl Default for WingStudySettings {
@@ -119,6 +124,7 @@ impl Default for WingStudySettings {
             relaxation: tp_lmi::Relaxation::Plain,
             pole_region: tp_lmi::PoleRegion::default(),
             guarantee: true,
+            weight_update: tp_sim::WeightUpdate::EveryStage,
         }
     }
 }
@@ -672,7 +678,14 @@ pub(crate) fn simulate_stage(
     let mut responses = Vec::new();
     let initial_estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
     for scheduling in [Scheduling::TrueState, Scheduling::Estimated] {
-        let ss = SimSettings { dt: s.dt, t_final: s.t_final, scheduling, initial_estimate: initial_estimate.clone(), ..Default::default() };
+        let ss = SimSettings {
+            dt: s.dt,
+            t_final: s.t_final,
+            scheduling,
+            initial_estimate: initial_estimate.clone(),
+            weight_update: s.weight_update,
+            ..Default::default()
+        };
         let r = simulate(&plant, &mut ctrl, &s.initial_state, &ss)?;
         // A run that did not complete has no metrics (not zeros).
         let (pitch, plunge) = if r.success() {

@@ -24,7 +24,9 @@ def wing_study(*, decay: float | None = None, decay_tol: float = 1e-3, decay_max
         (a dict of wing parameters), ``no_mask``, ``exact_weights``, ``scaling``, ``relaxation``
         ("plain" or "tuan"), ``guarantee`` (default True: the certified multiple of x(0) and the
         loop's L2 gain at the study's speed, in the report's ``guarantee``), ``observer_start``
-        ("zero", default, or "output": x_hat(0) = C^+ y(0)).
+        ("zero", default, or "output": x_hat(0) = C^+ y(0)), ``weight_update`` ("stage", default:
+        the simulated loop's weights at every RK4 stage, or "step": held from each step's first,
+        first order in dt).
 
     Returns
     -------

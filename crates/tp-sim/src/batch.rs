@@ -165,7 +165,8 @@ pub fn fixed_batch_obstacle(spec: &LoopSpec<'_>, settings: &LoopSettings, keep: 
     if let Some(what) = crate::fixed_size_obstacle(spec, settings) {
         return Some(what.to_string());
     }
-    let (bytes, points) = crate::observer_loop::run_record(spec, settings, spec.gains.sizes().0);
+    // Settings the loops refuse are their error, not an obstacle to this one.
+    let Ok((bytes, points)) = crate::observer_loop::run_record(spec, settings, spec.gains.sizes().0) else { return None };
     (!keep && bytes > LEAN_RUN_BYTES).then(|| {
         format!("a batch without trajectories whose runs each record {points} points ({bytes:.3e} bytes, above {LEAN_RUN_BYTES:.3e})")
     })

@@ -11,6 +11,7 @@
 use crate::cell_blend::CellBlend;
 use crate::control::{ModeBlend, Scheduling, TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
+use crate::horizon::Horizon;
 use crate::observer_loop::{Integrator, LoopSettings, LoopSpec, ParamSource, Schedule, WeightUpdate};
 use crate::response::{Response, SimStatus};
 use crate::rk4::rk4_step;
@@ -201,61 +202,6 @@ impl<const N: usize> Mul<f64> for Pair<N> {
     type Output = Self;
     fn mul(self, s: f64) -> Self {
         Pair(self.0 * s, self.1 * s)
-    }
-}
-
-/// Steps above which a run is refused (≈ hours of RK4 on this machine's kind).
-const MAX_STEPS: f64 = 1e10;
-/// Bytes of recorded trajectory above which a run is refused.
-const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
-
-/// The fixed-step time grid 0, dt, 2dt, …, t_final: full steps, then one shortened step so that
-/// the run ends exactly at t_final.
-struct Horizon {
-    dt: f64,
-    t_final: f64,
-    /// Number of steps (the last may be shorter than dt).
-    steps: usize,
-    /// Points recorded (every `record_every`-th, the first and the last).
-    recorded: usize,
-}
-
-/// A last step shorter than this share of dt is dropped (t_final is then a multiple of dt to
-/// rounding).
-const LAST_STEP_TOL: f64 = 1e-9;
-
-impl Horizon {
-    fn new(t_final: f64, dt: f64, every: usize, point_bytes: f64) -> Result<Self, SimError> {
-        let ratio = t_final / dt;
-        if !(ratio <= MAX_STEPS) {
-            return Err(SimError::TooLarge {
-                needed: ratio,
-                unit: "steps",
-                limit: MAX_STEPS,
-                hint: format!("t_final = {t_final} s at dt = {dt} s; shorten the horizon or enlarge the step"),
-            });
-        }
-        let full = (ratio + LAST_STEP_TOL).floor();
-        let steps = if t_final - full * dt > LAST_STEP_TOL * dt { full as usize + 1 } else { full as usize };
-        let recorded = steps / every + 2;
-        let bytes = recorded as f64 * point_bytes;
-        if bytes > MAX_RECORDED_BYTES {
-            return Err(SimError::TooLarge {
-                needed: bytes,
-                unit: "bytes",
-                limit: MAX_RECORDED_BYTES,
-                hint: format!("{recorded} recorded points; record fewer with record_every (now {every})"),
-            });
-        }
-        Ok(Horizon { dt, t_final, steps, recorded })
-    }
-    /// Time of step boundary k.
-    fn time(&self, k: usize) -> f64 {
-        if k >= self.steps { self.t_final } else { k as f64 * self.dt }
-    }
-    /// Length of step k (from `time(k)` to `time(k + 1)`).
-    fn step_size(&self, k: usize) -> f64 {
-        self.time(k + 1) - self.time(k)
     }
 }
 
@@ -533,12 +479,7 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
     extras: &Extras<'_>,
 ) -> Result<Response, SimError> {
     let s = settings;
-    if !(s.dt.is_finite() && s.dt > 0.0) {
-        return Err(SimError::InvalidStep { dt: s.dt });
-    }
-    if !(s.t_final.is_finite() && s.t_final > 0.0) {
-        return Err(SimError::InvalidHorizon { t_final: s.t_final });
-    }
+    let horizon = Horizon::new(s.t_final, s.dt, s.record_every)?;
     if x0.len() != N {
         return Err(shape("initial state", N, x0.len()));
     }
@@ -553,12 +494,12 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
     let np = ctrl.scheduler.source().nparams();
     let mut p = vec![0.0; np];
     let mut w = if extras.record_schedule { vec![0.0; ctrl.vertex_count()] } else { Vec::new() };
-    let every = s.record_every.max(1);
     let schedule_rows = if extras.record_schedule { [np, ctrl.vertex_count()] } else { [0, 0] };
-    let point_bytes = Response::point_bytes(&[N, N, M, Q, schedule_rows[0], schedule_rows[1]]);
-    let horizon = Horizon::new(s.t_final, s.dt, every, point_bytes)?;
-    let steps = horizon.steps;
-    let mut resp = Response::with_capacity(horizon.recorded, (N, M, Q), extras.record_schedule.then(|| (np, ctrl.vertex_count())));
+    horizon.check_record(1, Response::point_bytes(&[N, N, M, Q, schedule_rows[0], schedule_rows[1]]))?;
+    // Kept in locals: the step loop reads them every step.
+    let (steps, every) = (horizon.steps, horizon.every);
+    let records = |k: usize| k.is_multiple_of(every) || k == steps;
+    let mut resp = Response::with_capacity(horizon.recorded(), (N, M, Q), extras.record_schedule.then(|| (np, ctrl.vertex_count())));
     let mut outside_time = 0.0;
     let mut z = Pair(SVector::<f64, N>::from_fn(|i, _| x0[i]), xh0);
 
@@ -580,7 +521,7 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
         if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
             return Err(SimError::Interrupted { time: t });
         }
-        if step % every == 0 || step == steps {
+        if records(step) {
             record(ctrl, &mut stack, &mut p, &z, t);
         }
         if let Some(i) = first_bad(&z, s.divergence_bound) {
@@ -589,7 +530,7 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
             }
             let flat: Vec<f64> = z.0.iter().chain(z.1.iter()).copied().collect();
             status = crate::observer_loop::diverged(&flat, i, N, t, s.divergence_bound);
-            if step % every != 0 && step != steps {
+            if !records(step) {
                 record(ctrl, &mut stack, &mut p, &z, t);
             }
             break;
@@ -607,7 +548,8 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
             first_inside.get_or_insert(inside);
             Pair(rhs(tt, &zz.0, &u), dxh)
         };
-        let next = rk4_step(&mut stage, t, &z, horizon.step_size(step));
+        let h = horizon.step_size(step);
+        let next = rk4_step(&mut stage, t, &z, h);
         if first_inside == Some(false) {
             if s.stop_outside_domain {
                 // The parameters of the step's start (the RK stages have moved `p` on since).
@@ -615,7 +557,7 @@ fn run<const N: usize, const M: usize, const Q: usize, const HOLD: bool>(
                 status = SimStatus::LeftDomain { time: t, params: p.clone() };
                 break;
             }
-            outside_time += horizon.step_size(step);
+            outside_time += h;
         }
         z = next;
     }

@@ -14,6 +14,7 @@ mod cell_blend;
 pub mod closed_loop;
 pub mod control;
 pub mod error;
+mod horizon;
 pub mod metrics;
 pub mod models;
 pub mod observer_loop;

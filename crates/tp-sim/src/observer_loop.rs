@@ -15,6 +15,7 @@ use crate::batch::{BatchDynamics, BatchRun, LoopPlant, Pointwise};
 use crate::cell_blend::CellBlend;
 use crate::control::{TpScheduler, VertexWeights};
 use crate::error::{SimError, shape};
+use crate::horizon::Horizon;
 use crate::response::{Response, SimStatus};
 use faer::Mat;
 use tp_core::{Gains, ModelError, TpModel};
@@ -236,10 +237,6 @@ impl Default for LoopSettings {
 
 /// Steps between two checks of [`tp_core::interrupt::requested`].
 const INTERRUPT_EVERY: usize = 4096;
-/// Steps above which a run is refused.
-const MAX_STEPS: f64 = 1e10;
-/// Bytes of recorded trajectory above which a run is refused.
-const MAX_RECORDED_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
 /// Rows of the observer's matrix handled together (one register of accumulators).
 const LANES: usize = 4;
@@ -509,20 +506,7 @@ pub(crate) fn check_loop(n: usize, m: usize, spec: &LoopSpec<'_>, s: &LoopSettin
             return Err(SimError::Settings(format!("saturation of input {i}: [{}, {}] is not an interval", sat[i].0, sat[i].1)));
         }
     }
-    if !(s.dt.is_finite() && s.dt > 0.0) {
-        return Err(SimError::InvalidStep { dt: s.dt });
-    }
-    if !(s.t_final.is_finite() && s.t_final > 0.0) {
-        return Err(SimError::InvalidHorizon { t_final: s.t_final });
-    }
-    if s.t_final / s.dt > MAX_STEPS {
-        return Err(SimError::TooLarge {
-            needed: s.t_final / s.dt,
-            unit: "steps",
-            limit: MAX_STEPS,
-            hint: "shorten the horizon or enlarge the step".into(),
-        });
-    }
+    Horizon::new(s.t_final, s.dt, s.record_every)?;
     match &s.initial_estimate {
         Some(e) if e.len() != n => return Err(shape("initial estimate", n, e.len())),
         Some(e) if e.iter().any(|v| !v.is_finite()) => return Err(SimError::Settings(format!("the initial estimate {e:?} is not finite"))),
@@ -580,34 +564,25 @@ fn record_point(
     Ok(())
 }
 
-/// The loop's steps over the horizon (the last one shorter when dt does not divide it).
-fn step_count(s: &LoopSettings) -> usize {
-    let full = (s.t_final / s.dt + 1e-9).floor();
-    if s.t_final - full * s.dt > 1e-9 * s.dt { full as usize + 1 } else { full as usize }
-}
-
 /// The bytes one run of the loop records (t, x, x̂, u, y, p, w per point:
 /// [`Response::point_bytes`]) and its points.
-pub(crate) fn run_record(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize) -> (f64, f64) {
+pub(crate) fn run_record(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize) -> Result<(f64, usize), SimError> {
     let (_, m, q) = spec.gains.sizes();
-    let per_point = Response::point_bytes(&[n, n, m, q, spec.model.grid().dim(), spec.model.vertex_count()]);
-    let points = (step_count(s) / s.record_every.max(1) + 2) as f64;
-    (points * per_point, points)
+    let horizon = Horizon::new(s.t_final, s.dt, s.record_every)?;
+    let points = horizon.recorded();
+    Ok((points as f64 * point_bytes(spec, n, m, q), points))
 }
 
-/// Refuses a batch of `runs` whose kept trajectories would exceed [`MAX_RECORDED_BYTES`].
+/// The bytes of one recorded point of the generic loop.
+fn point_bytes(spec: &LoopSpec<'_>, n: usize, m: usize, q: usize) -> f64 {
+    Response::point_bytes(&[n, n, m, q, spec.model.grid().dim(), spec.model.vertex_count()])
+}
+
+/// Refuses a batch of `runs` whose kept trajectories would exceed the memory limit
+/// ([`Horizon::check_record`]).
 pub(crate) fn check_kept_batch(spec: &LoopSpec<'_>, s: &LoopSettings, n: usize, runs: usize) -> Result<(), SimError> {
-    let (per_run, points) = run_record(spec, s, n);
-    let bytes = per_run * runs as f64;
-    if bytes > MAX_RECORDED_BYTES {
-        return Err(SimError::TooLarge {
-            needed: bytes,
-            unit: "bytes",
-            limit: MAX_RECORDED_BYTES,
-            hint: format!("{runs} runs of {points} recorded points; record fewer with record_every (now {})", s.record_every.max(1)),
-        });
-    }
-    Ok(())
+    let (_, m, q) = spec.gains.sizes();
+    Horizon::new(s.t_final, s.dt, s.record_every)?.check_record(runs, point_bytes(spec, n, m, q))
 }
 
 /// The status of a run whose (x, x̂) entry i is non-finite or beyond the bound.
@@ -636,8 +611,8 @@ pub(crate) fn run_lockstep(
     };
     let (n, m, q, np) = check_loop(batch.n_states(), batch.n_inputs(), spec, s)?;
     let zs = x0s.iter().map(|x0| initial(x0, n, s)).collect::<Result<Vec<_>, _>>()?;
-    let every = s.record_every.max(1);
-    let steps = step_count(s);
+    let horizon = Horizon::new(s.t_final, s.dt, s.record_every)?;
+    let steps = horizon.steps;
     let verts = spec.model.vertices();
     let rv = verts.len();
     if keep {
@@ -646,7 +621,7 @@ pub(crate) fn run_lockstep(
     let c: Vec<f64> = (0..q).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| spec.c[(i, j)]).collect();
     let shared = Shared { spec, fused: Stack::fused(&verts, spec.gains, &c, n, m, q), c, n, m };
     let scheduler = TpScheduler::new(spec.model);
-    let points = steps / every + 2;
+    let points = horizon.recorded();
     let mut runs: Vec<Run> = zs
         .into_iter()
         .map(|z| Run {
@@ -673,7 +648,7 @@ pub(crate) fn run_lockstep(
     let (mut dist, mut noise) = (vec![0.0; m], vec![0.0; q]);
     let mut active: Vec<usize> = (0..k).collect();
     let mut still = Vec::with_capacity(k);
-    let time = |j: usize| if j >= steps { s.t_final } else { j as f64 * s.dt };
+    let time = |j: usize| horizon.time(j);
     let mut ys = vec![0.0; k * q];
     let mut bad: Vec<Option<usize>> = Vec::with_capacity(k);
     // The zero-order hold of the weights: later stages keep the first's p and blend.
@@ -683,7 +658,7 @@ pub(crate) fn run_lockstep(
         if step % INTERRUPT_EVERY == 0 && tp_core::interrupt::requested() {
             return Err(SimError::Interrupted { time: t });
         }
-        let recording = step % every == 0 || step == steps;
+        let recording = horizon.records(step);
         bad.clear();
         bad.extend(active.iter().map(|&j| (0..2 * n).find(|&i| !runs[j].z[i].is_finite() || runs[j].z[i].abs() > s.divergence_bound)));
         if recording || bad.iter().any(Option::is_some) {

@@ -50,8 +50,8 @@ impl SimStatus {
 const FALLBACK_RESERVE: usize = 1 << 16;
 
 /// One recorded signal: a row of [`Samples::width`] values per time point, all rows in one
-/// row-major buffer (one allocation for the whole run, not one per point; python-control's
-/// arrays are the same values, one row per time).
+/// row-major buffer (one allocation for the whole run, not one per point; Python sees it as a
+/// (time points, width) array).
 ///
 /// Rows are read like a slice of rows: `s[k]` is row k, `s.iter()` goes over the rows,
 /// [`Samples::column`] gives one component over time and [`Samples::as_flat`] the buffer itself.

@@ -9,6 +9,9 @@ Stages and peers:
     and tpkit with the dependency mask and without it (streaming).
   * Theorem 1 LMIs on the same vertex systems: cvxpy + Clarabel and cvxpy + SCS (total time =
     modelling + solve, and the solver's own time) against tpkit, objectives side by side.
+  * The largest state-feedback decay rate of those vertex systems on [0, 8] to 1e-3 1/s: bisection
+    in cvxpy + Clarabel (the rate a parameter, compiled once) against tpkit's certified-rate search
+    and tpkit's own bisection on the verified design, with solves and rates.
   * The closed-loop wing simulation: scipy ``solve_ivp`` (RK45) and a fixed-step RK4 in numpy of
     the same closed loop against tpkit, with the final-state difference.
   * The wing as a black box (no mask): tpkit's Tucker cross (``sampling="cross"``) against
@@ -200,6 +203,48 @@ def case_lmi(peer: str, m: int) -> dict:
     return {"seconds": total, "solve_seconds": prob.solver_stats.solve_time, "objective": float(t.value), "status": prob.status}
 
 
+def case_decay(peer: str, m: int) -> dict:
+    """The largest state-feedback decay rate of the wing's CNO vertex systems on [0, 8] to 1e-3 1/s:
+    tpkit's certified-rate search (``tpkit``) or its bisection on the verified design
+    (``tpkit_bisection``), against bisection on the same LMIs in cvxpy + Clarabel with the rate as a
+    parameter (compiled once; what a cvxpy user would write)."""
+    import tpkit
+
+    tp, A, B, C = design(m)
+    tol, top = 1e-3, 8.0
+    if peer in ("tpkit", "tpkit_bisection"):
+        t0 = time.perf_counter()
+        r = tpkit.max_decay_rate(A, B, tol=tol, max_rate=top, method="margin" if peer == "tpkit" else "bisection")
+        return {"seconds": time.perf_counter() - t0, "rate": r.rate, "solves": r.solves, "status": str(r.outcome)}
+    import cvxpy as cp
+
+    R, n, mm = B.shape
+    t0 = time.perf_counter()
+    alpha = cp.Parameter(nonneg=True)
+    X = cp.Variable((n, n), symmetric=True)
+    M = [cp.Variable((mm, n)) for _ in range(R)]
+    I = np.eye(n)
+    sym = lambda E: (E + E.T) / 2
+    G = [A[r] @ X + X @ A[r].T + 2 * alpha * X for r in range(R)]
+    cons = [X - I >> 0]
+    for r in range(R):
+        cons.append(-sym(G[r] - B[r] @ M[r] - M[r].T @ B[r].T) - 1e-6 * I >> 0)
+        for q in range(r + 1, R):
+            cons.append(-sym(G[r] + G[q] - B[r] @ M[q] - M[q].T @ B[r].T - B[q] @ M[r] - M[r].T @ B[q].T) >> 0)
+    prob = cp.Problem(cp.Minimize(0), cons)
+    lo, hi, solves = 0.0, top, 0
+    while hi - lo > tol:
+        alpha.value = 0.5 * (lo + hi)
+        try:
+            prob.solve(solver="CLARABEL")
+            feasible = prob.status in ("optimal", "optimal_inaccurate")
+        except cp.error.SolverError:
+            feasible = False
+        solves += 1
+        lo, hi = (alpha.value, hi) if feasible else (lo, alpha.value)
+    return {"seconds": time.perf_counter() - t0, "rate": lo, "solves": solves, "status": "bisection"}
+
+
 def case_sim(peer: str, m: int, t_final: float) -> dict:
     import tpkit
 
@@ -287,12 +332,12 @@ def main() -> int:
         kind, peer, size = a.case[0], a.case[1], int(a.case[2])
         sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1] / "py" / "tests"))
         res = {"hosvd": lambda: case_hosvd(peer, size), "lmi": lambda: case_lmi(peer, size), "cross": lambda: case_cross(peer, size),
-               "sim": lambda: case_sim(peer, 22, float(a.case[3]))}[kind]()
+               "sim": lambda: case_sim(peer, 22, float(a.case[3])), "decay": lambda: case_decay(peer, size)}[kind]()
         res["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(json.dumps(res))
         return 0
     repeat = 1 if a.smoke else a.repeat
-    results = {"hosvd": {}, "lmi": {}, "sim": {}, "cross": {}}
+    results = {"hosvd": {}, "lmi": {}, "decay": {}, "sim": {}, "cross": {}}
     sizes = [8] if a.smoke else [10, 20, 30, 40]
     print(f"{'stage':<8} {'size':>6} {'peer':<16} {'median s':>10} {'peak MB':>9} {'tpkit/peer':>11}  note")
     for m in sizes + ([] if a.smoke else [102]):
@@ -326,6 +371,14 @@ def main() -> int:
         ratio = row["tpkit"]["seconds"] / r["seconds"] if p != "tpkit" and "seconds" in r else None
         print(f"{'lmi':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
               f"solve {r.get('solve_seconds', float('nan')):.4f} s, objective μ² = {r.get('objective', float('nan')):.8g} ({r.get('status', r.get('error'))})")
+    decay_peers = ["tpkit"] + ([] if a.smoke else ["tpkit_bisection"]) + (["cvxpy_clarabel"] if available("cvxpy") else [])
+    row = {p: median_case(["decay", p, str(grid)], repeat) for p in decay_peers}
+    results["decay"] = row
+    for p in decay_peers:
+        r = row[p]
+        ratio = row["tpkit"]["seconds"] / r["seconds"] if p != "tpkit" and "seconds" in r else None
+        print(f"{'decay':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
+              f"rate {r.get('rate') or float('nan'):.5f} 1/s in {r.get('solves', '?')} solves ({r.get('status', r.get('error'))})")
     t_final = 0.2 if a.smoke else 5.0
     missing = [m for m in ("tensorly", "cvxpy", "scipy", "teneva") if not available(m)]
     if missing:

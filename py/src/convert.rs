@@ -22,12 +22,10 @@ pub fn rows<'py>(py: Python<'py>, r: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
 }
 
 /// A recorded signal as a (time points, width) array: one copy of its row-major buffer.
-pub fn samples<'py>(py: Python<'py>, s: &tpkit::sim::Samples) -> Bound<'py, PyArray2<f64>> {
-    match Array2::from_shape_vec((s.len(), s.width()), s.as_flat().to_vec()) {
-        Ok(a) => a.into_pyarray(py),
-        // Unreachable: a Samples holds len × width values.
-        Err(_) => Array2::from_shape_fn((s.len(), s.width()), |(i, j)| s[i][j]).into_pyarray(py),
-    }
+pub fn samples<'py>(py: Python<'py>, s: &tpkit::sim::Samples) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = Array2::from_shape_vec((s.len(), s.width()), s.as_flat().to_vec())
+        .map_err(|e| crate::errors::tpkit_error(py, "ShapeError", &format!("a recorded signal of {} × {}: {e}", s.len(), s.width())))?;
+    Ok(a.into_pyarray(py))
 }
 
 /// A 1-D array.

@@ -22,22 +22,22 @@ impl PyResponse {
     }
     /// Plant states (n, states).
     #[getter]
-    fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.states)
     }
     /// Observer estimates (n, states).
     #[getter]
-    fn estimates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.estimates)
     }
     /// Inputs (n, inputs).
     #[getter]
-    fn inputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.inputs)
     }
     /// Measured outputs (n, outputs).
     #[getter]
-    fn outputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.outputs)
     }
     /// The status name (see `tpkit.SimStatus`).
@@ -73,12 +73,12 @@ impl PyResponse {
     }
     /// The scheduling parameters per time point (k, N); empty for the wing's fixed-size loop.
     #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.params)
     }
     /// The vertex weights per time point (k, R); empty for the wing's fixed-size loop.
     #[getter]
-    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         samples(py, &self.0.weights)
     }
 }

@@ -321,6 +321,18 @@ def available(mod: str) -> bool:
         return False
 
 
+def vertex_rows(stage: str, peers: list[str], grid: int, repeat: int, note) -> dict:
+    """Runs one case on the wing's 24 vertex systems for every peer and prints its rows (ratios
+    against ``tpkit``); ``note`` gives a row's closing text from its result."""
+    row = {p: median_case([stage, p, str(grid)], repeat) for p in peers}
+    for p in peers:
+        r = row[p]
+        ratio = row["tpkit"]["seconds"] / r["seconds"] if p != "tpkit" and "seconds" in r else None
+        print(f"{stage:<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} "
+              f"{'' if ratio is None else f'{ratio:>11.4f}'}  {note(r)}")
+    return row
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--smoke", action="store_true", help="tiny sizes (seconds)")
@@ -364,21 +376,12 @@ def main() -> int:
         print(f"{'cross':<8} {m:>5}⁴ {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  {note}")
     grid = 8 if a.smoke else 22
     lmi_peers = ["tpkit"] + (["cvxpy_clarabel"] + ([] if a.smoke else ["cvxpy_scs"]) if available("cvxpy") else [])
-    row = {p: median_case(["lmi", p, str(grid)], repeat) for p in lmi_peers}
-    results["lmi"] = row
-    for p in lmi_peers:
-        r = row[p]
-        ratio = row["tpkit"]["seconds"] / r["seconds"] if p != "tpkit" and "seconds" in r else None
-        print(f"{'lmi':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
-              f"solve {r.get('solve_seconds', float('nan')):.4f} s, objective μ² = {r.get('objective', float('nan')):.8g} ({r.get('status', r.get('error'))})")
+    results["lmi"] = vertex_rows("lmi", lmi_peers, grid, repeat, lambda r: (
+        f"solve {r.get('solve_seconds', float('nan')):.4f} s, objective μ² = {r.get('objective', float('nan')):.8g} "
+        f"({r.get('status', r.get('error'))})"))
     decay_peers = ["tpkit"] + ([] if a.smoke else ["tpkit_bisection"]) + (["cvxpy_clarabel"] if available("cvxpy") else [])
-    row = {p: median_case(["decay", p, str(grid)], repeat) for p in decay_peers}
-    results["decay"] = row
-    for p in decay_peers:
-        r = row[p]
-        ratio = row["tpkit"]["seconds"] / r["seconds"] if p != "tpkit" and "seconds" in r else None
-        print(f"{'decay':<8} {'24 v':>6} {p:<16} {r.get('seconds', float('nan')):>10.4f} {r.get('peak_mb', float('nan')):>9.1f} {'' if ratio is None else f'{ratio:>11.4f}'}  "
-              f"rate {r.get('rate') or float('nan'):.5f} 1/s in {r.get('solves', '?')} solves ({r.get('status', r.get('error'))})")
+    results["decay"] = vertex_rows("decay", decay_peers, grid, repeat, lambda r: (
+        f"rate {r.get('rate') or float('nan'):.5f} 1/s in {r.get('solves', '?')} solves ({r.get('status', r.get('error'))})"))
     t_final = 0.2 if a.smoke else 5.0
     missing = [m for m in ("tensorly", "cvxpy", "scipy", "teneva") if not available(m)]
     if missing:

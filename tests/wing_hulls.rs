@@ -130,8 +130,8 @@ fn every_objective_is_monotone_in_the_rate_on_the_wing() {
 #[test]
 fn the_main_jobs_designs_are_the_same_with_their_final_attempts_in_turn() {
     // The main job's minimal-input controller design fails in the probe's scaling and is solved
-    // in the default one: on two cores that attempt runs beside the first, and the observer's
-    // design beside the controller's. On a rayon worker (a pool of one thread) they run in turn:
+    // in the default one: on two cores that attempt runs beside the first, after the observer's
+    // design on the same thread. On a rayon worker (a pool of one thread) they run in turn:
     // the same designs and search steps to the bit.
     let s = WingStudySettings { t_final: 0.05, ..Default::default() };
     let (rep, art) = run_wing_study(&s, &mut |_, _| {}).unwrap();
@@ -145,6 +145,15 @@ fn the_main_jobs_designs_are_the_same_with_their_final_attempts_in_turn() {
     assert_eq!(art.design.controller.gains, art1.design.controller.gains);
     assert_eq!(art.design.observer.gains, art1.design.observer.gains);
     assert_eq!(art.design.controller.input_bound, art1.design.controller.input_bound);
+    // The guarantee's two certificates side by side, the closed loop after the first of them: the
+    // same certificates and runs as one after the other.
+    let guarantee = |r: &tpkit::study::StudyReport| r.guarantee.as_ref().map(|g| (g.certificate, g.certified_scale, g.l2_gain));
+    assert!(guarantee(&rep).is_some_and(|g| g.2.is_some()), "{:?}", rep.guarantee);
+    assert_eq!(guarantee(&rep), guarantee(&rep1));
+    assert_eq!(art.responses.len(), 2);
+    for (a, b) in art.responses.iter().zip(&art1.responses) {
+        assert_eq!(a.states.as_flat(), b.states.as_flat());
+    }
     // The attempt beside the first was the one used (two solves in the final design's step).
     let last = search.steps.iter().rfind(|s| s.part == DesignPart::Controller && s.kind == StepKind::Design).unwrap();
     assert_eq!(last.solves, 2, "{:#?}", search.steps);

@@ -43,7 +43,7 @@ use tp_sim::{AeroelasticWing, MetricSettings, Scheduling, signal_metrics};
 
 use super::wing::{
     DecayChoice, ObserverStart, RunMetrics, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage, certified_multiple,
-    guarantee_stage, lmi_report, output_matrix, simulate_stage, transform_stage,
+    guarantee_beside, lmi_report, output_matrix, simulate_stage, transform_stage,
 };
 
 /// An overshoot below this (percent of the initial error) counts as "no overshoot": it is inside
@@ -913,10 +913,18 @@ pub fn run_wing_design(
     // The search's own solve of that design (not solved again).
     let design = solved.swap_remove(best.design);
     let lmi = lmi_report(&ws, &design, None);
-    let t = Instant::now();
-    let (metrics, responses) = simulate_stage(&ws, &wing, &qlpv, &h.model, &design)?;
-    let t_sim = t.elapsed().as_secs_f64();
-    let guarantee = if ws.guarantee { Some(guarantee_stage(&ws, &wing, &h.model, &design)?) } else { None };
+    let simulate = || {
+        let t = Instant::now();
+        simulate_stage(&ws, &wing, &qlpv, &h.model, &design).map(|runs| (runs, t.elapsed().as_secs_f64()))
+    };
+    let (guarantee, simulated) = if ws.guarantee {
+        let (g, simulated) = guarantee_beside(&ws, &wing, &h.model, &design, simulate);
+        (g.map(Some), simulated)
+    } else {
+        (Ok(None), simulate())
+    };
+    let ((metrics, responses), t_sim) = simulated?;
+    let guarantee = guarantee?;
     let rep = StudyReport {
         settings: ws,
         vertices: h.model.vertex_count(),

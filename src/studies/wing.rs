@@ -478,7 +478,8 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     let (lmi, design) = lmi_stage(s, &cvx)?;
     let t_lmi = t.elapsed().as_secs_f64();
 
-    // The closed loop and the guarantee depend on the design only: side by side.
+    // The closed loop and the guarantee depend on the design only: side by side
+    // ([`guarantee_beside`]).
     let feasible = design.status.is_feasible();
     if feasible {
         progress("simulate", &format!("closed loop at U = {} m/s, both scheduling modes", s.speed));
@@ -489,14 +490,17 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     if with_guarantee {
         progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain (beside the closed loop)");
     }
-    let (simulated, guarantee) = rayon::join(
-        || -> Result<_> {
-            let t = Instant::now();
-            let runs = if feasible { simulate_stage(s, &wing, &qlpv, &cvx, &design)? } else { (Vec::new(), Vec::new()) };
-            Ok((runs, t.elapsed().as_secs_f64()))
-        },
-        || with_guarantee.then(|| guarantee_stage(s, &wing, &cvx, &design)).transpose(),
-    );
+    let simulate = || -> Result<_> {
+        let t = Instant::now();
+        let runs = if feasible { simulate_stage(s, &wing, &qlpv, &cvx, &design)? } else { (Vec::new(), Vec::new()) };
+        Ok((runs, t.elapsed().as_secs_f64()))
+    };
+    let (guarantee, simulated) = if with_guarantee {
+        let (g, simulated) = guarantee_beside(s, &wing, &cvx, &design, simulate);
+        (g.map(Some), simulated)
+    } else {
+        (Ok(None), simulate())
+    };
     let ((metrics, responses), t_sim) = simulated?;
     let guarantee = guarantee?;
     let report = StudyReport {
@@ -615,37 +619,55 @@ pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, s
     }
 }
 
-/// The certified multiple of the initial state and the loop's L2 gain.
-pub(crate) fn guarantee_stage(
+/// The certified multiple of the initial state and the loop's L2 gain, with `after` run on the
+/// thread of the invariant-ellipsoid half once that half is done. The two certificates are independent problems, solved side by side from the
+/// start; on the wing the ellipsoid's is the shorter (0.16–0.18 s against the L2 gain's
+/// 0.18–0.22 s on the host of 2026-12-23), so the study's closed-loop runs (0.05 s) go after it,
+/// beside the L2 gain, instead of taking a core from one of the halves. `after` runs whatever the
+/// guarantee's outcome; the report's `seconds` are the certificates' own (until both are done).
+pub(crate) fn guarantee_beside<R: Send>(
     s: &WingStudySettings,
     wing: &AeroelasticWing,
     cvx: &TpModel,
     design: &OutputFeedbackDesign,
-) -> Result<GuaranteeReport> {
+    after: impl FnOnce() -> R + Send,
+) -> (Result<GuaranteeReport>, R) {
     let t = Instant::now();
-    let gains = design.gains().ok_or_else(|| Error::Settings("a solved design without gains".into()))?;
+    let Some(gains) = design.gains() else {
+        return (Err(Error::Settings("a solved design without gains".into())), after());
+    };
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let spec = plant.loop_spec(cvx, &gains);
-    // The two certificates are independent problems: solved side by side.
-    let (multiple, l2) = rayon::join(
-        || certified_multiple(s, &spec),
-        || -> Result<_> {
-            // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
-            let (slice, slice_gains) = super::region::constant_slice(&spec)?;
-            let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
-            let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
-            Ok(tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?)
+    let l2_gain = || -> Result<_> {
+        // The loop as simulated: U fixed at the study's speed (8 vertex systems of the 24).
+        let (slice, slice_gains) = super::region::constant_slice(&spec)?;
+        let sys = PolytopicSystem::from_tp(&slice, 4, 1, Some(&output_matrix()))?;
+        let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
+        Ok(tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?)
+    };
+    let ((multiple, multiple_done, later), (l2, l2_done)) = rayon::join(
+        || {
+            let m = certified_multiple(s, &spec);
+            let done = t.elapsed().as_secs_f64();
+            (m, done, after())
+        },
+        || {
+            let l2 = l2_gain();
+            (l2, t.elapsed().as_secs_f64())
         },
     );
-    let ((certificate, certified_scale), l2) = (multiple?, l2?);
-    Ok(GuaranteeReport {
-        certificate,
-        certified_scale,
-        initial_state_certified: certificate.is_feasible() && certified_scale >= 1.0,
-        l2_gain: l2.status.is_feasible().then_some(l2.bound),
-        l2_gain_status: l2.status,
-        seconds: t.elapsed().as_secs_f64(),
-    })
+    let report = (|| {
+        let ((certificate, certified_scale), l2) = (multiple?, l2?);
+        Ok(GuaranteeReport {
+            certificate,
+            certified_scale,
+            initial_state_certified: certificate.is_feasible() && certified_scale >= 1.0,
+            l2_gain: l2.status.is_feasible().then_some(l2.bound),
+            l2_gain_status: l2.status,
+            seconds: multiple_done.max(l2_done),
+        })
+    })();
+    (report, later)
 }
 
 /// The largest β for which β·x(0), with the observer from the study's start scaled with it, is

@@ -689,108 +689,185 @@ struct Finals<'a> {
 /// budget ([`LmiSettings::max_iter`]) before it fails verification.
 pub const FIRST_ATTEMPT_ITERATIONS: u32 = 60;
 
-/// Whether a final design's default-scaling attempt may run beside its first attempt: a second
-/// core is there and this is not a rayon worker (whose pool has the cores' work already).
-fn speculation_allowed() -> bool {
-    rayon::current_thread_index().is_none() && std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2)
+thread_local! {
+    /// Set on the second thread of [`beside_then`]: a design solved there does not spawn a
+    /// speculative attempt of its own (both cores are busy already).
+    static ON_SIDE_THREAD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Runs `side` on another thread while `main` runs on this one; `side`'s result is returned when
-/// `needed` says so of `main`'s, else its solves are cancelled ([`with_cancel`]) and it is
-/// dropped. A panic on the other thread is resumed here.
-fn beside<A, B: Send>(side: impl FnOnce() -> B + Send, main: impl FnOnce() -> A, needed: impl FnOnce(&A) -> bool) -> (A, Option<B>) {
-    let cancel = Arc::new(AtomicBool::new(false));
+/// Whether a final design's default-scaling attempt may run beside its first attempt: a second
+/// core is there, and this is neither a rayon worker (whose pool has the cores' work already)
+/// nor the second thread of [`beside_then`].
+fn speculation_allowed() -> bool {
+    rayon::current_thread_index().is_none() && !ON_SIDE_THREAD.get() && std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2)
+}
+
+/// Runs `first` and then `second` on another thread while `main` runs on this one. `keep` says
+/// of `main`'s result which of the two results are needed; the solves of one that is not are
+/// cancelled ([`with_cancel`]) and its result dropped. A panic on the other thread is resumed
+/// here. One thread beside, whatever is queued on it: two cores stay two busy threads.
+fn beside_then<A, B: Send, C: Send>(
+    first: impl FnOnce() -> B + Send,
+    second: impl FnOnce() -> C + Send,
+    main: impl FnOnce() -> A,
+    keep: impl FnOnce(&A) -> (bool, bool),
+) -> (A, Option<B>, Option<C>) {
+    let flags = [Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false))];
     std::thread::scope(|scope| {
-        let flag = Arc::clone(&cancel);
-        let other = scope.spawn(move || with_cancel(flag, side));
+        let [f1, f2] = flags.clone();
+        let other = scope.spawn(move || {
+            ON_SIDE_THREAD.set(true);
+            let b = with_cancel(f1, first);
+            (b, with_cancel(f2, second))
+        });
         let a = main();
-        let keep = needed(&a);
-        if !keep {
-            cancel.store(true, Ordering::Relaxed);
+        let (keep_b, keep_c) = keep(&a);
+        for (flag, kept) in flags.iter().zip([keep_b, keep_c]) {
+            if !kept {
+                flag.store(true, Ordering::Relaxed);
+            }
         }
-        let b = other.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (a, keep.then_some(b))
+        let (b, c) = other.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (a, keep_b.then_some(b), keep_c.then_some(c))
     })
 }
 
-/// One part's final design: its own settings at `rate`, solved no higher than the probed `cap`, in
-/// the scaling of the probe's X; under [`Scaling::Auto`] a doubtful outcome — or a solve still
-/// running after [`FIRST_ATTEMPT_ITERATIONS`] — is solved once more with the default policy (the
-/// probe's scaling may not suit the design's objective), and a first attempt cut short gets its
-/// full iteration budget when that fails too.
+/// [`beside_then`] with one job beside `main`, kept when `needed` says so.
+fn beside<A, B: Send>(side: impl FnOnce() -> B + Send, main: impl FnOnce() -> A, needed: impl FnOnce(&A) -> bool) -> (A, Option<B>) {
+    let (a, b, _) = beside_then(side, || (), main, |a| (needed(a), false));
+    (a, b)
+}
+
+/// One part's final design as planned by [`FinalPlan::new`]: its own settings at `rate`, solved
+/// no higher than the probed `cap`, in the scaling of the probe's X; under [`Scaling::Auto`] a
+/// doubtful outcome — or a solve still running after [`FIRST_ATTEMPT_ITERATIONS`] — is solved
+/// once more with the default policy (the probe's scaling may not suit the design's objective),
+/// and a first attempt cut short gets its full iteration budget when that fails too.
 ///
 /// A design with an objective or a bound (no probe point can be it) runs the default policy's
 /// attempt on a second core beside the first ([`speculation_allowed`]): it is used exactly when
 /// the sequential order would have solved it, and cancelled (not counted) when the first attempt
 /// is good — the same design either way, sooner when the first attempt fails.
-fn final_core(
-    sys: &PolytopicSystem,
-    settings: &ControllerSettings,
+struct FinalPlan<'a> {
+    sys: &'a PolytopicSystem,
     part: DesignPart,
-    rate: f64,
-    cap: &Probe,
-) -> Result<crate::theorems::Core> {
-    let base = base_scaling(&settings.scaling, sys);
-    let s = final_controller(settings, rate, cap.certified, next_scaling(&settings.scaling, &base, cap.x.as_ref()));
-    // The probe's own point, when the design has no objective of its own and it passes the
-    // design's LMIs (it certifies `cap.certified` ≥ the design rate): no solve.
-    let candidate = match (&cap.x, &cap.m) {
-        (Some(x), Some(m)) => Some(Candidate { x, m }),
-        _ => None,
-    };
-    let auto = settings.scaling == Scaling::Auto;
-    let budget = s.lmi.max_iter;
-    // Only a probe's scaling is cut short: without a probe point the first attempt is already in
-    // the default scaling.
-    let first_budget = if auto && cap.x.is_some() { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
-    let first = ControllerSettings { lmi: LmiSettings { max_iter: first_budget, ..s.lmi.clone() }, ..s.clone() };
-    let again_settings = ControllerSettings { scaling: Scaling::Auto, ..s.clone() };
-    let own_objective =
-        s.objective != ControllerObjective::Feasibility || s.input_bound.is_some() || s.output_bound.is_some() || !s.pole_region.is_empty();
-    let (first_core, again) = if auto && cap.x.is_some() && own_objective && speculation_allowed() {
-        beside(
-            || decay_core(sys, &again_settings, part),
-            || decay_core_from(sys, &first, part, candidate),
-            |first| matches!(first, Ok(c) if c.status.is_doubtful()),
-        )
-    } else {
-        (decay_core_from(sys, &first, part, candidate), None)
-    };
-    let mut core = first_core?;
-    if core.status.is_doubtful() && auto {
+    /// The design's settings at the rate (full iteration budget).
+    full: ControllerSettings,
+    /// The first attempt's: the probe's scaling, its iterations capped.
+    first: ControllerSettings,
+    /// The second attempt's: the default scaling policy.
+    again: ControllerSettings,
+    candidate: Option<Candidate<'a>>,
+    /// Whether the first attempt's outcome can call for the second.
+    auto: bool,
+    /// Whether the first attempt is cut short of the full budget.
+    capped: bool,
+    /// Whether the second attempt is worth starting beside the first (an objective of its own).
+    speculate: bool,
+}
+
+impl<'a> FinalPlan<'a> {
+    fn new(sys: &'a PolytopicSystem, settings: &ControllerSettings, part: DesignPart, rate: f64, cap: &'a Probe) -> Self {
+        let base = base_scaling(&settings.scaling, sys);
+        let full = final_controller(settings, rate, cap.certified, next_scaling(&settings.scaling, &base, cap.x.as_ref()));
+        // The probe's own point, when the design has no objective of its own and it passes the
+        // design's LMIs (it certifies `cap.certified` ≥ the design rate): no solve.
+        let candidate = match (&cap.x, &cap.m) {
+            (Some(x), Some(m)) => Some(Candidate { x, m }),
+            _ => None,
+        };
+        let auto = settings.scaling == Scaling::Auto;
+        let budget = full.lmi.max_iter;
+        // Only a probe's scaling is cut short: without a probe point the first attempt is already
+        // in the default scaling.
+        let first_budget = if auto && cap.x.is_some() { budget.min(FIRST_ATTEMPT_ITERATIONS) } else { budget };
+        let first = ControllerSettings { lmi: LmiSettings { max_iter: first_budget, ..full.lmi.clone() }, ..full.clone() };
+        let again = ControllerSettings { scaling: Scaling::Auto, ..full.clone() };
+        let own_objective = full.objective != ControllerObjective::Feasibility
+            || full.input_bound.is_some()
+            || full.output_bound.is_some()
+            || !full.pole_region.is_empty();
+        let speculate = auto && cap.x.is_some() && own_objective;
+        FinalPlan { sys, part, full, first, again, candidate, auto, capped: first_budget < budget, speculate }
+    }
+
+    fn first_attempt(&self) -> Result<crate::theorems::Core> {
+        decay_core_from(self.sys, &self.first, self.part, self.candidate)
+    }
+
+    fn second_attempt(&self) -> Result<crate::theorems::Core> {
+        decay_core(self.sys, &self.again, self.part)
+    }
+
+    /// Whether the second attempt's result is used after `first`.
+    fn needs_second(&self, first: &Result<crate::theorems::Core>) -> bool {
+        self.auto && matches!(first, Ok(c) if c.status.is_doubtful())
+    }
+
+    /// The design from the first attempt's outcome and, when it ran beside, the second's.
+    fn finish(&self, first: Result<crate::theorems::Core>, again: Option<Result<crate::theorems::Core>>) -> Result<crate::theorems::Core> {
+        let mut core = first?;
+        if !(core.status.is_doubtful() && self.auto) {
+            return Ok(core);
+        }
         let again = match again {
             Some(again) => again?,
-            None => decay_core(sys, &again_settings, part)?,
+            None => self.second_attempt()?,
         };
         let mut solves = core.solves + again.solves;
-        let cut_short = first_budget < budget && core.solution.iterations >= first_budget;
+        let cut_short = self.capped && core.solution.iterations >= self.first.lmi.max_iter;
         core = if again.status.is_feasible() {
             again
         } else if cut_short {
-            let full = decay_core_from(sys, &s, part, None)?;
+            let full = decay_core_from(self.sys, &self.full, self.part, None)?;
             solves += full.solves;
             full
         } else {
             core
         };
         core.solves = solves;
+        Ok(core)
     }
-    Ok(core)
+
+    /// The design, its second attempt beside the first when that is worth it and allowed.
+    fn solve(&self) -> Result<crate::theorems::Core> {
+        if self.speculate && speculation_allowed() {
+            let (first, again) = beside(|| self.second_attempt(), || self.first_attempt(), |f| self.needs_second(f));
+            self.finish(first, again)
+        } else {
+            self.finish(self.first_attempt(), None)
+        }
+    }
+
+    /// The design with `other` (another part's design) on the thread beside, queued before this
+    /// design's second attempt when that is worth starting: one thread beside, not two. `other`
+    /// is cancelled when this design fails with an error (then the result, as when the two run
+    /// one after the other).
+    fn solve_with<B: Send>(&self, other: impl FnOnce() -> B + Send) -> (Result<crate::theorems::Core>, Option<B>) {
+        if self.speculate {
+            let (first, other, again) =
+                beside_then(other, || self.second_attempt(), || self.first_attempt(), |f| (f.is_ok(), self.needs_second(f)));
+            (self.finish(first, again), other)
+        } else {
+            beside(other, || self.solve(), |c| c.is_ok())
+        }
+    }
 }
 
 /// A part's final design core and the seconds it took.
 type Timed = (Result<crate::theorems::Core>, f64);
 
 impl Finals<'_> {
-    /// The controller's final design core at `alpha` (see [`final_core`]).
+    /// The controller's final design core at `alpha` (see [`FinalPlan`]).
     fn controller_core(&self, cs: &ControllerSettings, alpha: f64, p: &Probe) -> Timed {
         let t0 = Instant::now();
-        (final_core(self.sys, cs, DesignPart::Controller, alpha, p), t0.elapsed().as_secs_f64())
+        (FinalPlan::new(self.sys, cs, DesignPart::Controller, alpha, p).solve(), t0.elapsed().as_secs_f64())
     }
     /// The observer's final design core at k·`alpha`.
     fn observer_core(&self, os: &ObserverSettings, k: f64, alpha: f64, p: &Probe) -> Timed {
         let t0 = Instant::now();
-        (final_core(self.dual, &observer_as_dual(os), DesignPart::Observer, k * alpha, p), t0.elapsed().as_secs_f64())
+        let dual = observer_as_dual(os);
+        (FinalPlan::new(self.dual, &dual, DesignPart::Observer, k * alpha, p).solve(), t0.elapsed().as_secs_f64())
     }
 
     /// Both parts' final designs at `alpha` (the observer's at k·α). The two are independent: with
@@ -807,8 +884,10 @@ impl Finals<'_> {
         let parts = (self.controller.zip(feasible.0), self.observer.zip(feasible.1));
         let (c, o) = match parts {
             (Some((cs, pc)), Some(((os, k), po))) if speculation_allowed() => {
-                let (c, o) = beside(|| self.observer_core(os, k, alpha, po), || self.controller_core(cs, alpha, pc), |c| c.0.is_ok());
-                (Some(c), o)
+                let t0 = Instant::now();
+                let plan = FinalPlan::new(self.sys, cs, DesignPart::Controller, alpha, pc);
+                let (core, o) = plan.solve_with(|| self.observer_core(os, k, alpha, po));
+                (Some((core, t0.elapsed().as_secs_f64())), o)
             }
             (c, o) => {
                 let c = c.map(|(cs, pc)| self.controller_core(cs, alpha, pc));
@@ -1117,4 +1196,57 @@ fn bisection_search(f: &Finals<'_>, search: &DecaySearchSettings, log: &mut Log)
     let rep =
         report(outcome, (lo, Some(hi)), None, format!("largest verified decay rate {lo:.6} by bisection (bracket [{lo:.6}, {hi:.6}])"));
     Ok(finish(rep, best, lo, f.observer.map(|(_, k)| k), f.controller.is_some()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    /// A small problem: X ⪰ I, min tr X (a few interior-point iterations).
+    fn small_solve() -> Result<crate::LmiSolution> {
+        let mut p = LmiProblem::new();
+        let x = p.sym_var(3);
+        p.psd(Expr::sym(x).sub(&Expr::identity(3, 1.0)), 0.0, "X ⪰ I")?;
+        p.minimize_trace(x);
+        solve(&p, &LmiSettings::default())
+    }
+
+    #[test]
+    fn both_jobs_beside_run_in_turn_on_one_other_thread_without_speculating() {
+        let here = std::thread::current().id();
+        let (a, b, c) =
+            beside_then(|| (std::thread::current().id(), speculation_allowed()), || std::thread::current().id(), || 7, |a| (*a == 7, true));
+        let ((first_thread, allowed), second_thread) = (b.unwrap(), c.unwrap());
+        assert_eq!(a, 7);
+        assert_ne!(first_thread, here);
+        assert_eq!(first_thread, second_thread);
+        assert!(!allowed, "a design on the thread beside must not spawn a speculative attempt of its own");
+    }
+
+    #[test]
+    fn a_job_beside_that_is_not_needed_has_its_solves_cancelled() {
+        // The second job starts after the first's pause, by when `main` has returned and `keep`
+        // has refused it: its solve stops as interrupted (what it saw is recorded, as the result
+        // itself is dropped). The first, kept, solves.
+        let seen = Mutex::new(None);
+        let (_, first, second) = beside_then(
+            || {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+                small_solve().map(|s| s.status)
+            },
+            || *seen.lock().unwrap() = Some(matches!(small_solve(), Err(LmiError::Interrupted))),
+            || (),
+            |_| (true, false),
+        );
+        assert_eq!(first.unwrap().unwrap(), LmiStatus::Solved);
+        assert!(second.is_none());
+        assert_eq!(*seen.lock().unwrap(), Some(true), "the refused job's solve ran to its end");
+    }
+
+    #[test]
+    fn a_panic_beside_reaches_the_caller() {
+        let r = std::panic::catch_unwind(|| beside(|| panic!("beside"), || 1, |_| true));
+        assert!(r.is_err());
+    }
 }

@@ -13,7 +13,8 @@ ranges and medians over the rounds, read from each run's report.json:
 * ``final``: the longest final design (the controller's and the observer's run side by side);
 * ``after LMIs``: the total less the transformation, hull and LMI stages (the closed-loop runs and
   the guarantee, side by side);
-* ``guarantee``: the guarantee's own time (both certificates done).
+* ``guarantee``: the guarantee's own time (both certificates done), and each certificate's
+  alone (``ellipsoid``, ``L2 gain``; they run side by side, the closed loop after the ellipsoid).
 
 The designs' results are printed from each build's first run (input bound μ, certified scale of
 x(0), L2 gain) so that a change that moves them is seen beside the times. Needs only the standard
@@ -56,6 +57,8 @@ def run_once(binary: str) -> dict:
         "final": max(s["seconds"] for s in steps if s["kind"] == "Design"),
         "after LMIs": t["total"] - t["lmi"] - t["transform"] - t["hull"],
         "guarantee": g.get("seconds", float("nan")),
+        "ellipsoid": g.get("ellipsoid_seconds", float("nan")),
+        "L2 gain": g.get("l2_gain_seconds", float("nan")),
         "results": (r["lmi"]["controller"]["bound"], g.get("certified_scale"), g.get("l2_gain")),
     }
 
@@ -73,7 +76,7 @@ def main() -> int:
             runs[b].append(run_once(b))
     for b, rs in runs.items():
         print(f"{b}  (μ, scale, γ) = {rs[0]['results']}")
-        for key in ("total", "probes", "final", "after LMIs", "guarantee"):
+        for key in ("total", "probes", "final", "after LMIs", "guarantee", "ellipsoid", "L2 gain"):
             v = sorted(r[key] for r in rs)
             print(f"  {key:<10} {v[0]:.3f}–{v[-1]:.3f} s, median {statistics.median(v):.3f} s")
         moved = {r["results"] for r in rs} - {rs[0]["results"]}

@@ -150,6 +150,10 @@ fn the_main_jobs_designs_are_the_same_with_their_final_attempts_in_turn() {
     let guarantee = |r: &tpkit::study::StudyReport| r.guarantee.as_ref().map(|g| (g.certificate, g.certified_scale, g.l2_gain));
     assert!(guarantee(&rep).is_some_and(|g| g.2.is_some()), "{:?}", rep.guarantee);
     assert_eq!(guarantee(&rep), guarantee(&rep1));
+    for g in [&rep.guarantee, &rep1.guarantee].map(|g| g.as_ref().unwrap()) {
+        let halves = [g.ellipsoid_seconds, g.l2_gain_seconds];
+        assert!(halves[0] > 0.0 && halves[1] > 0.0 && g.seconds >= halves[0].max(halves[1]), "{g:?}");
+    }
     assert_eq!(art.responses.len(), 2);
     for (a, b) in art.responses.iter().zip(&art1.responses) {
         assert_eq!(a.states.as_flat(), b.states.as_flat());

@@ -17,6 +17,9 @@ def test_wing_study_report_matches_the_cli_fields():
     assert [m["scheduling"] for m in rep["metrics"]] == ["TrueState", "Estimated"]
     g = rep["guarantee"]  # on by default
     assert g["certificate"] == "Solved" and 0 < g["certified_scale"] < 1 and g["l2_gain"] > 0
+    # Each certificate's own time, and the guarantee's: until both are done (side by side).
+    halves = (g["ellipsoid_seconds"], g["l2_gain_seconds"])
+    assert min(halves) > 0 and max(halves) <= g["seconds"] <= sum(halves) + 1.0
     with pytest.raises(tpkit.InvalidInputError):
         tpkit.wing_study(no_such_setting=1)
 

@@ -430,8 +430,14 @@ pub struct GuaranteeReport {
     pub l2_gain: Option<f64>,
     /// Its LMI status.
     pub l2_gain_status: LmiStatus,
-    /// Time of both, s.
+    /// Time of both, s (they are solved side by side: until both are done).
     pub seconds: f64,
+    /// Time of the invariant ellipsoid alone, s (0 in reports written before it was recorded).
+    #[serde(default)]
+    pub ellipsoid_seconds: f64,
+    /// Time of the L2 gain alone, s (0 in reports written before it was recorded).
+    #[serde(default)]
+    pub l2_gain_seconds: f64,
 }
 
 /// Everything the figures need besides the report.
@@ -620,11 +626,11 @@ pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, s
 }
 
 /// The certified multiple of the initial state and the loop's L2 gain, with `after` run on the
-/// thread of the invariant-ellipsoid half once that half is done. The two certificates are independent problems, solved side by side from the
-/// start; on the wing the ellipsoid's is the shorter (0.16–0.18 s against the L2 gain's
-/// 0.18–0.22 s on the host of 2026-12-23), so the study's closed-loop runs (0.05 s) go after it,
-/// beside the L2 gain, instead of taking a core from one of the halves. `after` runs whatever the
-/// guarantee's outcome; the report's `seconds` are the certificates' own (until both are done).
+/// thread of the invariant-ellipsoid half once that half is done. The two certificates are
+/// independent problems, solved side by side from the start; on the wing the ellipsoid's is the
+/// shorter, so the study's closed-loop runs go after it, beside the L2 gain, instead of holding a
+/// core while both certificates wait. `after` runs whatever the guarantee's outcome; the report's
+/// `seconds` are the certificates' own (until both are done).
 pub(crate) fn guarantee_beside<R: Send>(
     s: &WingStudySettings,
     wing: &AeroelasticWing,
@@ -645,15 +651,16 @@ pub(crate) fn guarantee_beside<R: Send>(
         let ch = tp_lmi::PerformanceChannels::input_disturbance(&sys);
         Ok(tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?)
     };
-    let ((multiple, multiple_done, later), (l2, l2_done)) = rayon::join(
+    let since = |t0: Instant| (t0.elapsed().as_secs_f64(), t.elapsed().as_secs_f64());
+    let ((multiple, (multiple_seconds, multiple_done), later), (l2, (l2_seconds, l2_done))) = rayon::join(
         || {
+            let t0 = Instant::now();
             let m = certified_multiple(s, &spec);
-            let done = t.elapsed().as_secs_f64();
-            (m, done, after())
+            (m, since(t0), after())
         },
         || {
-            let l2 = l2_gain();
-            (l2, t.elapsed().as_secs_f64())
+            let t0 = Instant::now();
+            (l2_gain(), since(t0))
         },
     );
     let report = (|| {
@@ -665,6 +672,8 @@ pub(crate) fn guarantee_beside<R: Send>(
             l2_gain: l2.status.is_feasible().then_some(l2.bound),
             l2_gain_status: l2.status,
             seconds: multiple_done.max(l2_done),
+            ellipsoid_seconds: multiple_seconds,
+            l2_gain_seconds: l2_seconds,
         })
     })();
     (report, later)

@@ -871,9 +871,11 @@ impl Finals<'_> {
     }
 
     /// Both parts' final designs at `alpha` (the observer's at k·α). The two are independent: with
-    /// a second core ([`speculation_allowed`]) the observer's is solved beside the controller's
-    /// (cancelled when the controller's fails with an error, which is then the result, as when
-    /// they run one after the other). The log has the controller's step first either way.
+    /// a second core ([`speculation_allowed`]) the observer's is solved beside the controller's,
+    /// on the one thread that also takes the controller's second attempt after it
+    /// ([`FinalPlan::solve_with`]); it is cancelled when the controller's fails with an error,
+    /// which is then the result, as when they run one after the other. The log has the
+    /// controller's step first either way.
     fn solve_at(
         &self,
         alpha: f64,

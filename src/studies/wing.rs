@@ -628,9 +628,10 @@ pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, s
 /// The certified multiple of the initial state and the loop's L2 gain, with `after` run on the
 /// thread of the invariant-ellipsoid half once that half is done. The two certificates are
 /// independent problems, solved side by side from the start; on the wing the ellipsoid's is the
-/// shorter, so the study's closed-loop runs go after it, beside the L2 gain, instead of holding a
-/// core while both certificates wait. `after` runs whatever the guarantee's outcome; the report's
-/// `seconds` are the certificates' own (until both are done).
+/// shorter (the report's `ellipsoid_seconds` and `l2_gain_seconds`), so the study's closed-loop
+/// runs go after it instead of first, with the L2 gain waiting behind them. `after` runs whatever
+/// the guarantee's outcome; the report's `seconds` are the certificates' own (until both are
+/// done).
 pub(crate) fn guarantee_beside<R: Send>(
     s: &WingStudySettings,
     wing: &AeroelasticWing,

@@ -42,8 +42,8 @@ use tp_lmi::{
 use tp_sim::{AeroelasticWing, MetricSettings, Scheduling, signal_metrics};
 
 use super::wing::{
-    DecayChoice, ObserverStart, RunMetrics, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage, certified_multiple,
-    guarantee_beside, lmi_report, output_matrix, simulate_stage, transform_stage,
+    DecayChoice, ObserverStart, RunMetrics, SCHEDULINGS, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage,
+    certified_multiple, guarantee_beside, lmi_report, output_matrix, simulate_run, simulate_stage, transform_stage,
 };
 
 /// An overshoot below this (percent of the initial error) counts as "no overshoot": it is inside
@@ -913,17 +913,22 @@ pub fn run_wing_design(
     // The search's own solve of that design (not solved again).
     let design = solved.swap_remove(best.design);
     let lmi = lmi_report(&ws, &design, None);
-    let simulate = || {
+    let run = |mode| {
         let t = Instant::now();
-        simulate_stage(&ws, &wing, &qlpv, &h.model, &design).map(|runs| (runs, t.elapsed().as_secs_f64()))
+        simulate_run(&ws, &wing, &qlpv, &h.model, &design, mode).map(|(m, r)| (m, r, t.elapsed().as_secs_f64()))
     };
-    let (guarantee, simulated) = if ws.guarantee {
-        let (g, simulated) = guarantee_beside(&ws, &wing, &h.model, &design, simulate);
-        (g.map(Some), simulated)
+    let (guarantee, first, second) = if ws.guarantee {
+        let (g, first, second) = guarantee_beside(&ws, &wing, &h.model, &design, || run(SCHEDULINGS[0]), || run(SCHEDULINGS[1]));
+        (g.map(Some), first, second)
     } else {
-        (Ok(None), simulate())
+        (Ok(None), run(SCHEDULINGS[0]), run(SCHEDULINGS[1]))
     };
-    let ((metrics, responses), t_sim) = simulated?;
+    let (mut metrics, mut responses, mut t_sim) = (Vec::new(), Vec::new(), 0.0);
+    for (m, r, seconds) in [first?, second?] {
+        metrics.push(m);
+        responses.push(r);
+        t_sim += seconds;
+    }
     let guarantee = guarantee?;
     let rep = StudyReport {
         settings: ws,

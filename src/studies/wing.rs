@@ -348,7 +348,8 @@ pub struct Timings {
     pub hull: f64,
     /// LMIs (bisection included; 0 with the design search, whose solves are in `design_search`).
     pub lmi: f64,
-    /// Both simulations.
+    /// Both simulations: the sum of the two runs' own times (they can run side by side, one
+    /// after each certificate of the guarantee).
     pub simulate: f64,
     /// The design search ([`super::design::run_wing_design`]: hulls, ceilings, every design's
     /// solve, verification and runs), when it ran.
@@ -496,18 +497,27 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     if with_guarantee {
         progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain (beside the closed loop)");
     }
-    let simulate = || -> Result<_> {
+    // One closed-loop run per scheduling mode, each timed on its own (`t_sim` is their sum).
+    let run = |mode: Scheduling| -> Result<Option<(RunMetrics, Response, f64)>> {
         let t = Instant::now();
-        let runs = if feasible { simulate_stage(s, &wing, &qlpv, &cvx, &design)? } else { (Vec::new(), Vec::new()) };
-        Ok((runs, t.elapsed().as_secs_f64()))
+        if !feasible {
+            return Ok(None);
+        }
+        let (metrics, response) = simulate_run(s, &wing, &qlpv, &cvx, &design, mode)?;
+        Ok(Some((metrics, response, t.elapsed().as_secs_f64())))
     };
-    let (guarantee, simulated) = if with_guarantee {
-        let (g, simulated) = guarantee_beside(s, &wing, &cvx, &design, simulate);
-        (g.map(Some), simulated)
+    let (guarantee, first, second) = if with_guarantee {
+        let (g, first, second) = guarantee_beside(s, &wing, &cvx, &design, || run(SCHEDULINGS[0]), || run(SCHEDULINGS[1]));
+        (g.map(Some), first, second)
     } else {
-        (Ok(None), simulate())
+        (Ok(None), run(SCHEDULINGS[0]), run(SCHEDULINGS[1]))
     };
-    let ((metrics, responses), t_sim) = simulated?;
+    let (mut metrics, mut responses, mut t_sim) = (Vec::new(), Vec::new(), 0.0);
+    for (m, r, seconds) in [first?, second?].into_iter().flatten() {
+        metrics.push(m);
+        responses.push(r);
+        t_sim += seconds;
+    }
     let guarantee = guarantee?;
     let report = StudyReport {
         guarantee,
@@ -625,23 +635,23 @@ pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, s
     }
 }
 
-/// The certified multiple of the initial state and the loop's L2 gain, with `after` run on the
-/// thread of the invariant-ellipsoid half once that half is done. The two certificates are
-/// independent problems, solved side by side from the start; on the wing the ellipsoid's is the
-/// shorter (the report's `ellipsoid_seconds` and `l2_gain_seconds`), so the study's closed-loop
-/// runs go after it instead of first, with the L2 gain waiting behind them. `after` runs whatever
-/// the guarantee's outcome; the report's `seconds` are the certificates' own (until both are
-/// done).
-pub(crate) fn guarantee_beside<R: Send>(
+/// The certified multiple of the initial state and the loop's L2 gain, with `after_ellipsoid`
+/// and `after_l2` run on the threads of the two certificates once each is done. The two are
+/// independent problems of about the same length on the wing (the report's `ellipsoid_seconds`
+/// and `l2_gain_seconds`), solved side by side from the start; the study puts one closed-loop run
+/// after each. Both `after`s run whatever the guarantee's outcome; the report's `seconds` are the
+/// certificates' own (until both are done).
+pub(crate) fn guarantee_beside<R1: Send, R2: Send>(
     s: &WingStudySettings,
     wing: &AeroelasticWing,
     cvx: &TpModel,
     design: &OutputFeedbackDesign,
-    after: impl FnOnce() -> R + Send,
-) -> (Result<GuaranteeReport>, R) {
+    after_ellipsoid: impl FnOnce() -> R1 + Send,
+    after_l2: impl FnOnce() -> R2 + Send,
+) -> (Result<GuaranteeReport>, R1, R2) {
     let t = Instant::now();
     let Some(gains) = design.gains() else {
-        return (Err(Error::Settings("a solved design without gains".into())), after());
+        return (Err(Error::Settings("a solved design without gains".into())), after_ellipsoid(), after_l2());
     };
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let spec = plant.loop_spec(cvx, &gains);
@@ -653,15 +663,16 @@ pub(crate) fn guarantee_beside<R: Send>(
         Ok(tp_lmi::hinf_observer_loop(&sys, &ch, &slice_gains, &tp_lmi::PerformanceSettings::default())?)
     };
     let since = |t0: Instant| (t0.elapsed().as_secs_f64(), t.elapsed().as_secs_f64());
-    let ((multiple, (multiple_seconds, multiple_done), later), (l2, (l2_seconds, l2_done))) = rayon::join(
+    let ((multiple, (multiple_seconds, multiple_done), later_e), (l2, (l2_seconds, l2_done), later_l2)) = rayon::join(
         || {
             let t0 = Instant::now();
             let m = certified_multiple(s, &spec);
-            (m, since(t0), after())
+            (m, since(t0), after_ellipsoid())
         },
         || {
             let t0 = Instant::now();
-            (l2_gain(), since(t0))
+            let l2 = l2_gain();
+            (l2, since(t0), after_l2())
         },
     );
     let report = (|| {
@@ -677,7 +688,7 @@ pub(crate) fn guarantee_beside<R: Send>(
             l2_gain_seconds: l2_seconds,
         })
     })();
-    (report, later)
+    (report, later_e, later_l2)
 }
 
 /// The largest β for which β·x(0), with the observer from the study's start scaled with it, is
@@ -688,7 +699,11 @@ pub(crate) fn certified_multiple(s: &WingStudySettings, spec: &tp_sim::LoopSpec<
     super::region::certified_scale(spec, &s.initial_state, estimate.as_deref(), &tp_lmi::InvariantSettings::default())
 }
 
-/// Both closed-loop runs (true-state and estimated scheduling) with their metrics.
+/// The study's scheduling modes, in the order of its metrics and responses.
+pub(crate) const SCHEDULINGS: [Scheduling; 2] = [Scheduling::TrueState, Scheduling::Estimated];
+
+/// Both closed-loop runs (true-state and estimated scheduling) with their metrics, one after the
+/// other.
 pub(crate) fn simulate_stage(
     s: &WingStudySettings,
     wing: &AeroelasticWing,
@@ -696,6 +711,21 @@ pub(crate) fn simulate_stage(
     cvx: &TpModel,
     design: &OutputFeedbackDesign,
 ) -> Result<(Vec<RunMetrics>, Vec<Response>)> {
+    let runs = SCHEDULINGS.iter().map(|&mode| simulate_run(s, wing, qlpv, cvx, design, mode)).collect::<Result<Vec<_>>>()?;
+    Ok(runs.into_iter().unzip())
+}
+
+/// One closed-loop run of the study, scheduled by `scheduling`, with its metrics. It builds a
+/// controller of its own (a run's blend state is its own anyway), so runs can go on different
+/// threads.
+pub(crate) fn simulate_run(
+    s: &WingStudySettings,
+    wing: &AeroelasticWing,
+    qlpv: &tp_sim::WingQlpv,
+    cvx: &TpModel,
+    design: &OutputFeedbackDesign,
+    scheduling: Scheduling,
+) -> Result<(RunMetrics, Response)> {
     let plant = WingPlant { wing: wing.clone(), speed: s.speed };
     let (Some(f), Some(k)) = (&design.controller.gains, &design.observer.gains) else {
         return Err(Error::Settings("a solved design without gains".into()));
@@ -706,39 +736,33 @@ pub(crate) fn simulate_stage(
         ctrl = ctrl.with_weights(Box::new(tp_sim::ExactScheduler::new(cvx, qlpv)?))?;
     }
     let ms = MetricSettings { settling_band: s.settling_band };
-    let mut metrics = Vec::new();
-    let mut responses = Vec::new();
-    let initial_estimate = s.observer_start.estimate(&c_rows, &s.initial_state)?;
-    for scheduling in [Scheduling::TrueState, Scheduling::Estimated] {
-        let ss = SimSettings {
-            dt: s.dt,
-            t_final: s.t_final,
-            scheduling,
-            initial_estimate: initial_estimate.clone(),
-            weight_update: s.weight_update,
-            ..Default::default()
-        };
-        let r = simulate(&plant, &mut ctrl, &s.initial_state, &ss)?;
-        // A run that did not complete has no metrics (not zeros).
-        let (pitch, plunge) = if r.success() {
-            (Some(signal_metrics(&r.time, &r.state(1), &ms)?), Some(signal_metrics(&r.time, &r.state(0), &ms)?))
-        } else {
-            (None, None)
-        };
-        let peak_control = r.input(0).iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let max_rates = [r.state(2).iter().fold(0.0f64, |m, v| m.max(v.abs())), r.state(3).iter().fold(0.0f64, |m, v| m.max(v.abs()))];
-        metrics.push(RunMetrics {
-            scheduling,
-            status: r.status.clone(),
-            pitch,
-            plunge,
-            peak_control,
-            time_outside_domain: r.time_outside_domain,
-            max_rates,
-        });
-        responses.push(r);
-    }
-    Ok((metrics, responses))
+    let ss = SimSettings {
+        dt: s.dt,
+        t_final: s.t_final,
+        scheduling,
+        initial_estimate: s.observer_start.estimate(&c_rows, &s.initial_state)?,
+        weight_update: s.weight_update,
+        ..Default::default()
+    };
+    let r = simulate(&plant, &mut ctrl, &s.initial_state, &ss)?;
+    // A run that did not complete has no metrics (not zeros).
+    let (pitch, plunge) = if r.success() {
+        (Some(signal_metrics(&r.time, &r.state(1), &ms)?), Some(signal_metrics(&r.time, &r.state(0), &ms)?))
+    } else {
+        (None, None)
+    };
+    let peak_control = r.input(0).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let max_rates = [r.state(2).iter().fold(0.0f64, |m, v| m.max(v.abs())), r.state(3).iter().fold(0.0f64, |m, v| m.max(v.abs()))];
+    let metrics = RunMetrics {
+        scheduling,
+        status: r.status.clone(),
+        pitch,
+        plunge,
+        peak_control,
+        time_outside_domain: r.time_outside_domain,
+        max_rates,
+    };
+    Ok((metrics, r))
 }
 
 #[cfg(test)]

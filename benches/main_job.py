@@ -14,7 +14,7 @@ ranges and medians over the rounds, read from each run's report.json:
 * ``after LMIs``: the total less the transformation, hull and LMI stages (the closed-loop runs and
   the guarantee, side by side);
 * ``guarantee``: the guarantee's own time (both certificates done), and each certificate's
-  alone (``ellipsoid``, ``L2 gain``; they run side by side, the closed loop after the ellipsoid).
+  alone (``ellipsoid``, ``L2 gain``; they run side by side, one closed-loop run after each).
 
 The designs' results are printed from each build's first run (input bound μ, certified scale of
 x(0), L2 gain) so that a change that moves them is seen beside the times. Needs only the standard

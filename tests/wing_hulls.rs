@@ -145,7 +145,7 @@ fn the_main_jobs_designs_are_the_same_with_their_final_attempts_in_turn() {
     assert_eq!(art.design.controller.gains, art1.design.controller.gains);
     assert_eq!(art.design.observer.gains, art1.design.observer.gains);
     assert_eq!(art.design.controller.input_bound, art1.design.controller.input_bound);
-    // The guarantee's two certificates side by side, the closed loop after the first of them: the
+    // The guarantee's two certificates side by side, one closed-loop run after each: the
     // same certificates and runs as one after the other.
     let guarantee = |r: &tpkit::study::StudyReport| r.guarantee.as_ref().map(|g| (g.certificate, g.certified_scale, g.l2_gain));
     assert!(guarantee(&rep).is_some_and(|g| g.2.is_some()), "{:?}", rep.guarantee);

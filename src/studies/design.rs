@@ -42,8 +42,8 @@ use tp_lmi::{
 use tp_sim::{AeroelasticWing, MetricSettings, Scheduling, signal_metrics};
 
 use super::wing::{
-    DecayChoice, ObserverStart, RunMetrics, SCHEDULINGS, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage,
-    certified_multiple, guarantee_beside, lmi_report, output_matrix, simulate_run, simulate_stage, transform_stage,
+    DecayChoice, ObserverStart, RunMetrics, RunsAndGuarantee, StudyArtifacts, StudyReport, Timings, WingStudySettings, auto_hull_stage,
+    certified_multiple, lmi_report, output_matrix, runs_and_guarantee, simulate_stage, transform_stage,
 };
 
 /// An overshoot below this (percent of the initial error) counts as "no overshoot": it is inside
@@ -913,23 +913,8 @@ pub fn run_wing_design(
     // The search's own solve of that design (not solved again).
     let design = solved.swap_remove(best.design);
     let lmi = lmi_report(&ws, &design, None);
-    let run = |mode| {
-        let t = Instant::now();
-        simulate_run(&ws, &wing, &qlpv, &h.model, &design, mode).map(|(m, r)| (m, r, t.elapsed().as_secs_f64()))
-    };
-    let (guarantee, first, second) = if ws.guarantee {
-        let (g, first, second) = guarantee_beside(&ws, &wing, &h.model, &design, || run(SCHEDULINGS[0]), || run(SCHEDULINGS[1]));
-        (g.map(Some), first, second)
-    } else {
-        (Ok(None), run(SCHEDULINGS[0]), run(SCHEDULINGS[1]))
-    };
-    let (mut metrics, mut responses, mut t_sim) = (Vec::new(), Vec::new(), 0.0);
-    for (m, r, seconds) in [first?, second?] {
-        metrics.push(m);
-        responses.push(r);
-        t_sim += seconds;
-    }
-    let guarantee = guarantee?;
+    let RunsAndGuarantee { guarantee, metrics, responses, simulate_seconds: t_sim } =
+        runs_and_guarantee(&ws, &wing, &qlpv, &h.model, &design)?;
     let rep = StudyReport {
         settings: ws,
         vertices: h.model.vertex_count(),

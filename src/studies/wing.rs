@@ -493,32 +493,10 @@ pub fn run_wing_study(s: &WingStudySettings, progress: Progress<'_>) -> Result<(
     } else {
         progress("simulate", &format!("skipped: {}", design.message));
     }
-    let with_guarantee = s.guarantee && feasible;
-    if with_guarantee {
+    if s.guarantee && feasible {
         progress("guarantee", "invariant ellipsoid inside Ω and the loop's L2 gain (beside the closed loop)");
     }
-    // One closed-loop run per scheduling mode, each timed on its own (`t_sim` is their sum).
-    let run = |mode: Scheduling| -> Result<Option<(RunMetrics, Response, f64)>> {
-        let t = Instant::now();
-        if !feasible {
-            return Ok(None);
-        }
-        let (metrics, response) = simulate_run(s, &wing, &qlpv, &cvx, &design, mode)?;
-        Ok(Some((metrics, response, t.elapsed().as_secs_f64())))
-    };
-    let (guarantee, first, second) = if with_guarantee {
-        let (g, first, second) = guarantee_beside(s, &wing, &cvx, &design, || run(SCHEDULINGS[0]), || run(SCHEDULINGS[1]));
-        (g.map(Some), first, second)
-    } else {
-        (Ok(None), run(SCHEDULINGS[0]), run(SCHEDULINGS[1]))
-    };
-    let (mut metrics, mut responses, mut t_sim) = (Vec::new(), Vec::new(), 0.0);
-    for (m, r, seconds) in [first?, second?].into_iter().flatten() {
-        metrics.push(m);
-        responses.push(r);
-        t_sim += seconds;
-    }
-    let guarantee = guarantee?;
+    let RunsAndGuarantee { guarantee, metrics, responses, simulate_seconds: t_sim } = runs_and_guarantee(s, &wing, &qlpv, &cvx, &design)?;
     let report = StudyReport {
         guarantee,
         settings: s.clone(),
@@ -633,6 +611,53 @@ pub(crate) fn lmi_report(s: &WingStudySettings, design: &OutputFeedbackDesign, s
         gain_normalisation: if min_input { GainNormalisation::MinimalBounds } else { GainNormalisation::ControllerFeasibility },
         initial_state_bound: phi,
     }
+}
+
+/// The study's closed-loop runs and its guarantee ([`runs_and_guarantee`]).
+pub(crate) struct RunsAndGuarantee {
+    /// The guarantee, when the settings ask for it and the design was solved.
+    pub guarantee: Option<GuaranteeReport>,
+    /// One per scheduling mode, in the order of [`SCHEDULINGS`]; none for a design not solved.
+    pub metrics: Vec<RunMetrics>,
+    /// The runs' responses, in the order of `metrics`.
+    pub responses: Vec<Response>,
+    /// The sum of the runs' own times, s.
+    pub simulate_seconds: f64,
+}
+
+/// One closed-loop run per scheduling mode, each timed on its own, and (when `s.guarantee`) the
+/// guarantee's two certificates with one run after each ([`guarantee_beside`]). A design that was
+/// not solved has neither runs nor a guarantee.
+pub(crate) fn runs_and_guarantee(
+    s: &WingStudySettings,
+    wing: &AeroelasticWing,
+    qlpv: &tp_sim::WingQlpv,
+    cvx: &TpModel,
+    design: &OutputFeedbackDesign,
+) -> Result<RunsAndGuarantee> {
+    let feasible = design.status.is_feasible();
+    let run = |mode: Scheduling| -> Result<Option<(RunMetrics, Response, f64)>> {
+        let t = Instant::now();
+        if !feasible {
+            return Ok(None);
+        }
+        let (metrics, response) = simulate_run(s, wing, qlpv, cvx, design, mode)?;
+        Ok(Some((metrics, response, t.elapsed().as_secs_f64())))
+    };
+    let (guarantee, first, second) = if s.guarantee && feasible {
+        let (g, first, second) = guarantee_beside(s, wing, cvx, design, || run(SCHEDULINGS[0]), || run(SCHEDULINGS[1]));
+        (g.map(Some), first, second)
+    } else {
+        (Ok(None), run(SCHEDULINGS[0]), run(SCHEDULINGS[1]))
+    };
+    let mut out = RunsAndGuarantee { guarantee: None, metrics: Vec::new(), responses: Vec::new(), simulate_seconds: 0.0 };
+    for (m, r, seconds) in [first?, second?].into_iter().flatten() {
+        out.metrics.push(m);
+        out.responses.push(r);
+        out.simulate_seconds += seconds;
+    }
+    out.guarantee = guarantee?;
+    Ok(out)
 }
 
 /// The certified multiple of the initial state and the loop's L2 gain, with `after_ellipsoid`

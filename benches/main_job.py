@@ -3,10 +3,13 @@
     cargo build --release && cp target/release/tpkit /tmp/tpkit-after
     python benches/main_job.py --runs 20 /tmp/tpkit-before /tmp/tpkit-after
 
+(``/tmp/tpkit-before`` built the same way at another commit, e.g. in a ``git worktree``.)
+
 Each round runs every given ``tpkit`` binary once (``tpkit wing`` on its built-in defaults, into a
 fresh output directory), so that a busy or noisy host slows the builds alike; the figures are
 ranges and medians over the rounds, read from each run's report.json:
 
+* ``wall``: the process from its start to its exit, figures and report written (timed here);
 * ``total``: the report's total (transformation, hull, LMIs, closed loop and guarantee; the
   figures are written after it);
 * ``probes``: the decay-rate search's margin probes, summed (one after the other);
@@ -17,8 +20,10 @@ ranges and medians over the rounds, read from each run's report.json:
   alone (``ellipsoid``, ``L2 gain``; they run side by side, one closed-loop run after each).
 
 The designs' results are printed from each build's first run (input bound μ, certified scale of
-x(0), L2 gain) so that a change that moves them is seen beside the times. Needs only the standard
-library.
+x(0), L2 gain) so that a change that moves them is seen beside the times. With more than one
+binary, each later one's ``wall`` and ``total`` are also given as ratios to the first's in the
+same round (range and median): the figure a busy host moves least. A report without a phase
+(an older build's) shows it as nan. Needs only the standard library.
 """
 from __future__ import annotations
 
@@ -29,6 +34,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 
 def run_once(binary: str) -> dict:
@@ -45,22 +51,32 @@ def run_once(binary: str) -> dict:
         The phase times (seconds) and the results that must not move.
     """
     with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
         subprocess.run([binary, "wing", "--out", out], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+        wall = time.perf_counter() - start
         with open(os.path.join(out, "report.json")) as f:
             r = json.load(f)
+    nan = float("nan")
     t = r["timings"]
-    steps = r["lmi"]["search"]["steps"]
-    g = r["guarantee"] or {}
+    steps = (r["lmi"].get("search") or {}).get("steps", [])
+    g = r.get("guarantee") or {}
     return {
+        "wall": wall,
         "total": t["total"],
-        "probes": sum(s["seconds"] for s in steps if s["kind"] == "Margin"),
-        "final": max(s["seconds"] for s in steps if s["kind"] == "Design"),
+        "probes": sum(s["seconds"] for s in steps if s["kind"] == "Margin") if steps else nan,
+        "final": max((s["seconds"] for s in steps if s["kind"] == "Design"), default=nan),
         "after LMIs": t["total"] - t["lmi"] - t["transform"] - t["hull"],
-        "guarantee": g.get("seconds", float("nan")),
-        "ellipsoid": g.get("ellipsoid_seconds", float("nan")),
-        "L2 gain": g.get("l2_gain_seconds", float("nan")),
-        "results": (r["lmi"]["controller"]["bound"], g.get("certified_scale"), g.get("l2_gain")),
+        "guarantee": g.get("seconds", nan),
+        "ellipsoid": g.get("ellipsoid_seconds", nan),
+        "L2 gain": g.get("l2_gain_seconds", nan),
+        "results": ((r["lmi"].get("controller") or {}).get("bound"), g.get("certified_scale"), g.get("l2_gain")),
     }
+
+
+def span(values: list[float]) -> str:
+    """``lo–hi, median m`` of ``values`` (nan when the reports lack the figure)."""
+    v = sorted(values)
+    return f"{v[0]:.3f}–{v[-1]:.3f}, median {statistics.median(v):.3f}"
 
 
 def main() -> int:
@@ -70,18 +86,22 @@ def main() -> int:
     a = ap.parse_args()
     if a.runs < 1:
         ap.error("--runs must be at least 1")
-    runs: dict[str, list[dict]] = {b: [] for b in a.binaries}
+    # By position, so that one binary given twice (a noise check) is two columns.
+    runs: list[list[dict]] = [[] for _ in a.binaries]
     for _ in range(a.runs):
-        for b in a.binaries:
-            runs[b].append(run_once(b))
-    for b, rs in runs.items():
+        for b, rs in zip(a.binaries, runs):
+            rs.append(run_once(b))
+    for b, rs in zip(a.binaries, runs):
         print(f"{b}  (μ, scale, γ) = {rs[0]['results']}")
-        for key in ("total", "probes", "final", "after LMIs", "guarantee", "ellipsoid", "L2 gain"):
-            v = sorted(r[key] for r in rs)
-            print(f"  {key:<10} {v[0]:.3f}–{v[-1]:.3f} s, median {statistics.median(v):.3f} s")
+        for key in ("wall", "total", "probes", "final", "after LMIs", "guarantee", "ellipsoid", "L2 gain"):
+            print(f"  {key:<10} {span([r[key] for r in rs])} s")
         moved = {r["results"] for r in rs} - {rs[0]["results"]}
         if moved:
             print(f"  results moved between runs: {sorted(moved)}")
+    for b, rs in zip(a.binaries[1:], runs[1:]):
+        for key in ("wall", "total"):
+            ratios = [r[key] / f[key] for r, f in zip(rs, runs[0])]
+            print(f"{b} / {a.binaries[0]}, {key} round by round: {span(ratios)}")
     return 0
 
 

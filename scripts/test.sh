@@ -27,7 +27,7 @@ rm -rf target/wheels
 echo "== benches/compare.py --smoke (the peer comparison must not rot)"
 "$VENV/bin/python" benches/compare.py --smoke
 echo "== benches/main_job.py --runs 1 (the main job's phase timer must not rot either)"
-"$VENV/bin/python" benches/main_job.py --runs 1 target/release/tpkit
+"$VENV/bin/python" benches/main_job.py --runs 1 target/release/tpkit target/release/tpkit   # twice: the ratio lines too
 echo "== stubtest: _tpkit.pyi against the built module"
 VENV_PY="$(cd "$VENV/bin" && pwd)/python"   # absolute, without resolving the venv's symlink
 (cd "$(mktemp -d)" && "$VENV_PY" -m mypy.stubtest tpkit._tpkit)
